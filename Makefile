@@ -1,0 +1,39 @@
+# The two commands of the README. Each sets up everything it needs; a second run skips
+# work already done (the stamp files below record it).
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.revi-installed
+SYSTEM_STAMP := $(VENV)/.system-checked
+TORCH := torch==2.13.0
+
+.PHONY: demo test lint setup clean
+
+demo: setup
+	$(VENV)/bin/revi demo --out runs/demo
+
+test: setup
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(PY) -m pytest -q
+
+lint: setup
+	$(VENV)/bin/ruff check src tests benchmarks
+
+setup: $(SYSTEM_STAMP) $(STAMP)
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+
+$(SYSTEM_STAMP): scripts/system-deps.sh | $(PY)
+	bash scripts/system-deps.sh
+	touch $@
+
+# torch first, pinned: its CPU build lies on disk; an unpinned torch pulls a CUDA build.
+$(STAMP): pyproject.toml | $(PY)
+	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH)
+	$(PY) -m pip install -q -e '.[dev]'
+	touch $@
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache

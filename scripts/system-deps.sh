@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Mesa's Vulkan driver (lavapipe) lets wgpu/pygfx render on a CPU-only machine.
+# Installs it when we are root; otherwise prints the exact command and fails.
+set -euo pipefail
+pkgs=(mesa-vulkan-drivers)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null; then
+  echo "Installing system packages: ${missing[*]}"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq "${missing[@]}"
+else
+  echo "REVI needs these system packages. Run:" >&2
+  echo "  sudo apt-get install -y ${missing[*]}" >&2
+  exit 1
+fi
