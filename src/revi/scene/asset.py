@@ -1,0 +1,332 @@
+"""Assets and their control layout: the per-frame vector `w` that poses an asset.
+
+A skinned asset's `w` holds, per control node (the skins' joints, in skin order, then any
+other animated node), a local rotation quaternion (x, y, z, w) and a translation: 7 numbers.
+Morph weights of every mesh instance with targets follow. A 65-joint Mixamo rig has
+n = 7 x 65 = 455, the paper's n. The per-vertex layout (n = 3 x vertices, the paper's head
+avatars) is derived from it by `vertex_controls`.
+
+Decoding any `w` poses the asset: quaternions are re-normalised, and q and -q give the
+same pose, so a lossy `w` from a codec is always renderable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from revi.scene.animation import sample
+from revi.scene.errors import SceneError
+from revi.scene.gltf_read import load_document
+from revi.scene.gltf_write import save_document
+from revi.scene.model import Animation, Document, Primitive
+from revi.scene.transforms import (
+    box_corners,
+    normalize_quaternions,
+    transform_points,
+    trs_matrices,
+)
+
+ASSET_KINDS = ("background", "character", "avatar", "prop")
+JOINT_WIDTH = 7  # quaternion (4) + translation (3)
+
+
+@dataclass(frozen=True)
+class ControlLayout:
+    """Which numbers of `w` drive what."""
+
+    node_ids: tuple[int, ...]  # control nodes, in `w` order
+    node_names: tuple[str, ...]
+    skin_joint_count: int  # the first this many control nodes are skin joints
+    morph_nodes: tuple[int, ...]  # mesh instances with morph targets, in `w` order
+    morph_names: tuple[str, ...]  # one per morph weight
+
+    @property
+    def joint_count(self) -> int:
+        return len(self.node_ids)
+
+    @property
+    def morph_count(self) -> int:
+        return len(self.morph_names)
+
+    @property
+    def dims(self) -> int:
+        return JOINT_WIDTH * self.joint_count + self.morph_count
+
+    def split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(..., n) -> quaternions (..., J, 4), translations (..., J, 3), morphs (..., M)."""
+        w = np.asarray(w, dtype=np.float64)
+        if w.shape[-1] != self.dims:
+            raise ValueError(f"control vector has {w.shape[-1]} numbers, layout has {self.dims}")
+        k = JOINT_WIDTH * self.joint_count
+        per_joint = w[..., :k].reshape(w.shape[:-1] + (self.joint_count, JOINT_WIDTH))
+        return per_joint[..., :4], per_joint[..., 4:], w[..., k:]
+
+    def join(self, quats: np.ndarray, trans: np.ndarray, morphs: np.ndarray) -> np.ndarray:
+        per_joint = np.concatenate([quats, trans], axis=-1)
+        flat = per_joint.reshape(per_joint.shape[:-2] + (-1,))
+        return np.concatenate([flat, morphs], axis=-1)
+
+    def labels(self) -> list[str]:
+        """A name for each of the n numbers, e.g. 'mixamorig:Hips.qx'."""
+        parts = ("qx", "qy", "qz", "qw", "tx", "ty", "tz")
+        return [f"{n}.{p}" for n in self.node_names for p in parts] + list(self.morph_names)
+
+
+@dataclass
+class Asset:
+    """One glTF asset of a scene, with its control layout."""
+
+    id: str
+    kind: str
+    document: Document
+    source: Path | None = None
+    layout: ControlLayout = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in ASSET_KINDS:
+            raise SceneError(f"asset {self.id!r}: kind {self.kind!r} is not one of {ASSET_KINDS}")
+        self.layout = _control_layout(self.document)
+
+    # ---- facts ------------------------------------------------------------------------
+    @property
+    def animations(self) -> list[Animation]:
+        return self.document.animations
+
+    def _primitives(self) -> list[tuple[int, Primitive]]:
+        """(mesh node, primitive) for every drawn primitive, in hierarchy order."""
+        doc = self.document
+        return [(n, p) for n in doc.mesh_nodes() for p in doc.meshes[doc.nodes[n].mesh].primitives]
+
+    @property
+    def vertex_count(self) -> int:
+        return sum(p.vertex_count for _, p in self._primitives())
+
+    @property
+    def triangle_count(self) -> int:
+        return sum(p.triangle_count for _, p in self._primitives())
+
+    @cached_property
+    def rest_weights(self) -> np.ndarray:
+        """`w` of the rest pose: the nodes' own transforms and the meshes' default morphs."""
+        doc = self.document
+        quats = np.array([doc.nodes[i].rotation for i in self.layout.node_ids]).reshape(-1, 4)
+        trans = np.array([doc.nodes[i].translation for i in self.layout.node_ids]).reshape(-1, 3)
+        morphs = [_instance_weights(doc, n) for n in self.layout.morph_nodes]
+        return self.layout.join(quats, trans, np.concatenate(morphs) if morphs else np.zeros(0))
+
+    def animation_index(self, which: int | str) -> int:
+        names = [a.name for a in self.animations]
+        if isinstance(which, str):
+            if which not in names:
+                raise SceneError(f"asset {self.id!r} has no animation {which!r} (has {names})")
+            return names.index(which)
+        if not 0 <= which < len(names):
+            raise SceneError(f"asset {self.id!r} has no animation {which} (has {len(names)})")
+        return which
+
+    # ---- control weights ----------------------------------------------------------------
+    def weights_at(self, animation: int | str | None, times: np.ndarray) -> np.ndarray:
+        """`w` (F, n) of `animation` sampled at `times` seconds; None gives the rest pose."""
+        times = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        w = np.tile(self.rest_weights, (times.size, 1))
+        if animation is None or not self.animations:
+            return w
+        anim = self.animations[self.animation_index(animation)]
+        quats, trans, morphs = self.layout.split(w)
+        slot = {node: k for k, node in enumerate(self.layout.node_ids)}
+        morph_start = _morph_offsets(self.document, self.layout)
+        for ch in anim.channels:
+            if ch.path == "rotation" and ch.node in slot:
+                quats[:, slot[ch.node]] = sample(ch.sampler, times, rotation=True)
+            elif ch.path == "translation" and ch.node in slot:
+                trans[:, slot[ch.node]] = sample(ch.sampler, times)
+            elif ch.path == "weights" and ch.node in morph_start:
+                start = morph_start[ch.node]
+                values = sample(ch.sampler, times)
+                morphs[:, start : start + values.shape[1]] = values
+        return self.layout.join(quats, trans, morphs)
+
+    def node_matrices(self, w: np.ndarray) -> np.ndarray:
+        """Asset-space matrices (F, nodes, 4, 4) of every node, posed by `w` (F, n)."""
+        doc = self.document
+        w = np.atleast_2d(w)
+        frames = w.shape[0]
+        quats, trans, _ = self.layout.split(w)
+        t = np.array([n.translation for n in doc.nodes]).reshape(-1, 3)
+        q = np.array([n.rotation for n in doc.nodes]).reshape(-1, 4)
+        s = np.array([n.scale for n in doc.nodes]).reshape(-1, 3)
+        t, q = np.tile(t, (frames, 1, 1)), np.tile(q, (frames, 1, 1))
+        ids = list(self.layout.node_ids)
+        t[:, ids], q[:, ids] = trans, normalize_quaternions(quats)
+        local = trs_matrices(t, q, np.broadcast_to(s, t.shape))
+        for i, node in enumerate(doc.nodes):
+            if node.matrix is not None:
+                local[:, i] = node.matrix
+        world = np.empty_like(local)
+        parent = self._parents
+        for i in doc.topological_order():
+            p = parent[i]
+            world[:, i] = local[:, i] if p < 0 else world[:, p] @ local[:, i]
+        return world
+
+    @cached_property
+    def _parents(self) -> np.ndarray:
+        return self.document.parents()
+
+    def deform(self, w: np.ndarray) -> list[tuple[Primitive, np.ndarray, np.ndarray | None]]:
+        """Posed (primitive, positions (V, 3), normals (V, 3) or None) in asset space."""
+        doc = self.document
+        w = np.asarray(w, dtype=np.float64)
+        world = self.node_matrices(w[None])[0]
+        _, _, morphs = self.layout.split(w)
+        morph_start = _morph_offsets(doc, self.layout)
+        out = []
+        for node_id, prim in self._primitives():
+            pos = prim.positions.astype(np.float64)
+            nrm = None if prim.normals is None else prim.normals.astype(np.float64)
+            if prim.targets and node_id in morph_start:
+                mw = morphs[morph_start[node_id] : morph_start[node_id] + len(prim.targets)]
+                for weight, target in zip(mw, prim.targets, strict=True):
+                    pos = pos + weight * target.positions
+                    if nrm is not None and target.normals is not None:
+                        nrm = nrm + weight * target.normals
+            per_vertex = self._vertex_matrices(world, node_id, prim)
+            pos = np.einsum("vij,vj->vi", per_vertex[:, :3, :3], pos) + per_vertex[:, :3, 3]
+            if nrm is not None:
+                nrm = np.einsum("vij,vj->vi", per_vertex[:, :3, :3], nrm)
+                nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+            out.append((prim, pos, nrm))
+        return out
+
+    def _vertex_matrices(self, world: np.ndarray, node_id: int, prim: Primitive) -> np.ndarray:
+        """Per-vertex (V, 4, 4) transforms: linear blend skinning, or the node's matrix."""
+        node = self.document.nodes[node_id]
+        if node.skin is None or prim.joints is None or prim.weights is None:
+            return np.broadcast_to(world[node_id], (prim.vertex_count, 4, 4))
+        skin = self.document.skins[node.skin]
+        joint_mats = world[skin.joints] @ skin.inverse_bind
+        weights = prim.weights.astype(np.float64)
+        total = weights.sum(axis=1, keepdims=True)
+        weights = weights / np.where(total > 0, total, 1.0)
+        return np.einsum("vk,vkij->vij", weights, joint_mats[prim.joints])
+
+    def vertex_controls(self, w: np.ndarray) -> np.ndarray:
+        """The per-vertex layout: posed positions of all vertices, flattened (3 x vertices)."""
+        return np.concatenate([pos.reshape(-1) for _, pos, _ in self.deform(w)])
+
+    # ---- bounds ---------------------------------------------------------------------------
+    @cached_property
+    def _bound_pieces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Boxes (node, lo, hi), each in the local space of a node (a joint or a mesh node).
+
+        A skinned vertex is a convex blend of its joints' transforms of it, so it lies inside
+        the union of each joint's box of its bind-space vertices: a cheap, safe bound.
+        """
+        nodes, los, his = [], [], []
+        doc = self.document
+        for node_id, prim in self._primitives():
+            lo_v, hi_v = _morph_extent(prim)
+            node = doc.nodes[node_id]
+            if node.skin is None or prim.joints is None:
+                nodes.append(node_id)
+                los.append(lo_v.min(axis=0))
+                his.append(hi_v.max(axis=0))
+                continue
+            skin = doc.skins[node.skin]
+            for k, joint in enumerate(skin.joints):
+                mask = ((prim.joints == k) & (prim.weights > 0)).any(axis=1)
+                if not mask.any():
+                    continue
+                corners = box_corners(lo_v[mask].min(axis=0), hi_v[mask].max(axis=0))
+                local = transform_points(skin.inverse_bind[k], corners)
+                nodes.append(joint)
+                los.append(local.min(axis=0))
+                his.append(local.max(axis=0))
+        if not nodes:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3))
+        return np.array(nodes), np.array(los), np.array(his)
+
+    def bounds(self, w: np.ndarray) -> np.ndarray:
+        """Asset-space boxes (F, 2, 3) = (min, max) that contain the asset posed by `w`."""
+        w = np.atleast_2d(w)
+        nodes, lo, hi = self._bound_pieces
+        if nodes.size == 0:
+            return np.zeros((w.shape[0], 2, 3))
+        world = self.node_matrices(w)[:, nodes]  # (F, P, 4, 4)
+        pts = transform_points(world, box_corners(lo, hi))  # (F, P, 8, 3)
+        pts = pts.reshape(w.shape[0], -1, 3)
+        return np.stack([pts.min(axis=1), pts.max(axis=1)], axis=1)
+
+    def rest_bounds(self) -> np.ndarray:
+        return self.bounds(self.rest_weights[None])[0]
+
+    # ---- I/O ----------------------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        return save_document(self.document, path)
+
+
+def load_asset(path: str | Path, kind: str = "character", asset_id: str | None = None) -> Asset:
+    """Load one glTF 2.0 file (`.glb` or `.gltf`) as an asset; raises `GltfError`."""
+    path = Path(path)
+    return Asset(asset_id or path.stem, kind, load_document(path), source=path)
+
+
+def save_asset(asset: Asset, path: str | Path) -> Path:
+    return asset.save(path)
+
+
+def _control_layout(doc: Document) -> ControlLayout:
+    ids: list[int] = []
+    for skin in doc.skins:
+        ids += [j for j in skin.joints if j not in ids]
+    skin_joints = len(ids)
+    animated = {
+        c.node
+        for a in doc.animations
+        for c in a.channels
+        if c.path in ("rotation", "translation") and doc.nodes[c.node].matrix is None
+    }
+    ids += sorted(animated - set(ids))
+    morph_nodes = [n for n in doc.mesh_nodes() if doc.meshes[doc.nodes[n].mesh].target_count]
+    morph_names = [
+        f"{doc.nodes[n].name}/{t}"
+        for n in morph_nodes
+        for t in doc.meshes[doc.nodes[n].mesh].target_names
+    ]
+    return ControlLayout(
+        node_ids=tuple(ids),
+        node_names=tuple(doc.nodes[i].name for i in ids),
+        skin_joint_count=skin_joints,
+        morph_nodes=tuple(morph_nodes),
+        morph_names=tuple(morph_names),
+    )
+
+
+def _instance_weights(doc: Document, node_id: int) -> np.ndarray:
+    node = doc.nodes[node_id]
+    mesh = doc.meshes[node.mesh]
+    return np.asarray(node.weights if node.weights is not None else mesh.default_weights, float)
+
+
+def _morph_offsets(doc: Document, layout: ControlLayout) -> dict[int, int]:
+    """Where each morphed mesh instance's weights start within the morph block."""
+    offsets, start = {}, 0
+    for n in layout.morph_nodes:
+        offsets[n] = start
+        start += doc.meshes[doc.nodes[n].mesh].target_count
+    return offsets
+
+
+def _morph_extent(prim: Primitive) -> tuple[np.ndarray, np.ndarray]:
+    """Per-vertex lowest and highest positions reachable with morph weights in [0, 1]."""
+    lo = prim.positions.astype(np.float64)
+    hi = lo.copy()
+    for t in prim.targets:
+        lo = lo + np.minimum(t.positions, 0)
+        hi = hi + np.maximum(t.positions, 0)
+    return lo, hi
+

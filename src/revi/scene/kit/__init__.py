@@ -1,0 +1,1 @@
+"""Procedural content: a Mixamo-style 65-joint rig, humanoids, motions and backgrounds."""
