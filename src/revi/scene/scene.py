@@ -1,0 +1,115 @@
+"""Scenes: a validated description (`scene.json`) plus the assets it names, loaded once."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+
+from revi.scene.asset import Asset, load_asset
+from revi.scene.errors import SceneError
+from revi.scene.gltf_write import save_document
+from revi.scene.merge import merge_documents
+from revi.scene.spec import Placement, SceneSpec
+from revi.scene.transforms import axis_angle_quaternion, trs_matrices
+
+SCENE_FILE = "scene.json"
+
+
+def placement_matrix(p: Placement) -> np.ndarray:
+    q = axis_angle_quaternion(np.array([0.0, 1.0, 0.0]), np.radians(p.yaw_degrees))
+    return trs_matrices(np.array(p.translation), q, np.full(3, p.scale))
+
+
+@dataclass
+class Scene:
+    spec: SceneSpec
+    assets: dict[str, Asset]  # by id, in spec order
+    folder: Path | None = None
+
+    @property
+    def fps(self) -> int:
+        return self.spec.fps
+
+    @property
+    def frames(self) -> int:
+        return self.spec.frames
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.spec.width, self.spec.height
+
+    def intervals(self) -> list[range]:
+        """Frame ranges of the REVI decision intervals; the last may be shorter."""
+        n, k = self.spec.frames, self.spec.interval
+        return [range(s, min(s + k, n)) for s in range(0, n, k)]
+
+    def weights(self, asset_id: str, frames: np.ndarray) -> np.ndarray:
+        """Control weights (F, n) of one asset at the given frame indices (looping)."""
+        entry = next(a for a in self.spec.assets if a.id == asset_id)
+        asset = self.assets[asset_id]
+        if entry.animation is None or not asset.animations:
+            return asset.weights_at(None, np.zeros(len(frames)))
+        anim = asset.animations[asset.animation_index(entry.animation)]
+        t = entry.time_offset + entry.speed * np.asarray(frames, dtype=np.float64) / self.fps
+        if anim.duration > 0:
+            t = anim.start + np.mod(t, anim.duration)
+        return asset.weights_at(entry.animation, t)
+
+    # ---- files -----------------------------------------------------------------------
+    @classmethod
+    def load(cls, folder: str | Path) -> Scene:
+        folder = Path(folder)
+        spec = read_spec(folder / SCENE_FILE)
+        assets = {
+            a.id: load_asset(folder / a.source, kind=a.kind, asset_id=a.id) for a in spec.assets
+        }
+        for a in spec.assets:  # fail now, not at the first frame, on a missing animation
+            if a.animation is not None and assets[a.id].animations:
+                assets[a.id].animation_index(a.animation)
+        return cls(spec, assets, folder)
+
+    def save(self, folder: str | Path) -> Path:
+        """Write `scene.json` and every asset (as `.glb`) into `folder`."""
+        folder = Path(folder)
+        entries = []
+        for entry in self.spec.assets:
+            source = f"assets/{entry.id}.glb"
+            save_document(self.assets[entry.id].document, folder / source)
+            entries.append(entry.model_copy(update={"source": source}))
+        spec = self.spec.model_copy(update={"assets": entries})
+        write_spec(spec, folder / SCENE_FILE)
+        self.spec, self.folder = spec, folder
+        return folder
+
+    def export_glb(self, path: str | Path) -> Path:
+        """The whole scene at its rest placement as one `.glb` (for Blender or three.js)."""
+        docs = [self.assets[a.id].document for a in self.spec.assets]
+        mats = [placement_matrix(a.placement) for a in self.spec.assets]
+        names = [a.id for a in self.spec.assets]
+        return save_document(merge_documents(docs, mats, names), path)
+
+
+def read_spec(path: Path) -> SceneSpec:
+    try:
+        raw = json.loads(path.read_text())
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read scene ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"{path}: invalid JSON ({exc})") from None
+    try:
+        return SceneSpec.model_validate(raw)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "scene"
+        raise SceneError(f"{path}: {where}: {first['msg']}") from None
+
+
+def write_spec(spec: SceneSpec, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(spec.model_dump(mode="json"), indent=2, sort_keys=True) + "\n")
+    tmp.replace(path)
