@@ -329,4 +329,3 @@ def _morph_extent(prim: Primitive) -> tuple[np.ndarray, np.ndarray]:
         lo = lo + np.minimum(t.positions, 0)
         hi = hi + np.maximum(t.positions, 0)
     return lo, hi
-

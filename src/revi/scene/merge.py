@@ -10,7 +10,9 @@ import numpy as np
 from revi.scene.model import Animation, Channel, Document, Node
 
 
-def merge_documents(docs: list[Document], placements: list[np.ndarray], names: list[str]) -> Document:
+def merge_documents(
+    docs: list[Document], placements: list[np.ndarray], names: list[str]
+) -> Document:
     """One document whose roots are one node per input, carrying its placement matrix."""
     out = Document(nodes=[], roots=[])
     for doc, placement, name in zip(docs, placements, names, strict=True):

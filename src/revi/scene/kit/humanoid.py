@@ -30,10 +30,7 @@ FINGER_RADIUS = (0.009, 0.007)
 
 def _radius(name: str, scale: float) -> tuple[float, float]:
     bare = name.removeprefix("Left").removeprefix("Right")
-    if "Hand" in bare and bare != "Hand":
-        r = FINGER_RADIUS
-    else:
-        r = RADII.get(bare, (0.03, 0.03))
+    r = FINGER_RADIUS if "Hand" in bare and bare != "Hand" else RADII.get(bare, (0.03, 0.03))
     return r[0] * scale, r[1] * scale
 
 

@@ -44,8 +44,14 @@ def third_person_scene(
         width=size[0],
         height=size[1],
         assets=entries,
-        camera=CameraPath(kind="orbit", target=(0.0, 0.9, -0.4), radius=5.0, height=0.8,
-                          start_degrees=-60.0, sweep_degrees=120.0),
+        camera=CameraPath(
+            kind="orbit",
+            target=(0.0, 0.9, -0.4),
+            radius=5.0,
+            height=0.8,
+            start_degrees=-60.0,
+            sweep_degrees=120.0,
+        ),
         seed=seed,
     )
     return Scene(spec, assets)

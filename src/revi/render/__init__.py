@@ -1,0 +1,1 @@
+"""Rendering: scenes posed from control weights, drawn headless."""
