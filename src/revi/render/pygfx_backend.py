@@ -26,6 +26,13 @@ from revi.scene.state import SceneState, compute_state
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
 
 
+def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
+    """pygfx's `fov` spans the mean of the view's width and height; REVI's (like glTF's
+    yfov) spans its height. This converts the latter to the former."""
+    half = np.tan(np.radians(vertical_fov_degrees) / 2) * (1 + aspect) / 2
+    return float(np.degrees(2 * np.arctan(half)))
+
+
 def _texture(asset: Asset, texture_index: int, cache: dict):
     import pygfx as gfx
 
@@ -82,8 +89,9 @@ class PygfxSession:
             self.lights[light.id] = obj
             self.root.add(obj)
         cam = scene.spec.camera
+        aspect = self.size[0] / self.size[1]
         self.camera = gfx.PerspectiveCamera(
-            cam.fov_degrees, self.size[0] / self.size[1], depth_range=(cam.near, cam.far)
+            pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
         self.objects: dict[str, list] = {}
         cache: dict = {}

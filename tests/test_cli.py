@@ -1,0 +1,95 @@
+"""The `revi` command, run as a user runs it (a subprocess)."""
+
+import json
+import subprocess
+import sys
+
+from revi.scene.kit.humanoid import build_humanoid
+from revi.scene.kit.motion import build_motion
+from revi.scene.gltf_write import save_document
+
+
+def revi(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "revi.cli", *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+def _character(path, seed=0):
+    doc = build_humanoid(seed=seed, vertices=400)
+    doc.animations.append(build_motion(doc, "idle", 0.5, seed=seed))
+    save_document(doc, path)
+    return path
+
+
+def test_asset_inspect_json(tmp_path):
+    out = revi("asset", "inspect", _character(tmp_path / "hero.glb"), "--json")
+    assert out.returncode == 0, out.stderr
+    info = json.loads(out.stdout)
+    assert set(info) == {
+        "file",
+        "joints",
+        "control_dims",
+        "morph_targets",
+        "vertices",
+        "triangles",
+        "animations",
+        "materials",
+        "textures",
+    }
+    assert (info["joints"], info["control_dims"]) == (65, 455)
+    assert info["animations"] == [{"name": "idle", "frames": 16, "seconds": 0.5}]
+
+
+def test_bad_file_exits_2_with_one_line(tmp_path):
+    bad = tmp_path / "broken.glb"
+    bad.write_bytes(b"glTF\x02\x00\x00\x00\xff\xff\xff\x00")
+    out = revi("asset", "inspect", bad, "--json")
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "broken.glb" in lines[0] and "Traceback" not in out.stderr
+    assert out.stdout == ""
+
+
+def test_scene_import_then_inspect(tmp_path):
+    a = _character(tmp_path / "alice.glb", seed=1)
+    b = _character(tmp_path / "bob.glb", seed=2)
+    scene_dir = tmp_path / "scene"
+    out = revi(
+        "scene",
+        "import",
+        a,
+        b,
+        "--camera",
+        "orbit",
+        "--seconds",
+        "0.5",
+        "--fps",
+        "24",
+        "--size",
+        "64x36",
+        "--out",
+        scene_dir,
+    )
+    assert out.returncode == 0, out.stderr
+    out = revi("scene", "inspect", scene_dir, "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert [a["id"] for a in report["assets"]] == ["background", "alice", "bob"]
+    assert report["frames"] == 12 and report["size"] == [64, 36]
+    interval = report["intervals"][0]["assets"]
+    assert interval["alice"]["in_view_fraction"] == 1.0
+    assert interval["bob"]["in_view_fraction"] == 1.0
+    assert interval["alice"]["mean_distance"] > 0
+
+
+def test_scene_import_of_a_bad_file_leaves_no_scene(tmp_path):
+    bad = tmp_path / "bad.glb"
+    bad.write_bytes(b"nope")
+    out = revi("scene", "import", bad, "--out", tmp_path / "scene")
+    assert out.returncode == 2 and "bad.glb" in out.stderr
+    assert not (tmp_path / "scene").exists()
