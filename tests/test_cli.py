@@ -4,9 +4,9 @@ import json
 import subprocess
 import sys
 
+from revi.scene.gltf_write import save_document
 from revi.scene.kit.humanoid import build_humanoid
 from revi.scene.kit.motion import build_motion
-from revi.scene.gltf_write import save_document
 
 
 def revi(*args, cwd=None):

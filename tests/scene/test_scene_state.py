@@ -35,7 +35,7 @@ def test_state_has_every_field_for_every_frame(tiny_scene):
         assert np.all(track.bounds[:, 0] <= track.bounds[:, 1])
         assert track.in_view.all()  # the demo camera frames everything
         x0, y0, x1, y1 = track.screen_box.T
-        assert np.all((0 <= x0) & (x0 < x1) & (x1 <= 64) & (0 <= y0) & (y0 < y1) & (y1 <= 36))
+        assert np.all((x0 >= 0) & (x0 < x1) & (x1 <= 64) & (y0 >= 0) & (y0 < y1) & (y1 <= 36))
     # The background is the farthest layer.
     order = state.by_distance(0)
     assert order[-1] == "stage"
