@@ -24,9 +24,8 @@ from revi.scene.gltf_read import load_document
 from revi.scene.gltf_write import save_document
 from revi.scene.model import Animation, Document, Primitive
 from revi.scene.transforms import (
-    box_corners,
     normalize_quaternions,
-    transform_points,
+    transform_boxes,
     trs_matrices,
 )
 
@@ -241,11 +240,12 @@ class Asset:
                 mask = ((prim.joints == k) & (prim.weights > 0)).any(axis=1)
                 if not mask.any():
                     continue
-                corners = box_corners(lo_v[mask].min(axis=0), hi_v[mask].max(axis=0))
-                local = transform_points(skin.inverse_bind[k], corners)
+                lo, hi = transform_boxes(
+                    skin.inverse_bind[k], lo_v[mask].min(axis=0), hi_v[mask].max(axis=0)
+                )
                 nodes.append(joint)
-                los.append(local.min(axis=0))
-                his.append(local.max(axis=0))
+                los.append(lo)
+                his.append(hi)
         if not nodes:
             return np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros((0, 3))
         return np.array(nodes), np.array(los), np.array(his)
@@ -257,9 +257,8 @@ class Asset:
         if nodes.size == 0:
             return np.zeros((w.shape[0], 2, 3))
         world = self.node_matrices(w)[:, nodes]  # (F, P, 4, 4)
-        pts = transform_points(world, box_corners(lo, hi))  # (F, P, 8, 3)
-        pts = pts.reshape(w.shape[0], -1, 3)
-        return np.stack([pts.min(axis=1), pts.max(axis=1)], axis=1)
+        lo, hi = transform_boxes(world, lo, hi)
+        return np.stack([lo.min(axis=1), hi.max(axis=1)], axis=1)
 
     def rest_bounds(self) -> np.ndarray:
         return self.bounds(self.rest_weights[None])[0]

@@ -96,6 +96,21 @@ def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ np.swapaxes(m[..., :3, :3], -1, -2) + m[..., None, :3, 3]
 
 
+def transform_boxes(
+    m: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned bounds of boxes (lo, hi: (..., 3)) under (..., 4, 4) matrices.
+
+    Exact for the transformed box, and 4x cheaper than transforming its 8 corners: the
+    centre moves with the matrix, the half-extent grows by the absolute rotation part.
+    """
+    centre, half = (lo + hi) / 2, (hi - lo) / 2
+    rot = m[..., :3, :3]
+    c = np.einsum("...ij,...j->...i", rot, centre) + m[..., :3, 3]
+    e = np.einsum("...ij,...j->...i", np.abs(rot), half)
+    return c - e, c + e
+
+
 def box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """The 8 corners (..., 8, 3) of axis-aligned boxes given by (..., 3) bounds."""
     bits = np.array([[(i >> k) & 1 for k in range(3)] for i in range(8)], dtype=bool)
