@@ -5,6 +5,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.revi-installed
 SYSTEM_STAMP := $(VENV)/.system-checked
+# The Khronos glTF validator (npm) checks the files our saver writes; optional: the tests
+# that need it skip when Node.js is missing.
+VALIDATOR := $(VENV)/node/node_modules/gltf-validator
+VALIDATOR_VERSION := 2.0.0-dev.3.10
 TORCH := torch==2.13.0
 
 .PHONY: demo test lint setup clean
@@ -19,7 +23,7 @@ test: setup
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 
-setup: $(SYSTEM_STAMP) $(STAMP)
+setup: $(SYSTEM_STAMP) $(STAMP) $(VALIDATOR)
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -34,6 +38,11 @@ $(STAMP): pyproject.toml | $(PY)
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH)
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $@
+
+$(VALIDATOR): | $(PY)
+	@if command -v npm >/dev/null; then \
+		npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@$(VALIDATOR_VERSION); \
+	else echo "npm not found: glTF validator tests will be skipped"; fi
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

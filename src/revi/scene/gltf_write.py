@@ -136,9 +136,11 @@ class _Writer:
         if prim.colors is not None:
             attrs["COLOR_0"] = self.accessor(prim.colors, FLOAT, array_buffer)
         if prim.joints is not None and prim.weights is not None:
-            for s in range(prim.joints.shape[1] // 4):
+            # A joint with zero weight has no effect; the spec asks for index 0 there.
+            joints = np.where(prim.weights > 0, prim.joints, 0)
+            for s in range(joints.shape[1] // 4):
                 cols = slice(4 * s, 4 * s + 4)
-                attrs[f"JOINTS_{s}"] = self.accessor(prim.joints[:, cols], USHORT, array_buffer)
+                attrs[f"JOINTS_{s}"] = self.accessor(joints[:, cols], USHORT, array_buffer)
                 attrs[f"WEIGHTS_{s}"] = self.accessor(prim.weights[:, cols], FLOAT, array_buffer)
         spec: dict[str, Any] = {
             "attributes": attrs,
@@ -197,7 +199,8 @@ def _node(node: Node) -> dict[str, Any]:
     if node.children:
         spec["children"] = list(node.children)
     if node.matrix is not None:
-        spec["matrix"] = _floats(node.matrix.T)
+        if not np.array_equal(node.matrix, np.eye(4)):  # identity is the default
+            spec["matrix"] = _floats(node.matrix.T)
     else:
         spec["translation"] = _floats(node.translation)
         spec["rotation"] = _floats(node.rotation)

@@ -43,7 +43,10 @@ def merge_documents(
         for anim in doc.animations:
             channels = [Channel(c.node + n0, c.path, c.sampler) for c in anim.channels]
             out.animations.append(Animation(f"{name}/{anim.name}", channels))
-        root = Node(name=name, children=[r + n0 for r in doc.roots], matrix=placement)
-        out.nodes.append(root)
-        out.roots.append(len(out.nodes) - 1)
+        # Skinned mesh nodes stay roots: parent transforms never move a skinned mesh
+        # (its joints, under the placement node, do).
+        skinned = [r for r in doc.roots if doc.nodes[r].skin is not None]
+        placed = [r + n0 for r in doc.roots if r not in skinned]
+        out.nodes.append(Node(name=name, children=placed, matrix=placement))
+        out.roots += [len(out.nodes) - 1] + [r + n0 for r in skinned]
     return out

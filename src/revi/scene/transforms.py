@@ -96,9 +96,7 @@ def transform_points(m: np.ndarray, p: np.ndarray) -> np.ndarray:
     return p @ np.swapaxes(m[..., :3, :3], -1, -2) + m[..., None, :3, 3]
 
 
-def transform_boxes(
-    m: np.ndarray, lo: np.ndarray, hi: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
+def transform_boxes(m: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned bounds of boxes (lo, hi: (..., 3)) under (..., 4, 4) matrices.
 
     Exact for the transformed box, and 4x cheaper than transforming its 8 corners: the

@@ -84,14 +84,15 @@ def build_humanoid(
             nodes[p].children.append(i)
     armature = len(nodes)
     mesh_node = armature + 1
-    nodes.append(Node(name="Armature", children=[index["Hips"], mesh_node]))
+    # The skinned mesh node is a root: parent transforms never move a skinned mesh.
+    nodes.append(Node(name="Armature", children=[index["Hips"]]))
     nodes.append(Node(name=f"{name}_body", mesh=0, skin=0))
     inverse_bind = np.tile(np.eye(4), (len(joints), 1, 1))
     inverse_bind[:, :3, 3] = -rest
     colour = tuple(int(v) for v in rng.integers(40, 220, size=3))
     return Document(
         nodes=nodes,
-        roots=[armature],
+        roots=[armature, mesh_node],
         meshes=[Mesh(f"{name}_body", [prim])],
         skins=[Skin("skin", list(range(len(joints))), inverse_bind, skeleton=index["Hips"])],
         materials=[
