@@ -93,3 +93,9 @@ def test_scene_import_of_a_bad_file_leaves_no_scene(tmp_path):
     out = revi("scene", "import", bad, "--out", tmp_path / "scene")
     assert out.returncode == 2 and "bad.glb" in out.stderr
     assert not (tmp_path / "scene").exists()
+
+
+def test_scene_inspect_of_a_missing_folder_exits_2(tmp_path):
+    out = revi("scene", "inspect", tmp_path / "nowhere")
+    assert out.returncode == 2
+    assert "scene.json" in out.stderr and "Traceback" not in out.stderr

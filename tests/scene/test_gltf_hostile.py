@@ -19,6 +19,33 @@ import pytest
 from tests.fixtures import gltf_builders as gb
 from tests.fixtures.hostile import BASE_IDS, CASE_IDS, hostile_cases, valid_bases
 
+# What each error must say, so the user learns what is wrong, not only that something is.
+EXPECTED = {
+    "truncated_glb": "truncated GLB",
+    "wrong_magic": "wrong magic",
+    "json_chunk_length_past_eof": "past the end of file",
+    "bin_chunk_length_past_eof": "past the end of file",
+    "glb_length_past_eof": "truncated GLB",
+    "invalid_json_chunk": "invalid JSON",
+    "json_not_object": "not an object",
+    "accessor_past_buffer_view": "past its bufferView",
+    "buffer_view_past_buffer": "past its buffer",
+    "buffer_view_missing_buffer": "out of range for buffers",
+    "buffer_view_negative_buffer": "out of range for buffers",
+    "huge_accessor_count": "more than 1 GiB",
+    "huge_accessor_without_buffer_view": "more than 1 GiB",
+    "index_out_of_range": "indices: index 7 out of range",
+    "joint_index_out_of_range": "joint index 9 past skins[0]",
+    "nan_translation": "translation: NaN or Inf",
+    "inf_matrix": "matrix: NaN or Inf",
+    "cyclic_nodes": "cycle",
+    "cyclic_nodes_off_scene": "cycle",
+    "node_two_parents": "more than one parent",
+    "uri_escapes_directory": "outside the file's folder",
+    "uri_escapes_to_real_file": "outside the file's folder",
+    "missing_external_buffer": "cannot read",
+    "invalid_base64_data_uri": "invalid base64",
+}
 PEAK_LIMIT = 64 * 2**20  # bytes traced by tracemalloc during one load_asset call
 
 
@@ -57,6 +84,7 @@ def test_hostile_file_raises_gltf_error(
     finally:
         tracemalloc.stop()
     assert path.name in str(caught.value)
+    assert EXPECTED[case_id] in caught.value.what
     assert peak < PEAK_LIMIT, f"peak {peak / 2**20:.1f} MiB while rejecting {case_id}"
 
 

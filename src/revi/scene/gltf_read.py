@@ -619,9 +619,6 @@ def _check_hierarchy(reader: _Reader, nodes: list[Node], roots: list[int]) -> No
             if c == i or parent[c] != -1:
                 raise reader.fail(f"nodes[{c}] has more than one parent (or is its own child)")
             parent[c] = i
-    for r in roots:
-        if parent[r] != -1:
-            raise reader.fail(f"scene root nodes[{r}] has a parent")
     # With one parent each, a node on a cycle is never reached from a parentless node.
     seen: set[int] = set()
     stack = [i for i in range(len(nodes)) if parent[i] == -1]
@@ -632,6 +629,9 @@ def _check_hierarchy(reader: _Reader, nodes: list[Node], roots: list[int]) -> No
     if len(seen) != len(nodes):
         cyclic = min(set(range(len(nodes))) - seen)
         raise reader.fail(f"node hierarchy has a cycle through nodes[{cyclic}]")
+    for r in roots:
+        if parent[r] != -1:
+            raise reader.fail(f"scene root nodes[{r}] has a parent")
 
 
 def _check_skinning(reader: _Reader, doc: Document) -> None:
@@ -667,10 +667,9 @@ def _triangle_list(indices: np.ndarray, mode: int) -> np.ndarray:
         return np.zeros(0, dtype=np.uint32)
     k = np.arange(n)
     if mode == TRIANGLE_STRIP:
-        # Odd triangles swap two vertices to keep a consistent winding.
-        a = indices[k + (k % 2)]
-        b = indices[k + 1 - (k % 2)]
-        tris = np.stack([a, b, indices[k + 2]], axis=1)
+        # The spec's order: p_i = (v_i, v_{i+1+i%2}, v_{i+2-i%2}), same winding throughout.
+        odd = k % 2
+        tris = np.stack([indices[k], indices[k + 1 + odd], indices[k + 2 - odd]], axis=1)
     else:  # fan
         tris = np.stack([np.full(n, indices[0]), indices[k + 1], indices[k + 2]], axis=1)
     return tris.reshape(-1).astype(np.uint32)
