@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import statistics
 import time
 from collections.abc import Callable
@@ -16,3 +17,8 @@ def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) 
         fn()
         samples.append(time.perf_counter() - t0)
     return statistics.median(samples)
+
+
+def print_figures(figures: dict) -> None:
+    """Benchmarks print their figures as one JSON object, for scripts to read."""
+    print(json.dumps(figures, indent=2))

@@ -6,7 +6,6 @@ decoding or checks), so the ratio shows what decoding and validation cost. Print
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 from pathlib import Path
@@ -14,7 +13,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 import pygltflib  # noqa: E402
-from _timing import median_seconds  # noqa: E402
+from _timing import median_seconds, print_figures  # noqa: E402
 
 from revi.scene import load_asset  # noqa: E402
 from revi.scene.gltf_write import save_document  # noqa: E402
@@ -23,7 +22,7 @@ from revi.scene.kit.motion import build_motion  # noqa: E402
 
 
 def main() -> None:
-    doc = build_humanoid(seed=0, vertices=30000)
+    doc = build_humanoid(seed=0, vertices=31700)
     for k, kind in enumerate(("walk", "idle", "wave")):
         doc.animations.append(build_motion(doc, kind, 4.0, seed=k))
     with tempfile.TemporaryDirectory() as tmp:
@@ -32,14 +31,16 @@ def main() -> None:
         ours = median_seconds(lambda: load_asset(path), repeats=7)
         theirs = median_seconds(lambda: pygltflib.GLTF2().load(str(path)), repeats=7)
         size = path.stat().st_size
-    print(json.dumps({
-        "vertices": asset.vertex_count,
-        "joints": asset.layout.skin_joint_count,
-        "file_mb": round(size / 1e6, 2),
-        "load_seconds_median": round(ours, 4),
-        "pygltflib_parse_seconds_median": round(theirs, 4),
-        "ratio_vs_pygltflib": round(ours / theirs, 2),
-    }, indent=2))
+    print_figures(
+        {
+            "vertices": asset.vertex_count,
+            "joints": asset.layout.skin_joint_count,
+            "file_mb": round(size / 1e6, 2),
+            "load_seconds_median": round(ours, 4),
+            "pygltflib_parse_seconds_median": round(theirs, 4),
+            "ratio_vs_pygltflib": round(ours / theirs, 2),
+        }
+    )
 
 
 if __name__ == "__main__":

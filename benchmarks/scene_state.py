@@ -6,13 +6,12 @@ non-vectorised implementation would cost. Prints JSON.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from _timing import median_seconds  # noqa: E402
+from _timing import median_seconds, print_figures  # noqa: E402
 
 from revi.scene.kit.scenes import third_person_scene  # noqa: E402
 from revi.scene.state import compute_state  # noqa: E402
@@ -25,13 +24,15 @@ def main() -> None:
     frames = range(0, scene.frames, 10)  # 60 of 600 frames, scaled up below
     per_frame = median_seconds(lambda: [compute_state(scene, [f]) for f in frames], repeats=3)
     per_frame *= scene.frames / len(frames)
-    print(json.dumps({
-        "frames": scene.frames,
-        "assets": len(scene.assets),
-        "state_seconds_median": round(batched, 4),
-        "per_frame_baseline_seconds": round(per_frame, 4),
-        "speedup_vs_per_frame": round(per_frame / batched, 1),
-    }, indent=2))
+    print_figures(
+        {
+            "frames": scene.frames,
+            "assets": len(scene.assets),
+            "state_seconds_median": round(batched, 4),
+            "per_frame_baseline_seconds": round(per_frame, 4),
+            "speedup_vs_per_frame": round(per_frame / batched, 1),
+        }
+    )
 
 
 if __name__ == "__main__":
