@@ -33,15 +33,17 @@ def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
     return float(np.degrees(2 * np.arctan(half)))
 
 
-def _texture(asset: Asset, texture_index: int, cache: dict):
+def _texture(asset: Asset, texture_index: int, cache: dict, colorspace: str = "srgb"):
+    """A pygfx texture of the asset's texture `texture_index`; colour maps are sRGB, data
+    maps (normals, metallic-roughness) are linear ("physical")."""
     import pygfx as gfx
 
-    key = (asset.id, texture_index)
+    key = (asset.id, texture_index, colorspace)
     if key not in cache:
         doc = asset.document
         image = doc.images[doc.textures[texture_index].image]
         rgba = np.asarray(PILImage.open(io.BytesIO(image.data)).convert("RGBA"))
-        cache[key] = gfx.Texture(np.ascontiguousarray(rgba), dim=2)
+        cache[key] = gfx.Texture(np.ascontiguousarray(rgba), dim=2, colorspace=colorspace)
     return cache[key]
 
 
@@ -57,6 +59,16 @@ def _material(asset: Asset, material: Material | None, cache: dict):
     )
     if material.base_color_texture is not None:
         m.map = gfx.TextureMap(_texture(asset, material.base_color_texture.texture, cache))
+    if material.normal_texture is not None:
+        tex = _texture(asset, material.normal_texture.texture, cache, colorspace="physical")
+        m.normal_map = gfx.TextureMap(tex)
+        m.normal_scale = (material.normal_texture.scale, material.normal_texture.scale)
+    if material.metallic_roughness_texture is not None:
+        tex = _texture(
+            asset, material.metallic_roughness_texture.texture, cache, colorspace="physical"
+        )
+        m.roughness_map = gfx.TextureMap(tex)
+        m.metalness_map = gfx.TextureMap(tex)
     if material.double_sided:
         m.side = "both"
     return m

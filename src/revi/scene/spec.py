@@ -82,7 +82,7 @@ class Environment(Strict):
     """Image-free ambient lighting shared by server and client."""
 
     ambient_color: Vec3 = (1.0, 1.0, 1.0)
-    ambient_intensity: float = Field(0.4, ge=0)
+    ambient_intensity: float = Field(0.6, ge=0)
     sky_color: Vec3 = (0.62, 0.72, 0.85)
 
 

@@ -40,9 +40,16 @@ def _frame(direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tube(
-    start: np.ndarray, end: np.ndarray, radius: tuple[float, float], rings: int, sides: int
+    start: np.ndarray,
+    end: np.ndarray,
+    radius: tuple[float, float],
+    rings: int,
+    sides: int,
+    aspect: tuple[float, float] = (1.0, 1.0),
 ) -> Piece:
-    """A closed-ish tube from `start` to `end`, radius tapering, with rounded ends."""
+    """A closed-ish tube from `start` to `end`, radius tapering, with rounded ends.
+
+    `aspect` stretches the cross-section along its two axes (an elliptic torso)."""
     start, end = np.asarray(start, float), np.asarray(end, float)
     axis = end - start
     length = float(np.linalg.norm(axis))
@@ -50,14 +57,16 @@ def tube(
     u, v = _frame(d)
     s = np.linspace(0.0, 1.0, rings)
     # Round the ends by shrinking the first and last rings towards the axis.
-    bulge = np.sqrt(np.clip(1 - (2 * s - 1) ** 8, 0.05, 1.0))
+    bulge = np.sqrt(np.clip(1 - (2 * s - 1) ** 8, 0.3, 1.0))
     r = (radius[0] + (radius[1] - radius[0]) * s) * bulge
     ang = np.linspace(0, 2 * np.pi, sides, endpoint=False)
-    ring = np.cos(ang)[:, None] * u + np.sin(ang)[:, None] * v  # (sides, 3)
+    ring = aspect[0] * np.cos(ang)[:, None] * u + aspect[1] * np.sin(ang)[:, None] * v
+    ring_normal = aspect[1] * np.cos(ang)[:, None] * u + aspect[0] * np.sin(ang)[:, None] * v
+    ring_normal /= np.linalg.norm(ring_normal, axis=1, keepdims=True)
     # Extend a little past both joints so neighbouring tubes overlap at the joint.
-    centre = start + axis * (s * 1.1 - 0.05)[:, None]
+    centre = start + axis * (s * 1.16 - 0.08)[:, None]
     pos = centre[:, None, :] + r[:, None, None] * ring[None]
-    nrm = np.broadcast_to(ring[None], pos.shape)
+    nrm = np.broadcast_to(ring_normal[None], pos.shape)
     uv = np.stack(np.meshgrid(s, ang / (2 * np.pi), indexing="ij"), axis=-1)
     return Piece(
         pos.reshape(-1, 3),
@@ -124,3 +133,44 @@ def merge(pieces: list[Piece]) -> Piece:
         ),
         np.concatenate([p.along for p in pieces]),
     )
+
+
+def cylinder(
+    base: np.ndarray,
+    radius: float,
+    height: float,
+    sides: int,
+    inward: bool = False,
+    uv_scale: float = 1.0,
+) -> Piece:
+    """An open vertical cylinder (walls only); `inward` faces its inside (an arena wall)."""
+    ang = np.linspace(0, 2 * np.pi, sides + 1)  # the seam repeats for clean uvs
+    ring = np.stack([np.cos(ang), np.zeros_like(ang), np.sin(ang)], axis=-1)
+    bottom = np.asarray(base, float) + radius * ring
+    top = bottom + np.array([0.0, height, 0.0])
+    pos = np.concatenate([bottom, top])
+    nrm = np.concatenate([ring, ring]) * (-1.0 if inward else 1.0)
+    u = ang / (2 * np.pi) * 2 * np.pi * radius * uv_scale
+    uv = np.concatenate(
+        [np.stack([u, np.zeros_like(u)], 1), np.stack([u, np.full_like(u, height * uv_scale)], 1)]
+    )
+    n = sides + 1
+    k = np.arange(sides)
+    quads = np.stack([k, k + n, k + 1, k + 1, k + n, k + n + 1], axis=1)
+    if not inward:
+        quads = quads[:, [0, 2, 1, 3, 5, 4]]
+    return Piece(pos, nrm, uv, quads.reshape(-1).astype(np.uint32), np.zeros(len(pos)))
+
+
+def disc(centre: np.ndarray, radius: float, sides: int, uv_scale: float = 1.0) -> Piece:
+    """A horizontal disc facing up."""
+    ang = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    rim = np.asarray(centre, float) + radius * np.stack(
+        [np.cos(ang), np.zeros_like(ang), np.sin(ang)], axis=-1
+    )
+    pos = np.concatenate([np.asarray(centre, float)[None], rim])
+    nrm = np.tile([0.0, 1.0, 0.0], (len(pos), 1))
+    uv = (pos[:, [0, 2]] - np.asarray(centre, float)[[0, 2]]) * uv_scale
+    k = np.arange(sides)
+    tris = np.stack([np.zeros(sides, int), (k + 1) % sides + 1, k + 1], axis=1)
+    return Piece(pos, nrm, uv, tris.reshape(-1).astype(np.uint32), np.zeros(len(pos)))
