@@ -23,8 +23,8 @@ from revi.scene.kit.motion import build_motion  # noqa: E402
 
 def main() -> None:
     doc = build_humanoid(seed=0, vertices=31700)
-    for k, kind in enumerate(("walk", "idle", "wave")):
-        doc.animations.append(build_motion(doc, kind, 4.0, seed=k))
+    for name in ("walk-1", "idle-1", "wave-1"):
+        doc.animations.append(build_motion(doc, name, 4.0))
     with tempfile.TemporaryDirectory() as tmp:
         path = save_document(doc, Path(tmp) / "big.glb")
         asset = load_asset(path)

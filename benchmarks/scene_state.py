@@ -13,12 +13,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from _timing import median_seconds, print_figures  # noqa: E402
 
-from revi.scene.kit.scenes import third_person_scene  # noqa: E402
+from revi.scene.scenarios import ClipSpec, make_scene  # noqa: E402
 from revi.scene.state import compute_state  # noqa: E402
 
 
 def main() -> None:
-    scene = third_person_scene(characters=9, seconds=10.0, fps=60, vertices=4000)
+    clip = ClipSpec(name="bench", scenario="tpv", background="room", characters=9, seconds=10)
+    scene = make_scene(clip)
     assert scene.frames == 600 and len(scene.assets) == 10
     batched = median_seconds(lambda: compute_state(scene), repeats=5)
     frames = range(0, scene.frames, 10)  # 60 of 600 frames, scaled up below

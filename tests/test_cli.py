@@ -21,7 +21,7 @@ def revi(*args, cwd=None):
 
 def _character(path, seed=0):
     doc = build_humanoid(seed=seed, vertices=400)
-    doc.animations.append(build_motion(doc, "idle", 0.5, seed=seed))
+    doc.animations.append(build_motion(doc, "idle-1", 0.5))
     save_document(doc, path)
     return path
 
@@ -42,7 +42,7 @@ def test_asset_inspect_json(tmp_path):
         "textures",
     }
     assert (info["joints"], info["control_dims"]) == (65, 455)
-    assert info["animations"] == [{"name": "idle", "frames": 16, "seconds": 0.5}]
+    assert info["animations"] == [{"name": "idle-1", "frames": 16, "seconds": 0.5}]
 
 
 def test_bad_file_exits_2_with_one_line(tmp_path):

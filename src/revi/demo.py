@@ -15,8 +15,20 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from revi.scene.inspect import scene_report
-from revi.scene.kit.scenes import third_person_scene
+from revi.scene.scenarios import ClipSpec, make_scene
 from revi.scene.state import SceneState, compute_state
+
+# The embedded default: a small third-person clip in the kit's room.
+DEMO_CLIP = ClipSpec(
+    name="demo",
+    scenario="tpv",
+    background="room",
+    camera="orbit",
+    characters=4,
+    seconds=2.0,
+    fps=60,
+    seed=7,
+)
 
 
 def _boxes_overlay(rgba: np.ndarray, state: SceneState, row: int) -> Image.Image:
@@ -35,7 +47,7 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
     from revi.render.pygfx_backend import PygfxSession
 
     out.mkdir(parents=True, exist_ok=True)
-    scene = third_person_scene(size=size, fps=60, seconds=2.0)
+    scene = make_scene(DEMO_CLIP.model_copy(update={"width": size[0], "height": size[1]}))
     scene.save(out / "scene")
     scene.export_glb(out / "scene.glb")
     t0 = time.perf_counter()

@@ -8,15 +8,16 @@ def test_renders_the_scene_and_characters_land_in_their_screen_boxes(tiny_scene)
     state = compute_state(tiny_scene)
     session = PygfxSession(tiny_scene, (64, 36))
     full = session.render(3, state)
+    chars = [a.id for a in tiny_scene.spec.assets if a.kind == "character"]
     assert full.shape == (36, 64, 4) and full.dtype == np.uint8
     # Hide the characters: the pixels that change are theirs, and they lie in their boxes.
-    for _group, meshes in (session.objects[a] for a in ("char0", "char1")):
+    for _group, meshes in (session.objects[a] for a in chars):
         for mesh in meshes:
             mesh.visible = False
     empty = session.render(3, state)
     changed = np.abs(full.astype(int) - empty.astype(int)).sum(axis=2) > 0
     assert changed.sum() > 20
-    boxes = [state.assets[a].screen_box[3] for a in ("char0", "char1")]
+    boxes = [state.assets[a].screen_box[3] for a in chars]
     ys, xs = np.nonzero(changed)
     inside = np.zeros(xs.size, bool)
     for x0, y0, x1, y1 in boxes:

@@ -22,7 +22,7 @@ def test_rest_weights_pose_the_bind_pose(kit_character):
 
 
 def test_sign_flipped_and_unnormalised_quaternions_give_the_same_pose(kit_character):
-    w = kit_character.weights_at("walk", np.array([0.37]))[0]
+    w = kit_character.weights_at("walk-2", np.array([0.37]))[0]
     quats, trans, morphs = kit_character.layout.split(w)
     flipped = kit_character.layout.join(-quats * 3.0, trans, morphs)
     a = kit_character.vertex_controls(w)
@@ -52,7 +52,7 @@ def test_vertex_layout_has_three_numbers_per_vertex(kit_character):
 
 
 def test_bounds_contain_every_posed_vertex(kit_character):
-    w = kit_character.weights_at("walk", np.linspace(0, 1, 9))
+    w = kit_character.weights_at("walk-2", np.linspace(0, 1, 9))
     boxes = kit_character.bounds(w)
     for f in range(len(w)):
         pts = kit_character.vertex_controls(w[f]).reshape(-1, 3)

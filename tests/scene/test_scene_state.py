@@ -43,19 +43,20 @@ def test_state_has_every_field_for_every_frame(tiny_scene):
 
 def test_asset_behind_the_camera_is_out_of_view(tiny_scene):
     cam = tiny_scene.spec.camera
-    # Put char0 10 m behind the camera (the camera looks towards -Z from +Z at angle 0).
+    first, second = [a.id for a in tiny_scene.spec.assets if a.kind == "character"]
+    # The first character goes 10 m behind the camera (at angle 0 it looks towards -Z).
     spec = tiny_scene.spec.model_copy(
         update={"camera": cam.model_copy(update={"kind": "still", "start_degrees": 0.0})}
     )
     entries = list(spec.assets)
-    i = next(k for k, a in enumerate(entries) if a.id == "char0")
+    i = next(k for k, a in enumerate(entries) if a.id == first)
     far = entries[i].placement.model_copy(update={"translation": (0.0, 0.0, cam.radius + 10)})
     entries[i] = entries[i].model_copy(update={"placement": far})
     tiny_scene.spec = spec.model_copy(update={"assets": entries})
     state = compute_state(tiny_scene)
-    assert not state.assets["char0"].in_view.any()
-    assert state.assets["char1"].in_view.all()
-    assert np.all(state.assets["char0"].screen_box == 0)
+    assert not state.assets[first].in_view.any()
+    assert state.assets[second].in_view.all()
+    assert np.all(state.assets[first].screen_box == 0)
 
 
 def test_intervals_cover_the_clip(tiny_scene):
@@ -76,7 +77,8 @@ def test_moving_light_weights_change_over_time(tiny_scene):
     [
         ({"fps": 0}, "fps"),
         ({"assets": [{"id": "a", "kind": "dragon", "source": "a.glb"}]}, "kind"),
-        ({"assets": [{"id": "a", "kind": "prop", "source": "../a.glb"}]}, "source"),
+        ({"assets": [{"id": "a", "kind": "prop", "source": "/etc/a.glb"}]}, "source"),
+        ({"camera": {"kind": "head"}}, "follow"),
         ({"unknown_field": 1}, "unknown_field"),
     ],
 )

@@ -11,9 +11,14 @@ from revi.scene.model import Animation, Channel, Document, Node
 
 
 def merge_documents(
-    docs: list[Document], placements: list[np.ndarray], names: list[str]
+    docs: list[Document],
+    placements: list[np.ndarray],
+    names: list[str],
+    keep_animations: bool = True,
 ) -> Document:
-    """One document whose roots are one node per input, carrying its placement matrix."""
+    """One document: each input's nodes, then one placement node that holds its roots.
+
+    Node k of input i becomes node k + sum(len(nodes) + 1 for the inputs before i)."""
     out = Document(nodes=[], roots=[])
     for doc, placement, name in zip(docs, placements, names, strict=True):
         n0, m0, s0 = len(out.nodes), len(out.meshes), len(out.skins)
@@ -40,7 +45,7 @@ def merge_documents(
             out.materials.append(material)
         out.textures += [replace(t, image=t.image + i0) for t in doc.textures]
         out.images += list(doc.images)
-        for anim in doc.animations:
+        for anim in doc.animations if keep_animations else []:
             channels = [Channel(c.node + n0, c.path, c.sampler) for c in anim.channels]
             out.animations.append(Animation(f"{name}/{anim.name}", channels))
         # Skinned mesh nodes stay roots: parent transforms never move a skinned mesh

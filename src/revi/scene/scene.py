@@ -13,6 +13,7 @@ from revi.scene.asset import Asset, load_asset
 from revi.scene.errors import SceneError
 from revi.scene.gltf_write import save_document
 from revi.scene.merge import merge_documents
+from revi.scene.model import Animation, AnimationSampler, Channel
 from revi.scene.spec import Placement, SceneSpec
 from revi.scene.transforms import axis_angle_quaternion, trs_matrices
 
@@ -86,11 +87,41 @@ class Scene:
         return folder
 
     def export_glb(self, path: str | Path) -> Path:
-        """The whole scene at its rest placement as one `.glb` (for Blender or three.js)."""
+        """The whole scene as one `.glb` (for Blender or three.js) whose single animation,
+        "clip", replays every asset's control weights over the clip's frames."""
         docs = [self.assets[a.id].document for a in self.spec.assets]
         mats = [placement_matrix(a.placement) for a in self.spec.assets]
         names = [a.id for a in self.spec.assets]
-        return save_document(merge_documents(docs, mats, names), path)
+        merged = merge_documents(docs, mats, names, keep_animations=False)
+        merged.animations = [self._baked_clip(docs)]
+        return save_document(merged, path)
+
+    def _baked_clip(self, docs: list) -> Animation:
+        """The clip's weights as keyframes (one per frame) on the merged document's nodes."""
+        frames = np.arange(self.frames)
+        times = frames / self.fps
+        channels: list[Channel] = []
+        offset = 0
+        for entry, doc in zip(self.spec.assets, docs, strict=True):
+            asset = self.assets[entry.id]
+            quats, trans, morphs = asset.layout.split(self.weights(entry.id, frames))
+            for k, node in enumerate(asset.layout.node_ids):
+                for path, values in (("rotation", quats[:, k]), ("translation", trans[:, k])):
+                    if np.ptp(values, axis=0).max() > 0:  # constant: the node's own value
+                        channels.append(Channel(node + offset, path, _keys(times, values)))
+            start = 0
+            for node in asset.layout.morph_nodes:
+                count = doc.meshes[doc.nodes[node].mesh].target_count
+                values = morphs[:, start : start + count]
+                start += count
+                if values.size and np.ptp(values, axis=0).max() > 0:
+                    channels.append(Channel(node + offset, "weights", _keys(times, values)))
+            offset += len(doc.nodes) + 1  # merge_documents adds one placement node per asset
+        return Animation("clip", channels)
+
+
+def _keys(times: np.ndarray, values: np.ndarray) -> AnimationSampler:
+    return AnimationSampler(times.copy(), np.ascontiguousarray(values), "LINEAR")
 
 
 def read_spec(path: Path) -> SceneSpec:

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Vec3 = tuple[float, float, float]
 AssetKind = Literal["background", "character", "avatar", "prop"]
-CameraKind = Literal["still", "orbit", "orbit-zoom"]
+CameraKind = Literal["still", "orbit", "orbit-zoom", "head"]
 SCENE_FORMAT = 1
 
 
@@ -42,8 +42,9 @@ class SceneAsset(Strict):
     @field_validator("source")
     @classmethod
     def _relative(cls, v: str) -> str:
-        if v.startswith("/") or ".." in v.replace("\\", "/").split("/"):
-            raise ValueError("source must be a path inside the scene folder")
+        # Relative, so a scene folder moves as one; '..' lets a suite's clips share assets.
+        if v.startswith(("/", "\\")) or (len(v) > 1 and v[1] == ":"):
+            raise ValueError("source must be a path relative to the scene folder")
         return v
 
 
@@ -51,7 +52,9 @@ class CameraPath(Strict):
     """Looks at `target` from `radius` metres away and `height` above it.
 
     still: fixed at `start_degrees`; orbit: turns `sweep_degrees` over the clip (the paper
-    uses at least 90); orbit-zoom: orbits while the radius shrinks to `zoom` x radius.
+    uses at least 90); orbit-zoom: orbits while the radius shrinks to `zoom` x radius;
+    head: rides on the `joint` of asset `follow`, `forward` metres in front of it, looking
+    where it looks (first-person view).
     """
 
     kind: CameraKind = "still"
@@ -64,6 +67,15 @@ class CameraPath(Strict):
     fov_degrees: float = Field(50.0, gt=1, lt=179)
     near: float = Field(0.05, gt=0)
     far: float = Field(200.0, gt=0)
+    follow: str | None = None
+    joint: str = "Head"
+    forward: float = 0.15
+
+    @model_validator(mode="after")
+    def _head_needs_a_target(self) -> CameraPath:
+        if self.kind == "head" and not self.follow:
+            raise ValueError("a head camera needs 'follow': the id of the asset it rides on")
+        return self
 
 
 class Light(Strict):
@@ -107,3 +119,10 @@ class SceneSpec(Strict):
         if len(set(ids)) != len(ids):
             raise ValueError(f"asset ids must be unique, got {ids}")
         return v
+
+    @model_validator(mode="after")
+    def _camera_follows_an_asset(self) -> SceneSpec:
+        follow = self.camera.follow
+        if self.camera.kind == "head" and follow not in {a.id for a in self.assets}:
+            raise ValueError(f"camera.follow {follow!r} is not an asset of the scene")
+        return self

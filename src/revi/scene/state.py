@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.scene.camera import camera_matrices, projection_matrix
+from revi.scene.errors import SceneError
 from revi.scene.scene import Scene, placement_matrix
 from revi.scene.spec import Light
 from revi.scene.transforms import box_corners, transform_points
@@ -57,7 +58,10 @@ def light_weights(light: Light, times: np.ndarray) -> np.ndarray:
 def compute_state(scene: Scene, frames: np.ndarray | range | None = None) -> SceneState:
     frames = np.arange(scene.frames) if frames is None else np.asarray(frames)
     width, height = scene.size
-    camera = camera_matrices(scene.spec.camera, frames, scene.frames)
+    if scene.spec.camera.kind == "head":
+        camera = head_camera(scene, frames)
+    else:
+        camera = camera_matrices(scene.spec.camera, frames, scene.frames)
     projection = projection_matrix(scene.spec.camera, width, height)
     view_proj = projection @ np.linalg.inv(camera)  # (F, 4, 4)
     eye = camera[:, :3, 3]
@@ -88,6 +92,27 @@ def compute_state(scene: Scene, frames: np.ndarray | range | None = None) -> Sce
     times = frames / scene.fps
     lights = {light.id: light_weights(light, times) for light in scene.spec.lights}
     return SceneState(frames, camera, projection, tracks, lights)
+
+
+def head_camera(scene: Scene, frames: np.ndarray) -> np.ndarray:
+    """First-person camera: on the followed asset's head joint, looking where it looks."""
+    path = scene.spec.camera
+    entry = next(a for a in scene.spec.assets if a.id == path.follow)
+    asset = scene.assets[entry.id]
+    names = [n.name for n in asset.document.nodes]
+    matches = [i for i, n in enumerate(names) if n == path.joint or n.endswith(":" + path.joint)]
+    if not matches:
+        raise SceneError(f"camera.joint {path.joint!r} is not a node of asset {entry.id!r}")
+    head = asset.node_matrices(scene.weights(entry.id, frames))[:, matches[0]]
+    world = placement_matrix(entry.placement) @ head
+    # Keep only the rotation's direction: a joint's own scale (0.01 in a Mixamo rig) must
+    # not shrink the camera. Heads look down +Z; cameras look down -Z, so turn half round.
+    rot = world[:, :3, :3] / np.linalg.norm(world[:, :3, :3], axis=1, keepdims=True)
+    cam = np.zeros_like(world)
+    cam[:, :3, 0], cam[:, :3, 1], cam[:, :3, 2] = -rot[:, :, 0], rot[:, :, 1], -rot[:, :, 2]
+    cam[:, :3, 3] = world[:, :3, 3] + path.forward * rot[:, :, 2]
+    cam[:, 3, 3] = 1.0
+    return cam
 
 
 def _screen_boxes(

@@ -257,6 +257,8 @@ def build_motion(doc: Document, spec: MotionSpec | str, seconds: float | None = 
     xz, heading = _path(spec, t, ground, rng)
     channels = []
     for joint, angles in pose.angles.items():
+        if joint != "Hips" and not np.any(angles):
+            continue  # at rest throughout: no channel, as exporters do
         lim = joint_limit(joint)
         angles = np.clip(angles, lim[:, 0], lim[:, 1])
         q = _euler_quaternions(angles)
