@@ -117,6 +117,82 @@ def scene_import(
     typer.echo(f"wrote {out / 'scene.json'} with {len(scene.assets)} assets")
 
 
+@scene_app.command("make")
+def scene_make(
+    scenario: Annotated[str, typer.Argument(help="tpv | fpv | vr")],
+    out: Annotated[Path, typer.Option(help="Scene folder to write.")],
+    seed: int = 0,
+    characters: Annotated[int | None, typer.Option(help="Characters (or heads).")] = None,
+    camera: Annotated[str | None, typer.Option(help="still | orbit | orbit-zoom | head")] = None,
+    background: Annotated[str | None, typer.Option(help="room | street | arena | stage")] = None,
+    avatars: Annotated[str, typer.Option(help="vr: bodies | heads")] = "bodies",
+    seconds: float = 8.0,
+    fps: int = 60,
+    size: str = "640x360",
+) -> None:
+    """A procedural scene: scene.json, its assets and a combined scene.glb."""
+    from pydantic import ValidationError
+
+    from revi.scene.scenarios import ClipSpec, write_scene
+
+    defaults = {"tpv": ("orbit", 9), "fpv": ("head", 6), "vr": ("still", 4)}
+    if scenario not in defaults:
+        raise typer.BadParameter("scenario must be tpv, fpv or vr")
+    width, height = _parse_size(size)
+    try:
+        clip = ClipSpec(
+            name=f"{scenario}-{seed}",
+            scenario=scenario,
+            seed=seed,
+            background=background or ("room" if scenario != "fpv" else "street"),
+            camera=camera or defaults[scenario][0],
+            characters=characters or defaults[scenario][1],
+            avatars=avatars,
+            seconds=seconds,
+            fps=fps,
+            width=width,
+            height=height,
+        )
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        raise typer.BadParameter(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+    scene = write_scene(clip, out)
+    typer.echo(f"wrote {out} ({len(scene.assets)} assets, {scene.frames} frames)")
+
+
+@scene_app.command("suite")
+def scene_suite(
+    out: Annotated[Path | None, typer.Option(help="Folder for the suite.")] = None,
+    scale: Annotated[str, typer.Option(help="full | small (quick, for 2-core machines)")] = "full",
+    list_only: Annotated[bool, typer.Option("--list", help="Print the clip specs only.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """The paper's 26-clip suite across the TPV, FPV and VR scenarios."""
+    from rich.progress import Progress
+
+    from revi.scene.scenarios import SCALES, suite_clips, write_suite
+
+    if scale not in SCALES:
+        raise typer.BadParameter(f"scale must be one of {sorted(SCALES)}")
+    if list_only:
+        clips = [c.model_dump() for c in suite_clips(scale)]
+        if as_json:
+            _print_json(clips)
+        else:
+            for c in clips:
+                typer.echo(
+                    f"{c['name']:<24} {c['scenario']} {c['background']:<7} "
+                    f"{c['camera']:<10} n={c['characters']} {c['seconds']} s"
+                )
+        return
+    if out is None:
+        raise typer.BadParameter("--out is needed unless --list is given")
+    with Progress(transient=True) as bar:
+        task = bar.add_task("building suite assets", total=None)
+        clips = write_suite(out, scale, progress=lambda name: bar.advance(task))
+    typer.echo(f"wrote {len(clips)} clips to {out}")
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the demo's outputs.")] = Path("runs/demo"),

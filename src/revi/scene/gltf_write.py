@@ -117,6 +117,34 @@ class _Writer:
         self.accessors.append(spec)
         return len(self.accessors) - 1
 
+    def delta_accessor(self, deltas: np.ndarray) -> int:
+        """A morph target's deltas; sparse when most vertices do not move (local shapes such
+        as blendshapes), which keeps a 60-shape face a fraction of its dense size."""
+        data = np.ascontiguousarray(deltas, dtype=np.float32)
+        rows = np.flatnonzero(np.any(data != 0, axis=1))
+        if rows.size * 2 > len(data):
+            return self.accessor(data, FLOAT, 34962, bounds=True)
+        spec: dict[str, Any] = {
+            "componentType": FLOAT,
+            "count": len(data),
+            "type": "VEC3",
+            "min": [float(v) for v in np.minimum(data.min(axis=0), 0)],
+            "max": [float(v) for v in np.maximum(data.max(axis=0), 0)],
+        }
+        if rows.size:  # no bufferView and no sparse part: all zeros, per the spec
+            small = len(data) < 65536
+            indices = rows.astype(np.uint16 if small else np.uint32)
+            spec["sparse"] = {
+                "count": int(rows.size),
+                "indices": {
+                    "bufferView": self.view(indices.tobytes()),
+                    "componentType": USHORT if small else UINT,
+                },
+                "values": {"bufferView": self.view(data[rows].tobytes())},
+            }
+        self.accessors.append(spec)
+        return len(self.accessors) - 1
+
     def mesh(self, mesh: Mesh) -> dict[str, Any]:
         spec: dict[str, Any] = {
             "name": mesh.name,
@@ -152,9 +180,9 @@ class _Writer:
         if prim.targets:
             spec["targets"] = []
             for t in prim.targets:
-                target = {"POSITION": self.accessor(t.positions, FLOAT, array_buffer, bounds=True)}
+                target = {"POSITION": self.delta_accessor(t.positions)}
                 if t.normals is not None:
-                    target["NORMAL"] = self.accessor(t.normals, FLOAT, array_buffer)
+                    target["NORMAL"] = self.delta_accessor(t.normals)
                 spec["targets"].append(target)
         return spec
 

@@ -27,8 +27,11 @@ from revi.scene.spec import CameraPath, Light, Placement, SceneAsset, SceneSpec
 
 Scenario = Literal["tpv", "fpv", "vr"]
 CameraKind = Literal["still", "orbit", "orbit-zoom", "head"]
-# TPV motions: everything but straight-line locomotion, which would leave the view.
-TPV_MOTIONS = tuple(m.name for m in motion_library() if m.path != "line")
+# TPV motions: everything but straight-line locomotion, which would leave the view, and
+# sitting, which needs a seat the scenes do not place.
+TPV_MOTIONS = tuple(m.name for m in motion_library() if m.path != "line" and m.kind != "sit")
+# How far from its centre a camera may orbit inside each background (metres).
+CAMERA_ROOM = {"room": 5.0, "stage": 7.0, "street": 8.0, "arena": 12.0}
 TALK_MOTIONS = ("talk-1", "talk-2", "talk-3", "idle-1", "wave-2")
 AVATAR_TALKS = ("talk-a", "talk-b")
 
@@ -137,11 +140,15 @@ def _tpv_cast(clip, rng, cast, add) -> CameraPath:
         add(cast[k], "character", motion, _place(x, z, 0.0, 8.0), float(rng.uniform(0, 2)))
     rows = (clip.characters + per_row - 1) // per_row
     depth = (rows - 1) * 1.8
-    radius = 3.5 + 0.9 * per_row
+    wanted = 3.5 + 0.9 * per_row
+    # Inside walls the camera cannot back off: it widens its lens instead.
+    radius = min(wanted, CAMERA_ROOM.get(clip.background, 8.0) - depth / 2)
+    fov = float(min(80.0, np.degrees(2 * np.arctan(np.tan(np.radians(25)) * wanted / radius))))
     return CameraPath(
         kind=clip.camera if clip.camera != "head" else "orbit",
         target=(0.0, 0.9, -depth / 2),
         radius=radius,
+        fov_degrees=fov,
         height=1.2,
         start_degrees=float(rng.uniform(-40, -20)),
         sweep_degrees=120.0,
@@ -153,7 +160,7 @@ def _fpv_cast(clip, rng, cast, add) -> CameraPath:
     """The camera rides on a walker's head; the others stand and move ahead of it."""
     walker = cast[0]
     motion = "walk-1" if clip.background == "room" or rng.random() < 0.6 else "run-1"
-    start = -5.0 if clip.background == "room" else -10.0
+    start = {"room": -5.0, "stage": -6.0}.get(clip.background, -10.0)
     add(walker, "character", motion, _place(0.0, start), 0.0)
     for k in range(1, clip.characters):
         x, z = rng.uniform(-3.0, 3.0), rng.uniform(start + 3.0, start + 11.0)
@@ -170,8 +177,9 @@ def _fpv_cast(clip, rng, cast, add) -> CameraPath:
 def _vr_cast(clip, rng, cast, add) -> CameraPath:
     """A conversation: people (or heads) in a circle; the viewer stands in the circle."""
     n = clip.characters
-    radius = 0.9 + 0.25 * n
     heads = clip.avatars == "heads"
+    # Heads gather closer, as faces do in a call; bodies keep a conversational distance.
+    radius = 0.5 + 0.15 * n if heads else 0.9 + 0.25 * n
     names = [a.name for a in avatar_catalog()]
     for k in range(n):
         a = 2 * np.pi * (k + 1) / (n + 1)  # slot 0 is the viewer's
@@ -192,11 +200,11 @@ def _vr_cast(clip, rng, cast, add) -> CameraPath:
             )
     return CameraPath(
         kind="still",
-        target=(0.0, 1.45, 0.0),
-        radius=radius + 0.4,
+        target=(0.0, 1.6 if heads else 1.45, 0.0),
+        radius=radius + (0.1 if heads else 0.4),
         height=0.2,
         start_degrees=0.0,
-        fov_degrees=60.0,
+        fov_degrees=40.0 if heads else 60.0,
     )
 
 

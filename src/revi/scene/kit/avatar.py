@@ -215,6 +215,13 @@ def _corrective_deltas(face: _Face, base: dict[str, np.ndarray]) -> dict[str, np
     return out
 
 
+def _local(delta: np.ndarray) -> np.ndarray:
+    """Displacements under a micrometre are zero: shapes stay local (and store sparse)."""
+    out = delta.astype(np.float32)
+    out[np.linalg.norm(delta, axis=1) < 1e-6] = 0.0
+    return out
+
+
 def _skin_texture(rng: np.random.Generator, size: int, face: Piece) -> TextureSet:
     """Skin with lips, brows and hair painted in the sphere's (azimuth, polar) uv space."""
     tone = np.array(((236, 188, 160), (214, 160, 120), (180, 125, 90), (120, 80, 55),
@@ -249,7 +256,7 @@ def build_head_avatar(
         "eye", np.full((16, 16, 3), 235.0), np.zeros((16, 16)), np.full((16, 16), 0.2)
     ))  # fmt: skip
     head = primitive(piece, skin_mat)
-    head.targets = [MorphTarget(deltas[n].astype(np.float32)) for n in names]
+    head.targets = [MorphTarget(_local(deltas[n])) for n in names]
     eyes = []
     for side in ("L", "R"):
         centre = face.landmarks[f"eye_{side}"] - np.array([0, 0, 0.007])
