@@ -181,8 +181,10 @@ def _vr_cast(clip, rng, cast, add) -> CameraPath:
     # Heads gather closer, as faces do in a call; bodies keep a conversational distance.
     radius = 0.5 + 0.15 * n if heads else 0.9 + 0.25 * n
     names = [a.name for a in avatar_catalog()]
+    # The viewer stands at the near side of the circle; the others fill the far arc.
+    spread = np.radians(min(70.0, 25.0 * (n - 1)))
     for k in range(n):
-        a = 2 * np.pi * (k + 1) / (n + 1)  # slot 0 is the viewer's
+        a = np.pi + (spread * (2 * k / (n - 1) - 1) if n > 1 else 0.0)
         x, z = radius * np.sin(a), radius * np.cos(a)
         place = _place(x, z, 0.0, 0.0)
         if heads:
@@ -204,7 +206,7 @@ def _vr_cast(clip, rng, cast, add) -> CameraPath:
         radius=radius + (0.1 if heads else 0.4),
         height=0.2,
         start_degrees=0.0,
-        fov_degrees=40.0 if heads else 60.0,
+        fov_degrees=45.0 if heads else 60.0,
     )
 
 
