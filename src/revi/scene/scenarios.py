@@ -291,30 +291,23 @@ def suite_clips(scale: str = "full") -> list[ClipSpec]:
                     characters=5 + 2 * v,
                 )
             )
-    for k, n in enumerate((3, 4, 5)):
-        clips.append(
-            dict(
-                name=f"vr-bodies-{n}",
-                scenario="vr",
-                background="room",
-                camera="still",
-                seed=80 + k,
-                characters=n,
-                point_lights=1,
+    for avatars, counts, seed, lights in (
+        ("bodies", (3, 4, 5), 80, 1),
+        ("heads", (2, 3, 5), 90, 0),
+    ):
+        for k, n in enumerate(counts):
+            clips.append(
+                dict(
+                    name=f"vr-{avatars}-{n}",
+                    scenario="vr",
+                    background="room",
+                    camera="still",
+                    seed=seed + k,
+                    characters=n,
+                    avatars=avatars,
+                    point_lights=lights,
+                )
             )
-        )
-    for k, n in enumerate((2, 3, 5)):
-        clips.append(
-            dict(
-                name=f"vr-heads-{n}",
-                scenario="vr",
-                background="room",
-                camera="still",
-                seed=90 + k,
-                characters=n,
-                avatars="heads",
-            )
-        )
     for i, c in enumerate(clips):
         c.setdefault("seconds", 5.0 + i % 6)
         c.update(SCALES[scale])
