@@ -44,7 +44,7 @@ def _boxes_overlay(rgba: np.ndarray, state: SceneState, row: int) -> Image.Image
 
 
 def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
-    from revi.render.pygfx_backend import PygfxSession
+    from revi import render
 
     out.mkdir(parents=True, exist_ok=True)
     scene = make_scene(DEMO_CLIP.model_copy(update={"width": size[0], "height": size[1]}))
@@ -54,9 +54,9 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
     state = compute_state(scene)
     state_seconds = time.perf_counter() - t0
 
-    session = PygfxSession(scene, size)
+    session = render.open(scene, size)
     picks = [0, scene.frames // 2, scene.frames - 1]
-    frames = [session.render(f, state) for f in picks]
+    frames = [session.render(f).rgba for f in picks]
     strip = np.concatenate([f[..., :3] for f in frames], axis=1)
     Image.fromarray(strip).save(out / "preview.png")
     _boxes_overlay(frames[1], state, picks[1]).save(out / "state.png")

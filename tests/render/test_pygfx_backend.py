@@ -1,41 +1,88 @@
-import numpy as np
+"""The pygfx backend through the render protocol, on a tiny kit scene."""
 
-from revi.render.pygfx_backend import PygfxSession, pygfx_fov
+import numpy as np
+import pytest
+
+from revi import render
+from revi.render.pygfx_backend import pygfx_fov
 from revi.scene.state import compute_state
 
 
-def test_renders_the_scene_and_characters_land_in_their_screen_boxes(tiny_scene):
-    state = compute_state(tiny_scene)
-    session = PygfxSession(tiny_scene, (64, 36))
-    full = session.render(3, state)
-    chars = [a.id for a in tiny_scene.spec.assets if a.kind == "character"]
-    assert full.shape == (36, 64, 4) and full.dtype == np.uint8
-    # Hide the characters: the pixels that change are theirs, and they lie in their boxes.
-    for _group, meshes in (session.objects[a] for a in chars):
-        for mesh in meshes:
-            mesh.visible = False
-    empty = session.render(3, state)
-    changed = np.abs(full.astype(int) - empty.astype(int)).sum(axis=2) > 0
-    assert changed.sum() > 20
-    boxes = [state.assets[a].screen_box[3] for a in chars]
-    ys, xs = np.nonzero(changed)
-    inside = np.zeros(xs.size, bool)
-    for x0, y0, x1, y1 in boxes:
-        inside |= (
+@pytest.fixture(scope="module")
+def session(_tiny_scene):
+    return render.open(_tiny_scene, (64, 36))
+
+
+def _characters(scene):
+    return [a.id for a in scene.spec.assets if a.kind == "character"]
+
+
+def test_layer_has_rgba_mask_and_time(session):
+    layer = session.render(3)
+    assert layer.rgba.shape == (36, 64, 4) and layer.rgba.dtype == np.uint8
+    assert layer.mask.shape == (36, 64) and layer.mask.dtype == bool
+    assert np.all(layer.rgba[..., 3] == 255)  # opaque over the scene's sky
+    assert 0 < layer.seconds < 10
+
+
+def test_characters_land_in_their_computed_screen_boxes(session, _tiny_scene):
+    chars = _characters(_tiny_scene)
+    layer = session.render(3, visible=chars, background=None)
+    state = compute_state(_tiny_scene, [3])
+    assert layer.mask.sum() > 20
+    assert np.all(layer.rgba[~layer.mask, 3] == 0)  # transparent where nothing is drawn
+    ys, xs = np.nonzero(layer.mask)
+    rows_ok = np.zeros(xs.size, bool)
+    for x0, y0, x1, y1 in (state.assets[a].screen_box[0] for a in chars):
+        rows_ok |= (
             (xs >= np.floor(x0) - 1)
             & (xs <= np.ceil(x1))
             & (ys >= np.floor(y0) - 1)
             & (ys <= np.ceil(y1))
         )
-    assert inside.mean() > 0.97
+    assert rows_ok.mean() > 0.97
 
 
-def test_same_frame_renders_identically(tiny_scene):
-    session = PygfxSession(tiny_scene, (64, 36))
-    a = session.render(5)
+def test_same_frame_renders_identically(session):
+    a = session.render(5).rgba
     session.render(0)
-    b = session.render(5)
+    b = session.render(5).rgba
     np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="pygfx 0.17 on lavapipe: the sun's shadow map shows no shadows in this "
+    "session's scenes (they did appear in small standalone pygfx scenes); open in issue 4",
+)
+def test_shadow_casters_darken_the_floor_without_being_drawn(session, _tiny_scene):
+    stage = "stage"
+    chars = _characters(_tiny_scene)
+    lit = session.render(2, visible=[stage], shadow_casters=[stage])
+    shaded = session.render(2, visible=[stage], shadow_casters=[stage, *chars])
+    darker = lit.rgb.astype(int).sum(axis=2) - shaded.rgb.astype(int).sum(axis=2)
+    assert (darker > 30).sum() >= 3  # the characters' shadows fall on the floor
+    assert np.all(darker >= -3)  # nothing of theirs is drawn, nothing gets brighter
+    assert np.array_equal(lit.mask, shaded.mask)
+
+
+def test_weights_override_poses_the_asset(session, _tiny_scene):
+    hero = _characters(_tiny_scene)[0]
+    asset = _tiny_scene.assets[hero]
+    own = session.render(4, visible=[hero], background=None)
+    rest = session.render(4, visible=[hero], background=None, weights={hero: asset.rest_weights})
+    assert not np.array_equal(own.mask, rest.mask)
+    again = session.render(4, visible=[hero], background=None)
+    np.testing.assert_array_equal(own.rgba, again.rgba)
+
+
+def test_bad_arguments_are_clear(session):
+    with pytest.raises(ValueError, match="no such assets"):
+        session.render(0, visible=["ghost"])
+    with pytest.raises(ValueError, match="outside the clip"):
+        session.render(99)
+    with pytest.raises(ValueError, match="unknown render backend"):
+        render.open(None, backend="povray")
 
 
 def test_fov_conversion_matches_square_views():

@@ -40,9 +40,9 @@ def alone_scene(asset: Asset, size: tuple[int, int], yaw_degrees: float = 20.0) 
 
 def asset_preview(asset: Asset, size: tuple[int, int] = (256, 256)) -> np.ndarray:
     """RGB (H, W, 3) of the asset in its rest pose, alone on a neutral background."""
-    from revi.render.pygfx_backend import PygfxSession
+    from revi import render
 
-    return PygfxSession(alone_scene(asset, size), size).render(0)[..., :3]
+    return render.open(alone_scene(asset, size), size).render(0).rgb
 
 
 def contact_sheet(images: list[np.ndarray], labels: list[str], cols: int) -> Image.Image:

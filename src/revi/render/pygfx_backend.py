@@ -2,28 +2,36 @@
 
 Objects are built once from the scene model (one glTF parse, in the scene layer); each
 frame only the posed vertex buffers, the camera and the lights change. Skinning and morphs
-are applied on the CPU by the scene layer, so the renderer poses exactly the `w` it is
-given (a decoded, lossy `w` included).
+are applied by the scene layer, so the renderer poses exactly the `w` it is given (a
+decoded, lossy `w` included). Every asset has two meshes over one geometry: its textured
+PBR mesh, and a shadow-only twin (no colour, no depth) that lets an asset the other side
+renders still cast its shadow here.
 
-CPU settings (lavapipe): pixel_scale=1, pixel_filter='nearest', ppaa='none' avoid the
-supersampling and post-processing passes that dominate pygfx's defaults on a CPU.
+CPU settings (lavapipe): pixel_scale=1, pixel_filter='nearest', ppaa='none' skip the
+supersampling and post-processing passes that dominate pygfx's defaults on a CPU, and
+keep every pixel's coverage binary, which makes layers compose exactly.
 """
 
 from __future__ import annotations
 
 import io
 import os
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image as PILImage
 
+from revi.render.layer import SCENE_BACKGROUND, Layer
 from revi.scene.asset import Asset
-from revi.scene.model import Material
+from revi.scene.model import Material, Primitive
 from revi.scene.scene import Scene, placement_matrix
-from revi.scene.state import SceneState, compute_state
+from revi.scene.state import camera_and_lights
 
 # wgpu's Vulkan loader complains on stderr when this is unset on a headless machine.
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
+SHADOW_BIAS = 0.002
 
 
 def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
@@ -74,6 +82,27 @@ def _material(asset: Asset, material: Material | None, cache: dict):
     return m
 
 
+@dataclass
+class _Part:
+    """One primitive of an asset: its geometry, drawn mesh and shadow-only twin."""
+
+    geometry: object
+    mesh: object
+    shadow: object
+
+
+def _geometry(prim: Primitive, positions: np.ndarray, normals: np.ndarray | None):
+    import pygfx as gfx
+
+    uvs = prim.uvs if prim.uvs is not None else np.zeros((len(positions), 2))
+    return gfx.Geometry(
+        positions=positions.astype(np.float32),
+        normals=(normals if normals is not None else np.zeros_like(positions)).astype(np.float32),
+        indices=prim.indices.reshape(-1, 3).astype(np.int32),
+        texcoords=uvs.astype(np.float32),
+    )
+
+
 class PygfxSession:
     """An offscreen renderer for one scene at one size."""
 
@@ -87,67 +116,134 @@ class PygfxSession:
         self.renderer = gfx.WgpuRenderer(
             self.canvas, pixel_scale=1, pixel_filter="nearest", ppaa="none"
         )
+        self.view = camera_and_lights(scene, np.arange(scene.frames))
         self.root = gfx.Scene()
         env = scene.spec.environment
-        self.background = gfx.Background.from_color(env.sky_color)
-        self.root.add(self.background)
+        self.sky = (*env.sky_color, 1.0)
         self.root.add(gfx.AmbientLight(env.ambient_color, env.ambient_intensity))
-        self.lights = {}
-        for light in scene.spec.lights:
-            if light.kind == "directional":
-                obj = gfx.DirectionalLight(light.color, light.intensity)
-            else:
-                obj = gfx.PointLight(light.color, light.intensity)
-            self.lights[light.id] = obj
-            self.root.add(obj)
+        self.lights = {light.id: self._light(light) for light in scene.spec.lights}
         cam = scene.spec.camera
         aspect = self.size[0] / self.size[1]
         self.camera = gfx.PerspectiveCamera(
             pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
-        self.objects: dict[str, list] = {}
+        self.parts: dict[str, list[_Part]] = {}
+        # The shadow-only material draws nothing: a clipping plane no point passes, so it
+        # stays an opaque, lit object (no blending pass), yet the shadow pass, which
+        # ignores materials, still sees its geometry.
+        self._ghost = gfx.MeshStandardMaterial(clipping_planes=[(0.0, 0.0, 0.0, 1.0)])
         cache: dict = {}
         for entry in scene.spec.assets:
-            asset = scene.assets[entry.id]
-            group = gfx.Group()
-            group.local.matrix = placement_matrix(entry.placement)
-            meshes = []
-            for prim, pos, nrm in asset.deform(asset.rest_weights):
-                geometry = gfx.Geometry(
-                    positions=pos.astype(np.float32),
-                    normals=(nrm if nrm is not None else np.zeros_like(pos)).astype(np.float32),
-                    indices=prim.indices.reshape(-1, 3).astype(np.int32),
-                    texcoords=(
-                        prim.uvs if prim.uvs is not None else np.zeros((len(pos), 2))
-                    ).astype(np.float32),
-                )
-                mat = None if prim.material is None else asset.document.materials[prim.material]
-                mesh = gfx.Mesh(geometry, _material(asset, mat, cache))
-                group.add(mesh)
-                meshes.append(mesh)
-            self.objects[entry.id] = [group, meshes]
-            self.root.add(group)
+            self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
+        self._posed: dict[str, int] = {}  # asset -> frame its buffers hold
+        self.render(0)  # warm-up: compiles every pipeline once, untimed by callers
+        self.render(0, shadow_casters=list(self.parts), visible=[], background=None)
 
-    def render(self, frame: int, state: SceneState | None = None) -> np.ndarray:
-        """RGBA uint8 (H, W, 4) of the full scene at `frame`."""
-        state = state or compute_state(self.scene, [frame])
-        row = int(np.flatnonzero(state.frames == frame)[0])
-        for asset_id, (_group, meshes) in self.objects.items():
-            asset = self.scene.assets[asset_id]
-            posed = asset.deform(state.assets[asset_id].weights[row])
-            for mesh, (_prim, pos, nrm) in zip(meshes, posed, strict=True):
-                geo = mesh.geometry
-                geo.positions.data[:] = pos
-                geo.positions.update_full()
-                if nrm is not None:
-                    geo.normals.data[:] = nrm
-                    geo.normals.update_full()
+    def _light(self, light):
+        import pygfx as gfx
+
+        if light.kind == "directional":
+            obj = gfx.DirectionalLight(
+                light.color, light.intensity, cast_shadow=light.casts_shadows
+            )
+            extent = self._shadow_extent()
+            obj.shadow.camera.width = obj.shadow.camera.height = extent
+            # The depth range is about the light's own position, which sits some way off.
+            obj.shadow.camera.depth_range = (-60.0, 60.0)
+        else:
+            obj = gfx.PointLight(light.color, light.intensity, cast_shadow=light.casts_shadows)
+        obj.shadow.bias = SHADOW_BIAS
+        self.root.add(obj)
+        return obj
+
+    def _shadow_extent(self) -> float:
+        """Width of the sun's shadow map: the characters' play area, not a whole arena,
+        so the 1024-texel map stays sharp where shadows matter."""
+        boxes = [
+            self.scene.assets[a.id].rest_bounds() + np.asarray(a.placement.translation)
+            for a in self.scene.spec.assets
+            if a.kind != "background"
+        ]
+        if not boxes:
+            return 20.0
+        lo = np.min([b[0] for b in boxes], axis=0)
+        hi = np.max([b[1] for b in boxes], axis=0)
+        return float(np.clip(2.5 * np.max(hi - lo), 8.0, 40.0))
+
+    def _build(self, asset: Asset, entry, cache: dict) -> list[_Part]:
+        import pygfx as gfx
+
+        group = gfx.Group()
+        group.local.matrix = placement_matrix(entry.placement)
+        parts = []
+        for prim, pos, nrm in asset.deform(asset.rest_weights):
+            geometry = _geometry(prim, pos, nrm)
+            mat = None if prim.material is None else asset.document.materials[prim.material]
+            mesh = gfx.Mesh(geometry, _material(asset, mat, cache))
+            mesh.cast_shadow = mesh.receive_shadow = True
+            shadow = gfx.Mesh(geometry, self._ghost)
+            shadow.cast_shadow = True
+            group.add(mesh, shadow)
+            parts.append(_Part(geometry, mesh, shadow))
+        self.root.add(group)
+        return parts
+
+    def _pose(self, asset_id: str, frame: int, w: np.ndarray | None) -> None:
+        """Update an asset's vertex buffers; the scene's own pose of a frame is kept, so
+        asking for it again costs nothing (a static asset is posed once)."""
+        asset = self.scene.assets[asset_id]
+        posed = self._posed.get(asset_id, -1)
+        if w is None and (posed == frame or (asset.layout.dims == 0 and posed != -1)):
+            return
+        if w is None:
+            w = self.scene.weights(asset_id, np.array([frame]))[0]
+        for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.deform(w), strict=True):
+            part.geometry.positions.data[:] = pos
+            part.geometry.positions.update_full()
+            if nrm is not None:
+                part.geometry.normals.data[:] = nrm
+                part.geometry.normals.update_full()
+        self._posed[asset_id] = frame if w is None else -2  # -2: a caller's pose
+
+    def render(
+        self,
+        frame: int,
+        visible: Iterable[str] | None = None,
+        shadow_casters: Iterable[str] | None = None,
+        background: tuple | str | None = SCENE_BACKGROUND,
+        weights: dict[str, np.ndarray] | None = None,
+    ) -> Layer:
+        if not 0 <= frame < self.scene.frames:
+            raise ValueError(f"frame {frame} outside the clip (0..{self.scene.frames - 1})")
+        visible = set(self.parts) if visible is None else set(visible)
+        casters = set(self.parts) if shadow_casters is None else set(shadow_casters)
+        unknown = (visible | casters | set(weights or {})) - set(self.parts)
+        if unknown:
+            raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
+        weights = weights or {}
+        start = time.perf_counter()
+        for asset_id, parts in self.parts.items():
+            drawn, casts = asset_id in visible, asset_id in casters
+            if drawn or casts:
+                self._pose(asset_id, frame, weights.get(asset_id))
+            for part in parts:
+                part.mesh.visible = drawn
+                part.mesh.cast_shadow = casts
+                part.shadow.visible = casts and not drawn
         for light_id, obj in self.lights.items():
-            x, y, z, intensity = state.lights[light_id][row]
+            x, y, z, intensity = self.view.lights[light_id][frame]
             obj.local.position = (x, y, z)
             obj.intensity = intensity
-            if hasattr(obj, "target"):
-                obj.target.local.position = (0, 0, 0)
-        self.camera.local.matrix = state.camera[row]
+        self.camera.local.matrix = self.view.camera[frame]
         self.canvas.request_draw(lambda: self.renderer.render(self.root, self.camera))
-        return np.asarray(self.canvas.draw()).copy()
+        rgba = np.asarray(self.canvas.draw()).copy()  # synchronises with the device
+        mask = rgba[..., 3] > 0
+        if background is not None:
+            colour = self.sky if background == SCENE_BACKGROUND else tuple(background)
+            fill = np.round(np.asarray(colour[:3]) * 255).astype(np.uint8)
+            rgba[~mask, :3] = fill
+            rgba[..., 3] = 255
+        return Layer(rgba, mask, time.perf_counter() - start)
+
+    def close(self) -> None:
+        self.canvas.close()

@@ -55,14 +55,32 @@ def light_weights(light: Light, times: np.ndarray) -> np.ndarray:
     return np.concatenate([pos, np.full((times.size, 1), light.intensity)], axis=1)
 
 
-def compute_state(scene: Scene, frames: np.ndarray | range | None = None) -> SceneState:
-    frames = np.arange(scene.frames) if frames is None else np.asarray(frames)
-    width, height = scene.size
+@dataclass
+class View:
+    """What every renderer needs per frame besides the assets: camera and lights."""
+
+    camera: np.ndarray  # (F, 4, 4) camera-to-world
+    projection: np.ndarray  # (4, 4)
+    lights: dict[str, np.ndarray]  # per light (F, 4): position x, y, z and intensity
+
+
+def camera_and_lights(scene: Scene, frames: np.ndarray) -> View:
+    frames = np.asarray(frames)
     if scene.spec.camera.kind == "head":
         camera = head_camera(scene, frames)
     else:
         camera = camera_matrices(scene.spec.camera, frames, scene.frames)
-    projection = projection_matrix(scene.spec.camera, width, height)
+    projection = projection_matrix(scene.spec.camera, *scene.size)
+    times = frames / scene.fps
+    lights = {light.id: light_weights(light, times) for light in scene.spec.lights}
+    return View(camera, projection, lights)
+
+
+def compute_state(scene: Scene, frames: np.ndarray | range | None = None) -> SceneState:
+    frames = np.arange(scene.frames) if frames is None else np.asarray(frames)
+    width, height = scene.size
+    view = camera_and_lights(scene, frames)
+    camera, projection = view.camera, view.projection
     view_proj = projection @ np.linalg.inv(camera)  # (F, 4, 4)
     eye = camera[:, :3, 3]
     tracks = {}
@@ -89,9 +107,7 @@ def compute_state(scene: Scene, frames: np.ndarray | range | None = None) -> Sce
             in_view,
             box,
         )
-    times = frames / scene.fps
-    lights = {light.id: light_weights(light, times) for light in scene.spec.lights}
-    return SceneState(frames, camera, projection, tracks, lights)
+    return SceneState(frames, camera, projection, tracks, view.lights)
 
 
 def head_camera(scene: Scene, frames: np.ndarray) -> np.ndarray:
