@@ -1,0 +1,1 @@
+"""Codecs: HEVC low-latency video, quality metrics, and the control-weight bitstream."""

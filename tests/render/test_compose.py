@@ -1,0 +1,67 @@
+"""Composites of uncompressed layers against the whole-scene reference render."""
+
+import numpy as np
+import pytest
+
+from revi import render
+from revi.codec.quality import psnr, vmaf
+from revi.render.compose import (
+    MODES,
+    client_background,
+    compose,
+    mask_alpha,
+    split_by_distance,
+)
+from revi.scene.state import compute_state
+
+FRAMES = (0, 3, 6)
+
+
+@pytest.fixture(scope="module")
+def session(_tiny_scene):
+    return render.open(_tiny_scene, (64, 36))
+
+
+def _splits(scene, frame, mode):
+    state = compute_state(scene, [frame])
+    order = state.by_distance(0)
+    background = [a.id for a in scene.spec.assets if a.kind == "background"]
+    return [split_by_distance(order, background, k, mode) for k in range(len(order))]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_composites_match_the_reference(session, _tiny_scene, mode):
+    for k in range(3):
+        made, refs = [], []
+        for f in FRAMES:
+            split = _splits(_tiny_scene, f, mode)[k]
+            made.append(compose(session, f, split).frame)
+            refs.append(session.render(f).rgb)
+        assert psnr(made, refs).min >= 40, (mode, k)
+        assert vmaf(made, refs).mean >= 98, (mode, k)  # pooled, as VMAF is reported
+
+
+def test_split_puts_the_nearest_on_the_right_side():
+    order = ["a", "b", "stage", "c"]
+    fg = split_by_distance(order, ["stage"], 2, "client-foreground")
+    assert fg.client == ("a", "b") and set(fg.server) == {"c", "stage"}
+    bg = split_by_distance(order, ["stage"], 1, "client-background")
+    assert bg.server == ("a",) and set(bg.client) == {"b", "c", "stage"}
+    with pytest.raises(ValueError, match="outside"):
+        split_by_distance(order, ["stage"], 4, "client-foreground")
+
+
+def test_lossy_mask_snaps_noise_and_softens_edges(session, _tiny_scene):
+    (split,) = [s for s in _splits(_tiny_scene, 3, "client-background") if len(s.server) == 1]
+    comp = compose(session, 3, split)
+    clean = comp.frame
+    mask = comp.server.mask.astype(np.float64) * 255
+    rng = np.random.default_rng(0)
+    noisy = np.clip(mask + rng.normal(0, 18, mask.shape), 0, 255).astype(np.uint8)
+    out = client_background(comp.client.rgb, comp.server.rgb, noisy)
+    np.testing.assert_array_equal(out, clean)  # ringing below the thresholds changes nothing
+    blurred = (mask + np.roll(mask, 1, 0) + np.roll(mask, 1, 1) + np.roll(mask, -1, 1)) / 4
+    soft = client_background(comp.client.rgb, comp.server.rgb, blurred.astype(np.uint8))
+    assert psnr([soft], [clean]).mean > 25
+    alpha = mask_alpha(np.array([0, 40, 128, 220, 255]))
+    np.testing.assert_allclose(alpha, [0, 0, 0.5, 1, 1])
