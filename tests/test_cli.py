@@ -99,3 +99,54 @@ def test_scene_inspect_of_a_missing_folder_exits_2(tmp_path):
     out = revi("scene", "inspect", tmp_path / "nowhere")
     assert out.returncode == 2
     assert "scene.json" in out.stderr and "Traceback" not in out.stderr
+
+
+def _tiny_scene_dir(tmp_path):
+    folder = tmp_path / "scene"
+    out = revi(
+        "scene",
+        "make",
+        "tpv",
+        "--characters",
+        "2",
+        "--seconds",
+        "0.5",
+        "--fps",
+        "8",
+        "--size",
+        "64x36",
+        "--background",
+        "stage",
+        "--out",
+        folder,
+    )
+    assert out.returncode == 0, out.stderr
+    return folder
+
+
+def test_render_pngs_video_and_timing(tmp_path):
+    folder = _tiny_scene_dir(tmp_path)
+    out = revi("render", folder, "--frames", "1:3", "--only", "stage", "--out", tmp_path / "png")
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in (tmp_path / "png").iterdir()) == [
+        "frame_00001.png",
+        "frame_00002.png",
+    ]
+    out = revi("render", folder, "--video", "--out", tmp_path / "clip.mp4")
+    assert out.returncode == 0, out.stderr
+    import av
+
+    with av.open(str(tmp_path / "clip.mp4")) as c:
+        assert sum(1 for _ in c.decode(video=0)) == 4
+    out = revi("render", folder, "--time", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert len(report["per_asset"]) == 3 and report["scene"]["median_ms"] > 0
+    assert report["additivity"]["mean_error"] >= 0 and len(report["additivity"]["subsets"]) == 6
+
+
+def test_render_bad_arguments_exit_2(tmp_path):
+    folder = _tiny_scene_dir(tmp_path)
+    for args in (["--frames", "3:99"], ["--only", "nobody"], [], ["--backend", "povray"]):
+        out = revi("render", folder, *args)
+        assert out.returncode == 2, args

@@ -193,6 +193,67 @@ def scene_suite(
     typer.echo(f"wrote {len(clips)} clips to {out}")
 
 
+def _parse_frames(text: str | None, total: int) -> range:
+    if not text:
+        return range(total)
+    try:
+        a, _, b = text.partition(":")
+        start, stop = int(a or 0), int(b) if b else total
+    except ValueError:
+        raise typer.BadParameter(f"frames must look like A:B, got {text!r}") from None
+    if not 0 <= start < stop <= total:
+        raise typer.BadParameter(f"frames {text!r} outside the clip's 0:{total}")
+    return range(start, stop)
+
+
+@app.command("render")
+def render_cmd(
+    folder: Path,
+    out: Annotated[Path | None, typer.Option(help="PNG folder, or the .mp4 with --video.")] = None,
+    frames: Annotated[str | None, typer.Option(help="A:B, a frame range (default: all).")] = None,
+    only: Annotated[str | None, typer.Option(help="Comma-separated asset ids to draw.")] = None,
+    backend: str = "pygfx",
+    size: Annotated[str | None, typer.Option(help="WxH (default: the scene's).")] = None,
+    video: Annotated[bool, typer.Option(help="Write an mp4 (H.264) instead of PNGs.")] = False,
+    time: Annotated[bool, typer.Option("--time", help="Measure render times.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Layered renders of a scene, or (--time) per-asset render times and additivity."""
+    from revi import render
+    from revi.scene.scene import Scene
+
+    if backend not in render.BACKENDS:
+        raise typer.BadParameter(f"backend must be one of {render.BACKENDS}")
+    scene = Scene.load(folder)
+    picked = _parse_frames(frames, scene.frames)
+    ids = [a.id for a in scene.spec.assets]
+    visible = ids if not only else [v.strip() for v in only.split(",") if v.strip()]
+    unknown = sorted(set(visible) - set(ids))
+    if unknown:
+        raise typer.BadParameter(f"--only names assets not in the scene: {unknown}")
+    session = render.open(scene, _parse_size(size) if size else None, backend=backend)
+    if time:
+        from revi.render.timing import time_scene
+
+        report = time_scene(session, visible, list(picked))
+        if as_json:
+            _print_json(report)
+        else:
+            for a, t in report["per_asset"].items():
+                typer.echo(f"{a:<16} {t['median_ms']:8.1f} ms (p90 {t['p90_ms']:.1f})")
+            typer.echo(
+                f"{'scene':<16} {report['scene']['median_ms']:8.1f} ms; additivity "
+                f"error mean {report['additivity']['mean_error']:.1%}"
+            )
+        return
+    if out is None:
+        raise typer.BadParameter("--out is needed unless --time is given")
+    from revi.render.output import write_frames
+
+    written = write_frames(session, picked, visible, out, video=video, fps=scene.fps)
+    typer.echo(f"wrote {written}")
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the demo's outputs.")] = Path("runs/demo"),

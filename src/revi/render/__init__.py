@@ -5,21 +5,18 @@ from __future__ import annotations
 from revi.render.layer import SCENE_BACKGROUND, Layer, RenderSession
 from revi.scene.scene import Scene
 
-BACKENDS = ("pygfx", "blender")
+# The Blender backend of the design is not built yet; pygfx is the one backend.
+BACKENDS = ("pygfx",)
 
 
-def open(
+def open(  # noqa: A001 - the protocol's name: revi.render.open(scene, size)
     scene: Scene, size: tuple[int, int] | None = None, backend: str = "pygfx"
-) -> RenderSession:  # noqa: A001
+) -> RenderSession:
     """A render session for `scene` at `size` (default: the scene's own)."""
     if backend == "pygfx":
         from revi.render.pygfx_backend import PygfxSession
 
         return PygfxSession(scene, size)
-    if backend == "blender":
-        from revi.render.blender_backend import BlenderSession
-
-        return BlenderSession(scene, size)
     raise ValueError(f"unknown render backend {backend!r}; choose from {BACKENDS}")
 
 
