@@ -29,6 +29,14 @@ def _splits(scene, frame, mode):
     return [split_by_distance(order, background, k, mode) for k in range(len(order))]
 
 
+def test_shadows_cross_the_split(session, _tiny_scene):
+    """The client's characters shade the server's floor: the server draws their shadows."""
+    split = _splits(_tiny_scene, 3, "client-foreground")[2]
+    with_shadows = session.render(3, visible=split.server).rgb.astype(int)
+    without = session.render(3, visible=split.server, shadow_casters=split.server).rgb
+    assert (np.abs(with_shadows - without).sum(axis=2) > 30).sum() >= 5
+
+
 @pytest.mark.parametrize("mode", MODES)
 def test_composites_match_the_reference(session, _tiny_scene, mode):
     for k in range(3):

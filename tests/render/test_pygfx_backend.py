@@ -50,11 +50,6 @@ def test_same_frame_renders_identically(session):
     np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="pygfx 0.17 on lavapipe: the sun's shadow map shows no shadows in this "
-    "session's scenes (they did appear in small standalone pygfx scenes); open in issue 4",
-)
 def test_shadow_casters_darken_the_floor_without_being_drawn(session, _tiny_scene):
     stage = "stage"
     chars = _characters(_tiny_scene)

@@ -49,11 +49,22 @@ class DocumentBuilder:
         return index
 
 
+def outward_winding(positions: np.ndarray, normals: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Triangles reordered, where needed, to be counter-clockwise seen from the side their
+    normals face (glTF's front faces): renderers cull and shadow-map by winding."""
+    tris = indices.reshape(-1, 3).copy()
+    p = positions[tris]
+    facing = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    flip = np.einsum("ij,ij->i", facing, normals[tris].sum(axis=1)) < 0
+    tris[flip] = tris[flip][:, [0, 2, 1]]
+    return tris.reshape(-1)
+
+
 def primitive(piece: Piece, material: int, **skin) -> Primitive:
     """A primitive from a mesh piece (skin: optional joints= and weights= arrays)."""
     return Primitive(
         positions=piece.positions.astype(np.float32),
-        indices=piece.indices.astype(np.uint32),
+        indices=outward_winding(piece.positions, piece.normals, piece.indices).astype(np.uint32),
         normals=piece.normals.astype(np.float32),
         uvs=piece.uvs.astype(np.float32),
         material=material,
