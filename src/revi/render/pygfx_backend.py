@@ -136,6 +136,7 @@ class PygfxSession:
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
         self._posed: dict[str, int] = {}  # asset -> frame its buffers hold
+        self._clip_weights: dict[str, np.ndarray] = {}
         self.render(0)  # warm-up: compiles every pipeline once, untimed by callers
         self.render(0, shadow_casters=list(self.parts), visible=[], background=None)
 
@@ -192,18 +193,23 @@ class PygfxSession:
         """Update an asset's vertex buffers; the scene's own pose of a frame is kept, so
         asking for it again costs nothing (a static asset is posed once)."""
         asset = self.scene.assets[asset_id]
+        caller_pose = w is not None
         posed = self._posed.get(asset_id, -1)
         if w is None and (posed == frame or (asset.layout.dims == 0 and posed != -1)):
             return
         if w is None:
-            w = self.scene.weights(asset_id, np.array([frame]))[0]
+            if asset_id not in self._clip_weights:  # the whole clip at once: one batch
+                self._clip_weights[asset_id] = self.scene.weights(
+                    asset_id, np.arange(self.scene.frames)
+                )
+            w = self._clip_weights[asset_id][frame]
         for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.deform(w), strict=True):
             part.geometry.positions.data[:] = pos
             part.geometry.positions.update_full()
             if nrm is not None:
                 part.geometry.normals.data[:] = nrm
                 part.geometry.normals.update_full()
-        self._posed[asset_id] = frame if w is None else -2  # -2: a caller's pose
+        self._posed[asset_id] = -2 if caller_pose else frame  # -2: a caller's pose
 
     def render(
         self,

@@ -86,6 +86,7 @@ class Asset:
     layout: ControlLayout = field(init=False)
 
     def __post_init__(self) -> None:
+        self._weight_cache: dict[int, np.ndarray] = {}
         if self.kind not in ASSET_KINDS:
             raise SceneError(f"asset {self.id!r}: kind {self.kind!r} is not one of {ASSET_KINDS}")
         self.layout = _control_layout(self.document)
@@ -177,7 +178,9 @@ class Asset:
         return self.document.parents()
 
     def deform(self, w: np.ndarray) -> list[tuple[Primitive, np.ndarray, np.ndarray | None]]:
-        """Posed (primitive, positions (V, 3), normals (V, 3) or None) in asset space."""
+        """Posed (primitive, positions (V, 3), normals (V, 3) or None) in asset space.
+
+        float32, like the vertex data itself: this runs for every asset every frame."""
         doc = self.document
         w = np.asarray(w, dtype=np.float64)
         world = self.node_matrices(w[None])[0]
@@ -185,33 +188,43 @@ class Asset:
         morph_start = _morph_offsets(doc, self.layout)
         out = []
         for node_id, prim in self._primitives():
-            pos = prim.positions.astype(np.float64)
-            nrm = None if prim.normals is None else prim.normals.astype(np.float64)
+            pos, nrm = prim.positions, prim.normals
             if prim.targets and node_id in morph_start:
                 mw = morphs[morph_start[node_id] : morph_start[node_id] + len(prim.targets)]
-                for weight, target in zip(mw, prim.targets, strict=True):
-                    pos = pos + weight * target.positions
-                    if nrm is not None and target.normals is not None:
-                        nrm = nrm + weight * target.normals
-            per_vertex = self._vertex_matrices(world, node_id, prim)
-            pos = np.einsum("vij,vj->vi", per_vertex[:, :3, :3], pos) + per_vertex[:, :3, 3]
+                pos, nrm = pos.copy(), None if nrm is None else nrm.copy()
+                for weight, target in zip(mw.astype(np.float32), prim.targets, strict=True):
+                    if weight:
+                        pos += weight * target.positions
+                        if nrm is not None and target.normals is not None:
+                            nrm += weight * target.normals
+            blend = self._vertex_transforms(world, node_id, prim)  # (V, 3, 4)
+            pos = _apply(blend, pos) + blend[:, :, 3]
             if nrm is not None:
-                nrm = np.einsum("vij,vj->vi", per_vertex[:, :3, :3], nrm)
-                nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+                nrm = _apply(blend, nrm)
+                nrm /= np.maximum(np.sqrt(np.einsum("vi,vi->v", nrm, nrm))[:, None], 1e-12)
             out.append((prim, pos, nrm))
         return out
 
-    def _vertex_matrices(self, world: np.ndarray, node_id: int, prim: Primitive) -> np.ndarray:
-        """Per-vertex (V, 4, 4) transforms: linear blend skinning, or the node's matrix."""
+    def _vertex_transforms(self, world: np.ndarray, node_id: int, prim: Primitive) -> np.ndarray:
+        """Per-vertex (V, 3, 4) affine transforms: linear blend skinning, or the node's."""
         node = self.document.nodes[node_id]
         if node.skin is None or prim.joints is None or prim.weights is None:
-            return np.broadcast_to(world[node_id], (prim.vertex_count, 4, 4))
+            return np.broadcast_to(world[node_id, :3].astype(np.float32), (prim.vertex_count, 3, 4))
         skin = self.document.skins[node.skin]
-        joint_mats = world[skin.joints] @ skin.inverse_bind
-        weights = prim.weights.astype(np.float64)
-        total = weights.sum(axis=1, keepdims=True)
-        weights = weights / np.where(total > 0, total, 1.0)
-        return np.einsum("vk,vkij->vij", weights, joint_mats[prim.joints])
+        palette = (world[skin.joints] @ skin.inverse_bind)[:, :3].astype(np.float32)
+        weights = self._normalised_weights(prim)
+        blend = np.zeros((prim.vertex_count, 3, 4), np.float32)
+        for k in range(weights.shape[1]):  # a few influences: one gather-and-add each
+            blend += weights[:, k, None, None] * palette[prim.joints[:, k]]
+        return blend
+
+    def _normalised_weights(self, prim: Primitive) -> np.ndarray:
+        key = id(prim)
+        if key not in self._weight_cache:
+            weights = prim.weights.astype(np.float32)
+            total = weights.sum(axis=1, keepdims=True)
+            self._weight_cache[key] = weights / np.where(total > 0, total, 1.0)
+        return self._weight_cache[key]
 
     def vertex_controls(self, w: np.ndarray) -> np.ndarray:
         """The per-vertex layout: posed positions of all vertices, flattened (3 x vertices)."""
@@ -318,6 +331,11 @@ def _morph_offsets(doc: Document, layout: ControlLayout) -> dict[int, int]:
         offsets[n] = start
         start += doc.meshes[doc.nodes[n].mesh].target_count
     return offsets
+
+
+def _apply(blend: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The 3x3 part of per-vertex transforms (V, 3, 4) applied to vectors (V, 3)."""
+    return blend[:, :, 0] * v[:, 0:1] + blend[:, :, 1] * v[:, 1:2] + blend[:, :, 2] * v[:, 2:3]
 
 
 def _morph_extent(prim: Primitive) -> tuple[np.ndarray, np.ndarray]:
