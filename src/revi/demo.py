@@ -43,6 +43,44 @@ def _boxes_overlay(rgba: np.ndarray, state: SceneState, row: int) -> Image.Image
     return img
 
 
+def _checkerboard(layer_rgba: np.ndarray) -> np.ndarray:
+    """A transparent layer shown over a grey checkerboard, as image editors do."""
+    h, w = layer_rgba.shape[:2]
+    y, x = np.mgrid[0:h, 0:w]
+    board = np.where(((x // 8 + y // 8) % 2)[..., None] == 0, 200, 140).astype(np.uint8)
+    alpha = layer_rgba[..., 3:4] > 0
+    return np.where(alpha, layer_rgba[..., :3], np.repeat(board, 3, axis=2))
+
+
+def _composites(session, scene, state, frame: int, path: Path) -> dict:
+    """Both compositing modes at `frame`, two nearest characters split off; one row each:
+    server layer | client layer | composite | reference. Returns their PSNR (dB)."""
+    from revi.codec.quality import psnr
+    from revi.render.compose import MODES, compose, split_by_distance
+
+    row = int(np.flatnonzero(state.frames == frame)[0])
+    order = state.by_distance(row)
+    background = [a.id for a in scene.spec.assets if a.kind == "background"]
+    reference = session.render(frame).rgb
+    rows, scores = [], {}
+    for mode in MODES:
+        comp = compose(session, frame, split_by_distance(order, background, 2, mode))
+        rows.append(
+            np.concatenate(
+                [
+                    _checkerboard(comp.server.rgba),
+                    _checkerboard(comp.client.rgba),
+                    comp.frame,
+                    reference,
+                ],
+                axis=1,
+            )
+        )
+        scores[mode] = round(psnr([comp.frame], [reference]).mean, 2)
+    Image.fromarray(np.concatenate(rows, axis=0)).save(path)
+    return {"frame": frame, "client_or_server_nearest": 2, "psnr_db": scores}
+
+
 def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
     from revi import render
 
@@ -63,11 +101,12 @@ def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
 
     report = scene_report(scene, out / "scene")
     report["preview_frames"] = picks
+    report["composites"] = _composites(session, scene, state, picks[1], out / "composite.png")
     (out / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     print(f"scene: {out / 'scene'} ({len(scene.assets)} assets, {scene.frames} frames)")
     print(f"state of all frames computed in {state_seconds * 1000:.1f} ms")
     print(
-        f"wrote {out / 'preview.png'}, {out / 'state.png'}, {out / 'report.json'}, "
-        f"{out / 'scene.glb'}"
+        f"wrote {out / 'preview.png'}, {out / 'state.png'}, {out / 'composite.png'}, "
+        f"{out / 'report.json'}, {out / 'scene.glb'}"
     )
     return report
