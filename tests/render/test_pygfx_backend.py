@@ -83,3 +83,24 @@ def test_bad_arguments_are_clear(session):
 def test_fov_conversion_matches_square_views():
     assert abs(pygfx_fov(50.0, 1.0) - 50.0) < 1e-9
     assert pygfx_fov(50.0, 16 / 9) > 50.0
+
+
+def test_imported_mixamo_export_renders_in_place_with_shadows(tmp_path):
+    """A pygltflib-written Mixamo-style file (0.01 root scale, two skins, morphs, textures)
+    renders with every pixel inside its computed screen box: no exploded vertices."""
+    from tests.fixtures import gltf_builders as gb
+
+    from revi.scene.importer import import_scene
+
+    path = gb.build_mixamo_character(tmp_path / "hero.glb", vertices=1500, morph_targets=2).path
+    scene = import_scene([path], background="stage", seconds=0.5, fps=8, size=(96, 54))
+    session = render.open(scene)
+    state = compute_state(scene, [2])
+    layer = session.render(2, visible=["hero"], background=None)
+    ys, xs = np.nonzero(layer.mask)
+    x0, y0, x1, y1 = state.assets["hero"].screen_box[0]
+    assert xs.size > 30
+    assert np.all((xs >= x0 - 1) & (xs <= x1 + 1) & (ys >= y0 - 1) & (ys <= y1 + 1))
+    lit = session.render(2, visible=["background"], shadow_casters=["background"]).rgb
+    shaded = session.render(2, visible=["background"]).rgb
+    assert (np.abs(lit.astype(int) - shaded).sum(axis=2) > 30).sum() >= 3
