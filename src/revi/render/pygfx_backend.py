@@ -77,8 +77,9 @@ def _material(asset: Asset, material: Material | None, cache: dict):
         )
         m.roughness_map = gfx.TextureMap(tex)
         m.metalness_map = gfx.TextureMap(tex)
-    if material.double_sided:
-        m.side = "both"
+    # glTF: a material that is not double-sided culls back faces; on a CPU that also
+    # halves the raster work of closed meshes.
+    m.side = "both" if material.double_sided else "front"
     return m
 
 

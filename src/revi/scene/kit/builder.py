@@ -21,7 +21,12 @@ class DocumentBuilder:
         return len(self.doc.textures) - 1
 
     def material(
-        self, name: str, textures: TextureSet, colour=(1.0, 1.0, 1.0, 1.0), metallic: float = 0.0
+        self,
+        name: str,
+        textures: TextureSet,
+        colour=(1.0, 1.0, 1.0, 1.0),
+        metallic: float = 0.0,
+        double_sided: bool = False,
     ) -> int:
         """A PBR material with base colour, normal and metallic-roughness textures."""
         self.doc.materials.append(
@@ -33,6 +38,7 @@ class DocumentBuilder:
                 base_color_texture=TextureRef(self._texture(textures.base)),
                 normal_texture=TextureRef(self._texture(textures.normal)),
                 metallic_roughness_texture=TextureRef(self._texture(textures.metallic_roughness)),
+                double_sided=double_sided,
             )
         )
         return len(self.doc.materials) - 1

@@ -221,7 +221,8 @@ def _materials(b: DocumentBuilder, rng: np.random.Generator, vertices: int) -> d
         "shoes": surface(rng, max(32, size // 2), "plaster", colour()),
         "hair": surface(rng, max(32, size // 2), "leaves", tuple(rng.integers(10, 120, 3) * 1.0)),
     }
-    return {region: b.material(region, textures) for region, textures in sets.items()}
+    # The hair is an open cap: seen from below, its inside must show.
+    return {r: b.material(r, t, double_sided=r == "hair") for r, t in sets.items()}
 
 
 def _skin_weights(
