@@ -11,7 +11,7 @@ VALIDATOR := $(VENV)/node/node_modules/gltf-validator
 VALIDATOR_VERSION := 2.0.0-dev.3.10
 TORCH := torch==2.13.0
 
-.PHONY: demo test lint setup clean
+.PHONY: demo test lint setup clean blender
 
 demo: setup
 	$(VENV)/bin/revi demo --out runs/demo
@@ -44,5 +44,11 @@ $(VALIDATOR): | $(PY)
 		npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@$(VALIDATOR_VERSION); \
 	else echo "npm not found: glTF validator tests will be skipped"; fi
 
+# Optional: Blender (bpy pins numpy<2) in its own environment, for `--backend blender`.
+blender: .venv-blender/bin/python
+.venv-blender/bin/python:
+	$(PYTHON) -m venv .venv-blender
+	.venv-blender/bin/python -m pip install -q "bpy==4.5.*"
+
 clean:
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) .venv-blender runs .pytest_cache

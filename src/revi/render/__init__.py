@@ -5,8 +5,8 @@ from __future__ import annotations
 from revi.render.layer import SCENE_BACKGROUND, Layer, RenderSession
 from revi.scene.scene import Scene
 
-# The Blender backend of the design is not built yet; pygfx is the one backend.
-BACKENDS = ("pygfx",)
+# pygfx is the default; Blender (Cycles/EEVEE) is optional: `make blender` installs it.
+BACKENDS = ("pygfx", "blender")
 
 
 def open(  # noqa: A001 - the protocol's name: revi.render.open(scene, size)
@@ -17,6 +17,10 @@ def open(  # noqa: A001 - the protocol's name: revi.render.open(scene, size)
         from revi.render.pygfx_backend import PygfxSession
 
         return PygfxSession(scene, size)
+    if backend == "blender":
+        from revi.render.blender_backend import BlenderSession
+
+        return BlenderSession(scene, size)
     raise ValueError(f"unknown render backend {backend!r}; choose from {BACKENDS}")
 
 
