@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image as PILImage
 
-from revi.render.layer import SCENE_BACKGROUND, Layer
+from revi.render.layer import SCENE_BACKGROUND, Layer, over_background, resolve_request
 from revi.scene.scene import Scene, placement_matrix
 from revi.scene.state import camera_and_lights
 
@@ -144,13 +144,9 @@ class BlenderSession:
         weights: dict[str, np.ndarray] | None = None,
     ) -> Layer:
         ids = [a.id for a in self.scene.spec.assets]
-        visible = set(ids) if visible is None else set(visible)
-        casters = set(ids) if shadow_casters is None else set(shadow_casters)
-        unknown = (visible | casters | set(weights or {})) - set(ids)
-        if unknown:
-            raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
-        if not 0 <= frame < self.scene.frames:
-            raise ValueError(f"frame {frame} outside the clip (0..{self.scene.frames - 1})")
+        visible, casters = resolve_request(
+            ids, self.scene.frames, frame, visible, shadow_casters, weights
+        )
         poses = {}
         for entry in self.scene.spec.assets:
             asset = self.scene.assets[entry.id]
@@ -178,13 +174,7 @@ class BlenderSession:
         )
         rgba = np.asarray(PILImage.open(out).convert("RGBA")).copy()
         mask = rgba[..., 3] > 0
-        if background is not None:
-            sky = self.scene.spec.environment.sky_color
-            colour = sky if background == SCENE_BACKGROUND else tuple(background)[:3]
-            a = rgba[..., 3:4] / 255.0
-            fill = np.asarray(colour[:3]) * 255
-            rgba[..., :3] = np.round(rgba[..., :3] * a + fill * (1 - a)).astype(np.uint8)
-            rgba[..., 3] = 255
+        rgba = over_background(rgba, background, (*self.scene.spec.environment.sky_color, 1.0))
         return Layer(rgba, mask, float(reply["seconds"]))
 
     def close(self) -> None:

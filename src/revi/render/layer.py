@@ -48,3 +48,36 @@ class RenderSession(Protocol):
         ...
 
     def close(self) -> None: ...
+
+
+def resolve_request(
+    ids: Iterable[str],
+    frames: int,
+    frame: int,
+    visible: Iterable[str] | None,
+    shadow_casters: Iterable[str] | None,
+    weights: dict | None,
+) -> tuple[set[str], set[str]]:
+    """The drawn and shadow-casting sets of a render call (default: all), checked."""
+    ids = set(ids)
+    drawn = ids if visible is None else set(visible)
+    casters = ids if shadow_casters is None else set(shadow_casters)
+    unknown = (drawn | casters | set(weights or {})) - ids
+    if unknown:
+        raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
+    if not 0 <= frame < frames:
+        raise ValueError(f"frame {frame} outside the clip (0..{frames - 1})")
+    return drawn, casters
+
+
+def over_background(rgba: np.ndarray, background: tuple | str | None, sky: tuple) -> np.ndarray:
+    """A transparent render laid over `background` ("scene": the sky; None: kept as is)."""
+    if background is None:
+        return rgba
+    colour = sky if background == SCENE_BACKGROUND else tuple(background)
+    alpha = rgba[..., 3:4] / 255.0
+    fill = np.asarray(colour[:3], float) * 255
+    out = rgba.copy()
+    out[..., :3] = np.round(rgba[..., :3] * alpha + fill * (1 - alpha)).astype(np.uint8)
+    out[..., 3] = 255
+    return out

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image as PILImage
 
-from revi.render.layer import SCENE_BACKGROUND, Layer
+from revi.render.layer import SCENE_BACKGROUND, Layer, over_background, resolve_request
 from revi.scene.asset import Asset
 from revi.scene.model import Material, Primitive
 from revi.scene.scene import Scene, placement_matrix
@@ -220,13 +220,9 @@ class PygfxSession:
         background: tuple | str | None = SCENE_BACKGROUND,
         weights: dict[str, np.ndarray] | None = None,
     ) -> Layer:
-        if not 0 <= frame < self.scene.frames:
-            raise ValueError(f"frame {frame} outside the clip (0..{self.scene.frames - 1})")
-        visible = set(self.parts) if visible is None else set(visible)
-        casters = set(self.parts) if shadow_casters is None else set(shadow_casters)
-        unknown = (visible | casters | set(weights or {})) - set(self.parts)
-        if unknown:
-            raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
+        visible, casters = resolve_request(
+            self.parts, self.scene.frames, frame, visible, shadow_casters, weights
+        )
         weights = weights or {}
         start = time.perf_counter()
         for asset_id, parts in self.parts.items():
@@ -245,11 +241,7 @@ class PygfxSession:
         self.canvas.request_draw(lambda: self.renderer.render(self.root, self.camera))
         rgba = np.asarray(self.canvas.draw()).copy()  # synchronises with the device
         mask = rgba[..., 3] > 0
-        if background is not None:
-            colour = self.sky if background == SCENE_BACKGROUND else tuple(background)
-            fill = np.round(np.asarray(colour[:3]) * 255).astype(np.uint8)
-            rgba[~mask, :3] = fill
-            rgba[..., 3] = 255
+        rgba = over_background(rgba, background, self.sky)
         return Layer(rgba, mask, time.perf_counter() - start)
 
     def close(self) -> None:
