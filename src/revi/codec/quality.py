@@ -8,6 +8,7 @@ no subprocess, no files but libvmaf's log, which it writes when the graph is fre
 from __future__ import annotations
 
 import gc
+import hashlib
 import json
 import tempfile
 from collections.abc import Sequence
@@ -60,13 +61,29 @@ def psnr(distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray]) -> Sc
 
 def vmaf(distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray], fps: int = 30) -> Scores:
     """VMAF (0-100) of each distorted frame against its reference."""
+    return libvmaf_scores(distorted, reference, fps)["vmaf"]
+
+
+def ssim(distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray], fps: int = 30) -> Scores:
+    """SSIM (0-1, on luma) of each distorted frame against its reference."""
+    return libvmaf_scores(distorted, reference, fps)["ssim"]
+
+
+def libvmaf_scores(
+    distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray], fps: int = 30
+) -> dict[str, Scores]:
+    """VMAF and SSIM from one libvmaf pass."""
     _check(distorted, reference)
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "vmaf.json"
         _run_vmaf_graph(distorted, reference, fps, log)
         gc.collect()  # libvmaf writes its log when the graph is freed
         data = json.loads(log.read_text())
-    return Scores(tuple(float(f["metrics"]["vmaf"]) for f in data["frames"]))
+    frames = [f["metrics"] for f in data["frames"]]
+    return {
+        "vmaf": Scores(tuple(float(m["vmaf"]) for m in frames)),
+        "ssim": Scores(tuple(float(m["float_ssim"]) for m in frames)),
+    }
 
 
 def _run_vmaf_graph(distorted, reference, fps: int, log: Path) -> None:
@@ -80,7 +97,9 @@ def _run_vmaf_graph(distorted, reference, fps: int, log: Path) -> None:
     sources = [
         graph.add_buffer(width=w, height=h, format="rgb24", time_base=f"1/{fps}") for _ in range(2)
     ]
-    scorer = graph.add("libvmaf", f"log_path={log}:log_fmt=json:n_threads=2")
+    scorer = graph.add(
+        "libvmaf", f"log_path={log}:log_fmt=json:n_threads=2:feature=name=float_ssim"
+    )
     for k, src in enumerate(sources):  # input 0: distorted, input 1: reference
         to_yuv = graph.add("format", "yuv420p")
         src.link_to(to_yuv)
@@ -107,3 +126,76 @@ def _drain(sink) -> None:
             sink.pull()
         except (av.BlockingIOError, av.EOFError):
             return
+
+
+# ---- visually-lossless search ---------------------------------------------------------
+
+VMAF_TARGET = 95.0
+_SEARCH_CACHE: dict[tuple, tuple[float, float]] = {}
+
+
+@dataclass(frozen=True)
+class VisuallyLossless:
+    """The least-bits CRF whose VMAF reaches the target, for one interval."""
+
+    crf: int
+    kbps: float
+    vmaf: float
+    hit_limit: bool  # the search ran into the end of the CRF range
+    tried: tuple[tuple[int, float, float], ...]  # (crf, vmaf, kbps) in search order
+
+
+def content_hash(frames: Sequence[np.ndarray]) -> str:
+    digest = hashlib.sha256()
+    for f in frames:
+        digest.update(str(f.shape).encode())
+        digest.update(np.ascontiguousarray(f).tobytes())
+    return digest.hexdigest()
+
+
+def encoded_quality(frames: Sequence[np.ndarray], fps: int, recipe) -> tuple[float, float]:
+    """(VMAF mean, kbps) of `frames` through the recipe and back, cached by content."""
+    from revi.codec.video import HevcDecoder, HevcEncoder
+
+    key = (content_hash(frames), fps, recipe)
+    if key not in _SEARCH_CACHE:
+        h, w = frames[0].shape[:2]
+        units = HevcEncoder(w, h, fps, recipe).encode_all(frames)
+        decoded = HevcDecoder().decode_all(units)
+        if any(d is None for d in decoded):
+            raise ValueError("the encoder produced units its own decoder rejects")
+        kbps = sum(u.size for u in units) * 8 / 1000 / (len(frames) / fps)
+        _SEARCH_CACHE[key] = (vmaf(decoded, list(frames), fps).mean, kbps)
+    return _SEARCH_CACHE[key]
+
+
+def visually_lossless(
+    frames: Sequence[np.ndarray],
+    fps: int = 60,
+    target_vmaf: float = VMAF_TARGET,
+    recipe=None,
+    crf_range: tuple[int, int] = (0, 51),
+) -> VisuallyLossless:
+    """Bisection over the integer CRF for the largest (least-bits) CRF with VMAF >= target.
+
+    VMAF falls as CRF rises (checked by the tests on renders), so the feasible CRFs are a
+    prefix of the range and bisection finds its end in about log2(52) = 6 encodes."""
+    from revi.codec.video import Recipe
+
+    recipe = recipe or Recipe()
+    lo, hi = crf_range
+    tried: list[tuple[int, float, float]] = []
+    best: tuple[int, float, float] | None = None
+    while lo <= hi:
+        mid = (lo + hi) // 2
+        score, kbps = encoded_quality(frames, fps, recipe.with_crf(mid))
+        tried.append((mid, round(score, 3), round(kbps, 3)))
+        if score >= target_vmaf:
+            best, lo = (mid, score, kbps), mid + 1
+        else:
+            hi = mid - 1
+    if best is None:  # even the best quality misses the target: report the range's end
+        score, kbps = encoded_quality(frames, fps, recipe.with_crf(crf_range[0]))
+        return VisuallyLossless(crf_range[0], kbps, score, True, tuple(tried))
+    crf, score, kbps = best
+    return VisuallyLossless(crf, kbps, score, crf == crf_range[1], tuple(tried))
