@@ -150,3 +150,28 @@ def test_render_bad_arguments_exit_2(tmp_path):
     for args in (["--frames", "3:99"], ["--only", "nobody"], [], ["--backend", "povray"]):
         out = revi("render", folder, *args)
         assert out.returncode == 2, args
+
+
+def test_encode_and_vmaf_commands(tmp_path):
+    folder = _tiny_scene_dir(tmp_path)
+    assert revi("render", folder, "--out", tmp_path / "png").returncode == 0
+    out = revi("encode", tmp_path / "png", "--interval", "2", "--fps", "8", "--json")
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert len(report["intervals"]) == 2 and report["encode_fps"] > 0
+    assert all(r["vmaf"] >= 95 or r["hit_limit"] for r in report["intervals"])
+    out = revi("vmaf", tmp_path / "png", tmp_path / "png", "--json")
+    assert out.returncode == 0, out.stderr
+    scores = json.loads(out.stdout)
+    assert scores["frames"] == 4 and scores["vmaf_mean"] > 97 and scores["psnr"] == 100.0
+
+
+def test_codec_commands_reject_bad_input(tmp_path):
+    (tmp_path / "empty").mkdir()
+    out = revi("encode", tmp_path / "empty")
+    assert out.returncode == 2 and "no PNG frames" in out.stderr
+    folder = _tiny_scene_dir(tmp_path)
+    revi("render", folder, "--frames", "0:2", "--out", tmp_path / "two")
+    revi("render", folder, "--frames", "0:3", "--out", tmp_path / "three")
+    out = revi("vmaf", tmp_path / "two", tmp_path / "three")
+    assert out.returncode == 2 and "reference 2 vs distorted 3 frames" in out.stderr

@@ -9,6 +9,7 @@ from typing import Annotated
 
 import typer
 
+from revi.codec.errors import CodecError
 from revi.scene.errors import GltfError, SceneError
 
 app = typer.Typer(
@@ -22,7 +23,7 @@ scene_app = typer.Typer(no_args_is_help=True, help="Make, import and inspect sce
 app.add_typer(asset_app, name="asset")
 app.add_typer(scene_app, name="scene")
 
-USER_ERRORS = (GltfError, SceneError)
+USER_ERRORS = (GltfError, SceneError, CodecError)
 
 
 def _print_json(obj: object) -> None:
@@ -252,6 +253,89 @@ def render_cmd(
 
     written = write_frames(session, picked, visible, out, video=video, fps=scene.fps)
     typer.echo(f"wrote {written}")
+
+
+@app.command()
+def encode(
+    source: Annotated[Path, typer.Argument(help="A folder of PNG frames, or a video.")],
+    target_vmaf: float = 95.0,
+    interval: int = 120,
+    fps: int = 60,
+    preset: str = "ultrafast",
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Visually-lossless HEVC (low-latency recipe) per interval: CRF, kbps, VMAF."""
+    import time as clock
+
+    from revi.codec.frames import read_frames
+    from revi.codec.quality import visually_lossless
+    from revi.codec.video import HevcEncoder, Recipe
+
+    frames = read_frames(source)
+    h, w = frames[0].shape[:2]
+    frames = [f[: h - h % 2, : w - w % 2] for f in frames]  # 4:2:0 needs even sizes
+    recipe = Recipe(preset=preset, gop=interval)
+    rows = []
+    for k, start in enumerate(range(0, len(frames), interval)):
+        chunk = frames[start : start + interval]
+        r = visually_lossless(chunk, fps, target_vmaf, recipe)
+        rows.append(
+            {
+                "interval": k,
+                "crf": r.crf,
+                "kbps": round(r.kbps, 2),
+                "vmaf": round(r.vmaf, 3),
+                "hit_limit": r.hit_limit,
+            }
+        )
+    t0 = clock.perf_counter()
+    HevcEncoder(frames[0].shape[1], frames[0].shape[0], fps, recipe).encode_all(frames)
+    speed = len(frames) / (clock.perf_counter() - t0)
+    seconds = len(frames) / fps
+    total_kbits = sum(
+        r["kbps"] * min(interval, len(frames) - r["interval"] * interval) / fps for r in rows
+    )
+    report = {
+        "intervals": rows,
+        "frames": len(frames),
+        "kbps": round(total_kbits / seconds, 2),
+        "encode_fps": round(speed, 1),
+    }
+    if as_json:
+        _print_json(report)
+        return
+    for r in rows:
+        typer.echo(f"interval {r['interval']}: crf {r['crf']}, {r['kbps']} kbps, vmaf {r['vmaf']}")
+    typer.echo(
+        f"total {report['kbps']} kbps over {len(frames)} frames; encode {report['encode_fps']} fps"
+    )
+
+
+@app.command("vmaf")
+def vmaf_cmd(
+    reference: Path,
+    distorted: Path,
+    fps: int = 60,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """VMAF (libvmaf, standard model), PSNR and SSIM of DISTORTED against REFERENCE."""
+    from revi.codec.frames import read_frames
+    from revi.codec.quality import libvmaf_scores, psnr
+
+    ref, dist = read_frames(reference), read_frames(distorted)
+    scores = libvmaf_scores(dist, ref, fps)
+    report = {
+        "vmaf_mean": round(scores["vmaf"].mean, 3),
+        "vmaf_min": round(scores["vmaf"].min, 3),
+        "psnr": round(psnr(dist, ref).mean, 3),
+        "ssim": round(scores["ssim"].mean, 5),
+        "frames": len(ref),
+    }
+    if as_json:
+        _print_json(report)
+    else:
+        for key, value in report.items():
+            typer.echo(f"{key:>10}: {value}")
 
 
 @app.command()

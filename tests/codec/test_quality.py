@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from revi.codec.errors import CodecError
 from revi.codec.quality import psnr, vmaf
 
 
@@ -28,7 +29,7 @@ def test_identical_frames_score_top_and_noise_scores_lower():
 
 
 def test_mismatched_inputs_are_rejected():
-    with pytest.raises(ValueError, match="equal"):
+    with pytest.raises(CodecError, match="equal"):
         vmaf(_frames(0, 2), _frames(0, 3))
-    with pytest.raises(ValueError, match="uint8 RGB"):
+    with pytest.raises(CodecError, match="uint8 RGB"):
         psnr([np.zeros((4, 4), np.uint8)], [np.zeros((4, 4), np.uint8)])

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.codec.errors import CodecError
+
 
 @dataclass(frozen=True)
 class Scores:
@@ -40,13 +42,14 @@ class Scores:
 
 def _check(distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray]) -> None:
     if len(distorted) != len(reference) or not reference:
-        raise ValueError(
-            f"need equal, non-empty frame lists ({len(distorted)} vs {len(reference)})"
+        raise CodecError(
+            f"need equal, non-empty frame lists (reference {len(reference)} vs "
+            f"distorted {len(distorted)} frames)"
         )
     shape = reference[0].shape
     for f in (*distorted, *reference):
         if f.shape != shape or f.dtype != np.uint8 or f.ndim != 3 or f.shape[2] != 3:
-            raise ValueError(f"frames must all be uint8 RGB of shape {shape}, got {f.shape}")
+            raise CodecError(f"frames must all be uint8 RGB of shape {shape}, got {f.shape}")
 
 
 def psnr(distorted: Sequence[np.ndarray], reference: Sequence[np.ndarray]) -> Scores:
@@ -163,7 +166,7 @@ def encoded_quality(frames: Sequence[np.ndarray], fps: int, recipe) -> tuple[flo
         units = HevcEncoder(w, h, fps, recipe).encode_all(frames)
         decoded = HevcDecoder().decode_all(units)
         if any(d is None for d in decoded):
-            raise ValueError("the encoder produced units its own decoder rejects")
+            raise CodecError("the encoder produced units its own decoder rejects")
         kbps = sum(u.size for u in units) * 8 / 1000 / (len(frames) / fps)
         _SEARCH_CACHE[key] = (vmaf(decoded, list(frames), fps).mean, kbps)
     return _SEARCH_CACHE[key]

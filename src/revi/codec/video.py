@@ -21,9 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-class VideoError(ValueError):
-    """Frames or a bitstream that cannot be encoded or decoded."""
+from revi.codec.errors import CodecError
 
 
 @dataclass(frozen=True)
@@ -102,7 +100,7 @@ class HevcEncoder:
         import av
 
         if width % 2 or height % 2:
-            raise VideoError(f"HEVC 4:2:0 needs even sizes, got {width}x{height}")
+            raise CodecError(f"HEVC 4:2:0 needs even sizes, got {width}x{height}")
         codec = recipe.codec
         if codec == "auto":
             codec = "hevc_nvenc" if nvenc_available() else "libx265"
@@ -127,7 +125,7 @@ class HevcEncoder:
         frame = np.ascontiguousarray(frame)
         expected = (self.size[1], self.size[0])
         if frame.dtype != np.uint8 or frame.shape[:2] != expected:
-            raise VideoError(
+            raise CodecError(
                 f"frame must be uint8 of {expected[1]}x{expected[0]}, got "
                 f"{frame.shape[1::-1]} {frame.dtype}"
             )
@@ -140,7 +138,7 @@ class HevcEncoder:
         packets = self.ctx.encode(vf)
         self._pts += 1
         if len(packets) != 1:
-            raise VideoError(f"expected one access unit per frame, got {len(packets)}")
+            raise CodecError(f"expected one access unit per frame, got {len(packets)}")
         p = packets[0]
         return AccessUnit(bytes(p), int(p.pts), bool(p.is_keyframe))
 
@@ -204,7 +202,7 @@ def decode_file(path: str | Path, gray: bool = False) -> list[np.ndarray]:
         with av.open(str(path)) as container:
             return [_to_array(f, gray) for f in container.decode(video=0)]
     except (av.error.FFmpegError, OSError) as exc:
-        raise VideoError(f"{path}: cannot decode ({exc})") from None
+        raise CodecError(f"{path}: cannot decode ({exc})") from None
 
 
 def write_annexb(units: Sequence[AccessUnit], path: str | Path) -> Path:

@@ -1,0 +1,41 @@
+import numpy as np
+
+from revi.codec.mask import MASK_CRF, mask_stream
+from revi.codec.quality import _SEARCH_CACHE, encoded_quality, visually_lossless
+from revi.codec.video import Recipe
+
+
+def test_visually_lossless_is_the_least_bits_crf_at_the_target(renders):
+    frames, _ = renders
+    recipe = Recipe(gop=16)
+    result = visually_lossless(frames, fps=30, recipe=recipe)
+    assert result.vmaf >= 95
+    if not result.hit_limit:
+        above, kbps_above = encoded_quality(frames, 30, recipe.with_crf(result.crf + 1))
+        assert above < 95  # one CRF more falls below the target
+        assert kbps_above < result.kbps
+    assert 4 <= len(result.tried) <= 7  # bisection, not a sweep
+
+
+def test_search_results_are_cached_by_content(renders):
+    frames, _ = renders
+    visually_lossless(frames, fps=30, recipe=Recipe(gop=16))
+    size = len(_SEARCH_CACHE)
+    again = visually_lossless([f.copy() for f in frames], fps=30, recipe=Recipe(gop=16))
+    assert len(_SEARCH_CACHE) == size and again.crf >= 0
+
+
+def test_unreachable_target_reports_the_range_limit(renders):
+    frames, _ = renders
+    result = visually_lossless(
+        frames, fps=30, target_vmaf=101, recipe=Recipe(gop=16), crf_range=(20, 30)
+    )
+    assert result.hit_limit and result.crf == 20
+
+
+def test_mask_stream_within_one_percent_at_its_setting(renders):
+    _, masks = renders
+    report = mask_stream(masks, fps=30, crf=MASK_CRF)
+    assert report.pixel_error < 0.01
+    assert report.kbps > 0 and len(report.decoded) == len(masks)
+    assert report.decoded[0].dtype == np.uint8 and report.decoded[0].shape == masks[0].shape

@@ -1,0 +1,89 @@
+import numpy as np
+import pytest
+
+from revi.codec.errors import CodecError
+from revi.codec.quality import psnr, ssim, vmaf
+from revi.codec.video import (
+    AccessUnit,
+    HevcDecoder,
+    HevcEncoder,
+    Recipe,
+    decode_file,
+    kbps_per_interval,
+    write_annexb,
+)
+
+
+def _round_trip(frames, recipe):
+    units = HevcEncoder(64, 36, 30, recipe).encode_all(frames)
+    return units, HevcDecoder().decode_all(units)
+
+
+def test_round_trip_one_unit_per_frame_fixed_gop(renders):
+    frames, _ = renders
+    units, decoded = _round_trip(frames, Recipe(crf=20, gop=8))
+    assert len(units) == len(decoded) == len(frames)
+    assert [u.is_key for u in units] == [k % 8 == 0 for k in range(16)]
+    assert [u.pts for u in units] == list(range(16))
+    assert all(d.shape == (36, 64, 3) for d in decoded)
+    assert 28 < psnr(decoded, frames).mean < 45
+
+
+def test_quality_falls_as_crf_rises(renders):
+    frames, _ = renders
+    scores = []
+    for crf in (12, 24, 36, 48):
+        units, decoded = _round_trip(frames, Recipe(crf=crf, gop=16))
+        scores.append(
+            (vmaf(decoded, frames).mean, psnr(decoded, frames).mean, sum(u.size for u in units))
+        )
+    vmafs, psnrs, sizes = zip(*scores, strict=True)
+    assert list(vmafs) == sorted(vmafs, reverse=True)
+    assert list(psnrs) == sorted(psnrs, reverse=True)
+    assert list(sizes) == sorted(sizes, reverse=True)
+
+
+def test_vmaf_and_ssim_of_a_sequence_against_itself(renders):
+    frames, _ = renders
+    assert vmaf(frames, frames).mean >= 99
+    assert ssim(frames, frames).min > 0.999
+
+
+def test_keyframe_on_request_and_vbv(renders):
+    frames, _ = renders
+    enc = HevcEncoder(64, 36, 30, Recipe(bitrate_kbps=300, crf=None, gop=120))
+    units = []
+    for k, f in enumerate(frames):
+        if k == 5:
+            enc.request_keyframe()
+        units.append(enc.encode(f))
+    assert [k for k, u in enumerate(units) if u.is_key] == [0, 5]
+    assert kbps_per_interval(units, 30, 16)[0] < 600  # constrained, not free
+
+
+def test_corrupt_unit_recovers_at_the_next_keyframe(renders):
+    frames, _ = renders
+    units = HevcEncoder(64, 36, 30, Recipe(crf=20, gop=8)).encode_all(frames)
+    broken = list(units)
+    bad = units[3]
+    broken[3] = AccessUnit(bad.data[:6] + bytes(len(bad.data) - 6), bad.pts, bad.is_key)
+    broken[4] = AccessUnit(b"\x00\x00\x01garbage", 4, False)
+    dec = HevcDecoder()
+    out = dec.decode_all(broken)
+    assert out[8] is not None and all(o is not None for o in out[8:])
+    assert 4 in dec.lost and set(dec.lost) <= set(range(3, 8))
+    assert psnr([out[8]], [frames[8]]).mean > 28
+
+
+def test_saved_streams_decode_and_bad_input_is_clear(renders, tmp_path):
+    frames, _ = renders
+    units = HevcEncoder(64, 36, 30, Recipe(crf=20, gop=8)).encode_all(frames)
+    path = write_annexb(units, tmp_path / "clip.hevc")
+    assert len(decode_file(path)) == 16
+    (tmp_path / "junk.mp4").write_bytes(b"not a video at all")
+    with pytest.raises(CodecError, match="junk.mp4"):
+        decode_file(tmp_path / "junk.mp4")
+    with pytest.raises(CodecError, match="even"):
+        HevcEncoder(63, 36)
+    with pytest.raises(CodecError, match="uint8"):
+        HevcEncoder(64, 36).encode(np.zeros((30, 64, 3), np.uint8))
