@@ -1,0 +1,42 @@
+"""AIMD control of the client's render-time threshold (the paper's equation 4), and its
+bitrate twin for the dual scenario."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Aimd:
+    """theta_t = theta_{t-1} + alpha if the tracked E[c] < target, else theta_{t-1} * beta.
+
+    Time is normalised by the server's full-scene render time; alpha=0.1 and beta=0.9 are
+    the paper's values. theta stays within [theta_min, theta_max], so it is always
+    positive and bounded."""
+
+    theta0: float
+    alpha: float = 0.1
+    beta: float = 0.9
+    theta_min: float = 1e-3
+    theta_max: float = 2.0
+    theta: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not (self.alpha > 0 and 0 < self.beta < 1 and 0 < self.theta_min <= self.theta_max):
+            raise ValueError("AIMD needs alpha > 0, 0 < beta < 1, 0 < theta_min <= theta_max")
+        self.theta = min(max(self.theta0, self.theta_min), self.theta_max)
+
+    def update(self, tracked: float, target: float) -> float:
+        if tracked < target:
+            self.theta += self.alpha
+        else:
+            self.theta *= self.beta
+        self.theta = min(max(self.theta, self.theta_min), self.theta_max)
+        return self.theta
+
+
+@dataclass
+class AimdBitrate(Aimd):
+    """The dual scenario: a kbps budget (normalised by the full-cloud kbps) that grows
+    additively while the tracked bitrate is under its target and shrinks multiplicatively
+    when it is over."""

@@ -1,0 +1,114 @@
+"""Splitting the assets in view between client and server (the paper's Section 5).
+
+Assets are ordered by distance to the camera, nearest first for client-foreground or
+farthest first for client-background, and the client renders a prefix of that order (the
+paper's occlusion rule makes the prefixes the feasible family). Costs: `c` is the
+client's render time of an asset (normalised by the server's full-scene time), `b_vid`
+its video kbps if the server renders it, `b_enc` its control-weight kbps if the client
+does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+ORDERS = ("nearest-first", "farthest-first")
+
+
+@dataclass(frozen=True)
+class AssetEstimate:
+    id: str
+    distance: float
+    c: float  # client render time (normalised)
+    b_vid: float  # kbps as server-rendered video
+    b_enc: float  # kbps as control weights
+
+
+@dataclass(frozen=True)
+class Split:
+    client_ids: tuple[str, ...]
+    server_ids: tuple[str, ...]
+    predicted_c: float
+    predicted_kbps: float
+    order: str
+
+    @property
+    def k(self) -> int:
+        return len(self.client_ids)
+
+
+@dataclass(frozen=True)
+class BestSplit:
+    split: Split
+    waterfill_is_optimal: bool  # guaranteed when no asset violates b_enc < b_vid
+    violations: tuple[str, ...]  # assets with b_enc >= b_vid
+
+
+def ordered(estimates: Sequence[AssetEstimate], order: str) -> list[AssetEstimate]:
+    """Estimates in the order the client takes them (ties broken by id: deterministic)."""
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
+    sign = 1.0 if order == "nearest-first" else -1.0
+    return sorted(estimates, key=lambda e: (sign * e.distance, e.id))
+
+
+def prefix_split(sequence: Sequence[AssetEstimate], k: int, order: str) -> Split:
+    """The client takes the first k assets of an ordered sequence."""
+    client, server = sequence[:k], sequence[k:]
+    return Split(
+        client_ids=tuple(e.id for e in client),
+        server_ids=tuple(e.id for e in server),
+        predicted_c=sum(e.c for e in client),
+        predicted_kbps=sum(e.b_enc for e in client) + sum(e.b_vid for e in server),
+        order=order,
+    )
+
+
+def all_prefixes(estimates: Sequence[AssetEstimate], order: str) -> list[Split]:
+    sequence = ordered(estimates, order)
+    return [prefix_split(sequence, k, order) for k in range(len(sequence) + 1)]
+
+
+def waterfill(
+    estimates: Sequence[AssetEstimate], theta: float, order: str = "nearest-first"
+) -> Split:
+    """Algorithm 1: take assets in order while the running client time stays <= theta;
+    stop at the first that does not fit."""
+    sequence = ordered(estimates, order)
+    total, k = 0.0, 0
+    for e in sequence:
+        if total + e.c > theta:
+            break
+        total += e.c
+        k += 1
+    return prefix_split(sequence, k, order)
+
+
+def best_split(
+    estimates: Sequence[AssetEstimate], theta: float, order: str = "nearest-first"
+) -> BestSplit:
+    """The exact optimum of problem (2) over the prefixes, by enumeration: least kbps with
+    client time <= theta (ties: less client time)."""
+    feasible = [s for s in all_prefixes(estimates, order) if s.predicted_c <= theta]
+    best = min(feasible, key=lambda s: (s.predicted_kbps, s.predicted_c))
+    violations = tuple(sorted(e.id for e in estimates if e.b_enc >= e.b_vid))
+    return BestSplit(best, not violations, violations)
+
+
+def dual_split(
+    estimates: Sequence[AssetEstimate], kbps_budget: float, order: str = "nearest-first"
+) -> Split:
+    """The paper's second scenario: least client time with kbps <= budget; when no prefix
+    fits the budget, the least-kbps prefix."""
+    prefixes = all_prefixes(estimates, order)
+    within = [s for s in prefixes if s.predicted_kbps <= kbps_budget]
+    if within:
+        return min(within, key=lambda s: (s.predicted_c, s.predicted_kbps))
+    return min(prefixes, key=lambda s: (s.predicted_kbps, s.predicted_c))
+
+
+def fixed_k(estimates: Sequence[AssetEstimate], k: int, order: str = "nearest-first") -> Split:
+    """The non-adaptive baseline: the client always renders the k first assets."""
+    sequence = ordered(estimates, order)
+    return prefix_split(sequence, min(max(k, 0), len(sequence)), order)
