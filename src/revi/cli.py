@@ -339,6 +339,65 @@ def vmaf_cmd(
 
 
 @app.command()
+def simulate(
+    trace: Annotated[str, typer.Argument(help="A trace folder, or 'synthetic'.")],
+    policy: Annotated[
+        str, typer.Option(help="revi-rf | revi-norf | fixed-k | oracle | all")
+    ] = "all",
+    target: Annotated[
+        str, typer.Option(help="A number, step|triangle|sine|sawtooth, or sweep")
+    ] = "sweep",
+    order: str = "nearest-first",
+    k: int = 2,
+    tracker: str = "moving-average",
+    seed: int = 0,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Replay control policies on a trace: bitrate saving vs full cloud, client time."""
+    from revi.control.simulate import POLICIES, sweep, synthetic_trace
+    from revi.control.simulate import simulate as run
+    from revi.control.trace import Trace
+
+    try:
+        data = synthetic_trace(seed) if trace == "synthetic" else Trace.load(trace)
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    if target == "sweep":
+        rows = sweep(data, [round(0.1 * i, 1) for i in range(1, 10)], order, k)
+        if as_json:
+            _print_json(rows)
+            return
+        typer.echo(f"{'target':>6} " + " ".join(f"{p:>18}" for p in POLICIES))
+        for row in rows:
+            cells = [f"{row[p]['saving']:7.1%} @ c={row[p]['client_c']:.2f}" for p in POLICIES]
+            typer.echo(f"{row['target']:>6} " + " ".join(f"{c:>18}" for c in cells))
+        return
+    value = target if target in ("step", "triangle", "sine", "sawtooth") else float(target)
+    policies = POLICIES if policy == "all" else (policy,)
+    try:
+        results = [run(data, p, value, order, k, tracker) for p in policies]
+    except ValueError as exc:
+        raise typer.BadParameter(str(exc)) from None
+    report = [
+        {
+            "policy": r.policy,
+            "bitrate_saving": round(r.bitrate_saving, 4),
+            "mean_client_c": round(r.mean_client_c, 4),
+            "tracking_error": round(r.tracking_error, 4),
+        }
+        for r in results
+    ]
+    if as_json:
+        _print_json(report)
+    else:
+        for r in report:
+            typer.echo(
+                f"{r['policy']:>10}: saving {r['bitrate_saving']:.1%}, client "
+                f"{r['mean_client_c']:.2f}, tracking error {r['tracking_error']:.3f}"
+            )
+
+
+@app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the demo's outputs.")] = Path("runs/demo"),
     size: str = "640x360",

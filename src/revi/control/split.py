@@ -13,6 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 ORDERS = ("nearest-first", "farthest-first")
 
 
@@ -70,6 +72,20 @@ def all_prefixes(estimates: Sequence[AssetEstimate], order: str) -> list[Split]:
     return [prefix_split(sequence, k, order) for k in range(len(sequence) + 1)]
 
 
+def _prefix_costs(sequence: Sequence[AssetEstimate]) -> tuple[np.ndarray, np.ndarray]:
+    """Client time and total kbps of every prefix k = 0..N, in O(N) by cumulative sums."""
+    c = np.concatenate([[0.0], np.cumsum([e.c for e in sequence])])
+    enc = np.concatenate([[0.0], np.cumsum([e.b_enc for e in sequence])])
+    vid = np.concatenate([[0.0], np.cumsum([e.b_vid for e in sequence])])
+    return c, enc + (vid[-1] - vid)
+
+
+def _pick(primary: np.ndarray, secondary: np.ndarray, allowed: np.ndarray) -> int:
+    """The allowed index with the least (primary, secondary)."""
+    candidates = np.flatnonzero(allowed)
+    return int(candidates[np.lexsort((secondary[candidates], primary[candidates]))[0]])
+
+
 def waterfill(
     estimates: Sequence[AssetEstimate], theta: float, order: str = "nearest-first"
 ) -> Split:
@@ -90,10 +106,11 @@ def best_split(
 ) -> BestSplit:
     """The exact optimum of problem (2) over the prefixes, by enumeration: least kbps with
     client time <= theta (ties: less client time)."""
-    feasible = [s for s in all_prefixes(estimates, order) if s.predicted_c <= theta]
-    best = min(feasible, key=lambda s: (s.predicted_kbps, s.predicted_c))
+    sequence = ordered(estimates, order)
+    c, kbps = _prefix_costs(sequence)
+    k = _pick(kbps, c, c <= theta + 1e-12 * max(1.0, abs(theta)))
     violations = tuple(sorted(e.id for e in estimates if e.b_enc >= e.b_vid))
-    return BestSplit(best, not violations, violations)
+    return BestSplit(prefix_split(sequence, k, order), not violations, violations)
 
 
 def dual_split(
@@ -101,11 +118,11 @@ def dual_split(
 ) -> Split:
     """The paper's second scenario: least client time with kbps <= budget; when no prefix
     fits the budget, the least-kbps prefix."""
-    prefixes = all_prefixes(estimates, order)
-    within = [s for s in prefixes if s.predicted_kbps <= kbps_budget]
-    if within:
-        return min(within, key=lambda s: (s.predicted_c, s.predicted_kbps))
-    return min(prefixes, key=lambda s: (s.predicted_kbps, s.predicted_c))
+    sequence = ordered(estimates, order)
+    c, kbps = _prefix_costs(sequence)
+    within = kbps <= kbps_budget
+    k = _pick(c, kbps, within) if within.any() else _pick(kbps, c, np.ones_like(within))
+    return prefix_split(sequence, k, order)
 
 
 def fixed_k(estimates: Sequence[AssetEstimate], k: int, order: str = "nearest-first") -> Split:

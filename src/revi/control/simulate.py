@@ -1,0 +1,253 @@
+"""Replaying control policies on measured (or synthetic) traces.
+
+Each clip is an episode. Every interval the policy picks a split k; the trace says what
+that split really cost (client time, kbps); the tracker and AIMD take the measured client
+time, as the client would. Policies:
+- `revi-norf`: water-filling on the previous interval's measurements (the paper's REVI
+  w/o RF); the first interval uses the assets' alone measurements;
+- `revi-rf`: water-filling on an estimator's predictions (`c_pred`, `kbps_pred`);
+- `fixed-k`: always the k first assets;
+- `oracle`: in every interval, the least-kbps split whose true client time meets the
+  target: the limit for prefixes under a hard per-interval constraint. (AIMD meets the
+  target on average, constraint (3), so it can save more by overshooting some intervals.)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from revi.control.aimd import Aimd
+from revi.control.split import AssetEstimate, waterfill
+from revi.control.trace import AssetRow, SplitRow, Trace
+from revi.control.trackers import Kalman, MovingAverage
+
+POLICIES = ("revi-rf", "revi-norf", "fixed-k", "oracle")
+TARGET_SHAPES = ("step", "triangle", "sine", "sawtooth")
+
+
+def target_series(target: float | str, n: int, low: float = 0.2, high: float = 0.8) -> np.ndarray:
+    """A constant target, or a time-varying one between low and high over n intervals."""
+    if not isinstance(target, str):
+        return np.full(n, float(target))
+    u = np.arange(n) / max(n - 1, 1)
+    shapes = {
+        "step": np.where(u < 0.5, low, high),
+        "triangle": low + (high - low) * (1 - np.abs(2 * u - 1)),
+        "sine": low + (high - low) * (0.5 + 0.5 * np.sin(2 * np.pi * u)),
+        "sawtooth": low + (high - low) * ((2 * u) % 1),
+    }
+    if target not in shapes:
+        raise ValueError(f"target must be a number or one of {TARGET_SHAPES}, got {target!r}")
+    return shapes[target]
+
+
+@dataclass(frozen=True)
+class Step:
+    clip: str
+    interval: int
+    target: float
+    theta: float
+    k: int
+    client_c: float
+    kbps: float
+    full_kbps: float
+
+
+@dataclass(frozen=True)
+class Summary:
+    policy: str
+    bitrate_saving: float  # 1 - sum(kbps) / sum(full-cloud kbps)
+    mean_client_c: float
+    tracking_error: float  # mean |client_c - target|
+    steps: tuple[Step, ...]
+
+
+def _estimates(rows: list[AssetRow], source: str) -> list[AssetEstimate]:
+    out = []
+    for r in rows:
+        c, kbps = (r.c_pred, r.kbps_pred) if source == "pred" else (r.c_alone, r.kbps_alone)
+        if c is None or kbps is None:
+            raise ValueError(
+                f"{r.clip}/{r.interval}/{r.asset}: the trace has no predictions "
+                "(revi-rf needs an estimator's c_pred and kbps_pred)"
+            )
+        out.append(AssetEstimate(r.asset, r.distance, c, kbps, r.kbps_weights))
+    return out
+
+
+def simulate(
+    trace: Trace,
+    policy: str,
+    target: float | str = 0.5,
+    order: str = "nearest-first",
+    k: int = 2,
+    tracker: str = "moving-average",
+) -> Summary:
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+    assets, splits = trace.index()
+    steps: list[Step] = []
+    for clip in trace.clips():
+        intervals = trace.intervals(clip)
+        targets = target_series(target, len(intervals))
+        aimd = Aimd(theta0=float(targets[0]))
+        track = Kalman() if tracker == "kalman" else MovingAverage(window=4)
+        previous: list[AssetRow] | None = None
+        for t, interval in enumerate(intervals):
+            rows = assets[(clip, interval)]
+            options = [splits[(clip, interval, order, j)] for j in range(len(rows) + 1)]
+            chosen = _choose(policy, rows, previous, options, aimd.theta, targets[t], order, k)
+            aimd.update(track.update(chosen.client_c), float(targets[t]))
+            steps.append(
+                Step(
+                    clip,
+                    interval,
+                    float(targets[t]),
+                    aimd.theta,
+                    chosen.k,
+                    chosen.client_c,
+                    chosen.kbps,
+                    chosen.full_cloud_kbps,
+                )
+            )
+            previous = rows
+    total = sum(s.full_kbps for s in steps)
+    return Summary(
+        policy=policy,
+        bitrate_saving=1 - sum(s.kbps for s in steps) / total if total else 0.0,
+        mean_client_c=float(np.mean([s.client_c for s in steps])),
+        tracking_error=float(np.mean([abs(s.client_c - s.target) for s in steps])),
+        steps=tuple(steps),
+    )
+
+
+def _choose(policy, rows, previous, options: list[SplitRow], theta, target, order, k) -> SplitRow:
+    if policy == "fixed-k":
+        return options[min(k, len(options) - 1)]
+    if policy == "oracle":
+        fitting = [o for o in options if o.client_c <= target] or options[:1]
+        return min(fitting, key=lambda o: o.kbps)
+    if policy == "revi-rf":
+        estimates = _estimates(rows, "pred")
+    else:  # revi-norf: last interval's measurements of the same assets
+        measured = {r.asset: r for r in (previous or rows)}
+        estimates = [
+            AssetEstimate(
+                r.asset,
+                r.distance,
+                measured.get(r.asset, r).c_alone,
+                measured.get(r.asset, r).kbps_alone,
+                r.kbps_weights,
+            )
+            for r in rows
+        ]
+    return options[waterfill(estimates, theta, order).k]
+
+
+# ---- a synthetic trace, realistic in shape, so the simulator runs before real traces ----
+
+
+def synthetic_trace(
+    seed: int = 0, clips: int = 4, intervals: int = 24, characters: int = 9
+) -> Trace:
+    """Costs shaped like the kit's: the background costliest (about 40% of the render time
+    and 45% of the video bits), characters differing in size and distance, estimators
+    biased and noisy, and the whole drifting from interval to interval."""
+    rng = np.random.default_rng(seed)
+    asset_rows, split_rows = [], []
+    for c in range(clips):
+        clip = f"synthetic-{c}"
+        size = rng.lognormal(0.0, 0.5, characters)  # per-character cost scale
+        dist = rng.uniform(2.0, 10.0, characters)
+        for t in range(intervals):
+            dist = np.clip(dist + rng.normal(0, 0.3, characters), 1.0, 14.0)
+            weight = size / dist  # nearer, bigger characters cost more
+            char_c = 0.6 * weight / weight.sum() * rng.uniform(0.9, 1.1)
+            char_kbps = 5500 * weight / weight.sum() * rng.uniform(0.85, 1.15)
+            rows = [
+                AssetRow(
+                    clip,
+                    t,
+                    "background",
+                    "background",
+                    50.0,
+                    0.4 * rng.uniform(0.95, 1.05),
+                    4500 * rng.uniform(0.9, 1.1),
+                    0.0,
+                )
+            ]
+            rows += [
+                AssetRow(
+                    clip,
+                    t,
+                    f"char{j}",
+                    "character",
+                    float(dist[j]),
+                    float(char_c[j]),
+                    float(char_kbps[j]),
+                    float(rng.uniform(20, 60)),
+                )
+                for j in range(characters)
+            ]
+            bias = rng.uniform(0.85, 1.2)  # an estimator's error for this interval
+            rows = [
+                replace(
+                    r,
+                    c_pred=r.c_alone * bias * rng.uniform(0.9, 1.1),
+                    kbps_pred=r.kbps_alone * rng.uniform(0.8, 1.2),
+                )
+                for r in rows
+            ]
+            asset_rows += rows
+            split_rows += _synthetic_outcomes(clip, t, rows, rng)
+    return Trace(asset_rows, split_rows)
+
+
+def _synthetic_outcomes(clip: str, t: int, rows: list[AssetRow], rng) -> list[SplitRow]:
+    """What each split would measure: video of several assets shares some bits, render
+    times carry a fixed per-frame cost, and a client-background mask costs extra bits."""
+    full_kbps = 0.9 * sum(r.kbps_alone for r in rows)
+    out = []
+    for order in ("nearest-first", "farthest-first"):
+        sign = 1 if order == "nearest-first" else -1
+        seq = sorted(rows, key=lambda r: (sign * r.distance, r.asset))
+        for k in range(len(seq) + 1):
+            client, server = seq[:k], seq[k:]
+            mask = 150.0 if order == "farthest-first" and server and k else 0.0
+            server_kbps = 0.9 * sum(r.kbps_alone for r in server) + mask
+            noise = rng.uniform(0.95, 1.08)
+            client_c = (sum(r.c_alone for r in client) + 0.03 * bool(client)) * noise
+            out.append(
+                SplitRow(
+                    clip,
+                    t,
+                    order,
+                    k,
+                    server_kbps,
+                    sum(r.kbps_weights for r in client),
+                    client_c,
+                    full_kbps,
+                    16.7,
+                    99.0,
+                )
+            )
+    return out
+
+
+def sweep(
+    trace: Trace, targets: list[float], order: str = "nearest-first", k: int = 2
+) -> list[dict]:
+    """The four policies side by side for each constant target."""
+    out = []
+    for theta in targets:
+        row: dict = {"target": theta}
+        for policy in POLICIES:
+            s = simulate(trace, policy, theta, order, k)
+            row[policy] = {
+                "saving": round(s.bitrate_saving, 4),
+                "client_c": round(s.mean_client_c, 4),
+            }
+        out.append(row)
+    return out
