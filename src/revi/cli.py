@@ -350,6 +350,7 @@ def simulate(
     order: str = "nearest-first",
     k: int = 2,
     tracker: str = "moving-average",
+    dither: Annotated[bool, typer.Option(help="Dither between neighbouring splits.")] = False,
     seed: int = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -375,7 +376,7 @@ def simulate(
     value = target if target in ("step", "triangle", "sine", "sawtooth") else float(target)
     policies = POLICIES if policy == "all" else (policy,)
     try:
-        results = [run(data, p, value, order, k, tracker) for p in policies]
+        results = [run(data, p, value, order, k, tracker, dither) for p in policies]
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
     report = [

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from revi.control.aimd import Aimd
+from revi.control.extras import Dither
 from revi.control.split import AssetEstimate, waterfill
 from revi.control.trace import AssetRow, SplitRow, Trace
 from revi.control.trackers import Kalman, MovingAverage
@@ -84,6 +85,7 @@ def simulate(
     order: str = "nearest-first",
     k: int = 2,
     tracker: str = "moving-average",
+    dither: bool = False,
 ) -> Summary:
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
@@ -94,11 +96,14 @@ def simulate(
         targets = target_series(target, len(intervals))
         aimd = Aimd(theta0=float(targets[0]))
         track = Kalman() if tracker == "kalman" else MovingAverage(window=4)
+        ditherer = Dither() if dither else None
         previous: list[AssetRow] | None = None
         for t, interval in enumerate(intervals):
             rows = assets[(clip, interval)]
             options = [splits[(clip, interval, order, j)] for j in range(len(rows) + 1)]
-            chosen = _choose(policy, rows, previous, options, aimd.theta, targets[t], order, k)
+            chosen = _choose(
+                policy, rows, previous, options, aimd.theta, targets[t], order, k, ditherer
+            )
             aimd.update(track.update(chosen.client_c), float(targets[t]))
             steps.append(
                 Step(
@@ -123,7 +128,9 @@ def simulate(
     )
 
 
-def _choose(policy, rows, previous, options: list[SplitRow], theta, target, order, k) -> SplitRow:
+def _choose(
+    policy, rows, previous, options: list[SplitRow], theta, target, order, k, ditherer=None
+) -> SplitRow:
     if policy == "fixed-k":
         return options[min(k, len(options) - 1)]
     if policy == "oracle":
@@ -143,6 +150,8 @@ def _choose(policy, rows, previous, options: list[SplitRow], theta, target, orde
             )
             for r in rows
         ]
+    if ditherer is not None:
+        return options[ditherer.choose(estimates, theta, order).k]
     return options[waterfill(estimates, theta, order).k]
 
 

@@ -108,7 +108,7 @@ def best_split(
     client time <= theta (ties: less client time)."""
     sequence = ordered(estimates, order)
     c, kbps = _prefix_costs(sequence)
-    k = _pick(kbps, c, c <= theta + 1e-12 * max(1.0, abs(theta)))
+    k = _pick(kbps, c, c <= theta)  # cumsum adds in the order water-filling does
     violations = tuple(sorted(e.id for e in estimates if e.b_enc >= e.b_vid))
     return BestSplit(prefix_split(sequence, k, order), not violations, violations)
 
