@@ -351,6 +351,7 @@ def simulate(
     k: int = 2,
     tracker: str = "moving-average",
     dither: Annotated[bool, typer.Option(help="Dither between neighbouring splits.")] = False,
+    occlusion: Annotated[bool, typer.Option(help="Occlusion-aware vs prefix kbps.")] = False,
     seed: int = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
@@ -363,6 +364,19 @@ def simulate(
         data = synthetic_trace(seed) if trace == "synthetic" else Trace.load(trace)
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
+    if occlusion:
+        from revi.control.simulate import occlusion_report
+
+        report = [occlusion_report(data, round(0.1 * i, 1), order) for i in range(1, 10)]
+        if as_json:
+            _print_json(report)
+        else:
+            for r in report:
+                typer.echo(
+                    f"target {r['target']}: occlusion-aware saves "
+                    f"{r['mean_saving_over_prefixes']:.1%} over prefixes"
+                )
+        return
     if target == "sweep":
         rows = sweep(data, [round(0.1 * i, 1) for i in range(1, 10)], order, k)
         if as_json:

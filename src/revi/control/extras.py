@@ -80,7 +80,7 @@ def occlusion_aware_split(
     member = (sets[:, None] >> np.arange(n)) & 1  # (2^n, n)
     c = member @ np.array([e.c for e in sequence])
     kbps = member @ np.array([e.b_enc - e.b_vid for e in sequence]) + sum(e.b_vid for e in sequence)
-    valid = c <= theta + 1e-12
+    valid = c <= theta + 1e-9  # sums in another order than water-filling: round-off
     for i in range(n):
         for j in range(i + 1, n):  # i precedes j in the order
             a, b = sequence[i].id, sequence[j].id

@@ -260,3 +260,22 @@ def sweep(
             }
         out.append(row)
     return out
+
+
+def occlusion_report(trace: Trace, theta: float, order: str = "nearest-first") -> dict:
+    """Predicted kbps of occlusion-aware splits against prefix water-filling, on the
+    assets' alone measurements (the trace has outcomes for prefixes only)."""
+    from revi.control.extras import occlusion_aware_split
+
+    assets, _ = trace.index()
+    savings = []
+    for rows in assets.values():
+        estimates = _estimates(rows, "alone")
+        boxes = {r.asset: r.box for r in rows if r.box is not None}
+        savings.append(occlusion_aware_split(estimates, boxes, theta, order).saving_over_prefixes)
+    return {
+        "target": theta,
+        "order": order,
+        "intervals": len(savings),
+        "mean_saving_over_prefixes": round(float(np.mean(savings)), 4),
+    }

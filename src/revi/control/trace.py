@@ -12,6 +12,7 @@ A trace is a folder with two CSV tables (one row per line, a header line first):
 | kbps_alone | visually-lossless video kbps of the asset alone on a neutral background |
 | kbps_weights | control-weight kbps at the rate search's d |
 | c_pred, kbps_pred | an estimator's predictions for the interval (empty until trained) |
+| box_x0, box_y0, box_x1, box_y1 | screen box over the interval, pixels (occlusion-aware) |
 
 `splits.csv` — per clip, interval, order and split k (the client takes the first k):
 | column | meaning |
@@ -44,6 +45,16 @@ class AssetRow:
     kbps_weights: float
     c_pred: float | None = None
     kbps_pred: float | None = None
+    box_x0: float | None = None
+    box_y0: float | None = None
+    box_x1: float | None = None
+    box_y1: float | None = None
+
+    @property
+    def box(self) -> tuple[float, float, float, float] | None:
+        if self.box_x0 is None:
+            return None
+        return (self.box_x0, self.box_y0, self.box_x1, self.box_y1)
 
 
 @dataclass(frozen=True)
