@@ -277,5 +277,5 @@ def occlusion_report(trace: Trace, theta: float, order: str = "nearest-first") -
         "target": theta,
         "order": order,
         "intervals": len(savings),
-        "mean_saving_over_prefixes": round(float(np.mean(savings)), 4),
+        "mean_saving_over_prefixes": round(float(np.mean(savings)), 4) + 0.0,  # never -0.0
     }
