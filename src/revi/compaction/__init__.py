@@ -1,0 +1,1 @@
+"""Compaction of control weights: the composable autoencoder and its baselines."""

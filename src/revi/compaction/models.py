@@ -1,0 +1,214 @@
+"""Compaction of control weights: PCA, a standard autoencoder, and the composable
+autoencoder (the paper's Section 4). One interface: `fit(W)`, `encode(W, d) -> Y (F, d)`,
+`decode(Y) -> W_hat`, `save`/`load`; learned attributes end in `_`.
+
+The composable AE is the paper's: an MLP encoder and decoder with one ReLU hidden layer
+each, an L2 loss, a bottleneck of d_max, and in every training step the latent multiplied
+by m_d = [1..1, 0..0] with d drawn at random, so information piles into the first
+dimensions and any d <= d_max decodes. `standardise=True` (per-dimension mean and scale,
+removed before encoding and restored after decoding) is our addition; `paper_exact()`
+gives the variant without it.
+"""
+
+from __future__ import annotations
+
+import pickle
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+MODEL_KINDS = ("pca", "ae", "composable")
+
+
+@dataclass
+class _Scaler:
+    mean_: np.ndarray | None = None
+    scale_: np.ndarray | None = None
+
+    def fit(self, W: np.ndarray, standardise: bool) -> _Scaler:
+        self.mean_ = W.mean(axis=0)
+        std = W.std(axis=0)
+        # Near-constant numbers (a joint that never moves) keep scale 1: dividing by their
+        # tiny spread would blow their noise up to the size of real motion.
+        self.scale_ = np.where(std > 1e-3, std, 1.0) if standardise else np.ones(W.shape[1])
+        return self
+
+    def forward(self, W: np.ndarray) -> np.ndarray:
+        return (W - self.mean_) / self.scale_
+
+    def inverse(self, Z: np.ndarray) -> np.ndarray:
+        return Z * self.scale_ + self.mean_
+
+
+class _Model:
+    kind = ""
+    d_max: int
+
+    def save(self, path: str | Path) -> Path:
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with path.open("wb") as fh:
+            pickle.dump({"kind": self.kind, "state": self.__getstate__()}, fh)
+        return path
+
+    def __getstate__(self):
+        return self.__dict__
+
+    def _check_d(self, d: int) -> int:
+        if not 1 <= d <= self.d_max:
+            raise ValueError(f"d must be within 1..{self.d_max}, got {d}")
+        return int(d)
+
+
+def load_model(path: str | Path):
+    with Path(path).open("rb") as fh:
+        data = pickle.load(fh)  # our own files only: models are trusted artefacts
+    cls = {"pca": PCA, "ae": Autoencoder, "composable": ComposableAutoencoder}[data["kind"]]
+    model = cls.__new__(cls)
+    model.__dict__.update(data["state"])
+    return model
+
+
+@dataclass
+class PCA(_Model):
+    """The linear, composable baseline (scikit-learn's PCA on centred data)."""
+
+    d_max: int = 80
+    standardise: bool = False
+    kind = "pca"
+    components_: np.ndarray | None = field(default=None, repr=False)
+    scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
+
+    def fit(self, W: np.ndarray) -> PCA:
+        from sklearn.decomposition import PCA as SkPCA
+
+        Z = self.scaler_.fit(W, self.standardise).forward(W)
+        pca = SkPCA(n_components=min(self.d_max, *Z.shape), svd_solver="full").fit(Z)
+        self.components_ = pca.components_
+        return self
+
+    def encode(self, W: np.ndarray, d: int) -> np.ndarray:
+        d = self._check_d(d)
+        return self.scaler_.forward(W) @ self.components_[:d].T
+
+    def decode(self, Y: np.ndarray) -> np.ndarray:
+        return self.scaler_.inverse(Y @ self.components_[: Y.shape[1]])
+
+
+@dataclass
+class Autoencoder(_Model):
+    """An MLP autoencoder. The standard one trains at d_max only; `composable=True` masks
+    the latent at a random d each step (the paper's composable autoencoder)."""
+
+    d_max: int = 80
+    hidden: int = 512
+    epochs: int = 200
+    batch: int = 256
+    lr: float = 1e-3
+    seed: int = 0
+    standardise: bool = True
+    composable: bool = False
+    kind = "ae"
+    state_: dict | None = field(default=None, repr=False)
+    scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
+    n_: int = 0
+
+    def _network(self, n: int):
+        import torch
+
+        torch.manual_seed(self.seed)
+        enc = torch.nn.Sequential(
+            torch.nn.Linear(n, self.hidden),
+            torch.nn.ReLU(),
+            torch.nn.Linear(self.hidden, self.d_max),
+        )
+        dec = torch.nn.Sequential(
+            torch.nn.Linear(self.d_max, self.hidden),
+            torch.nn.ReLU(),
+            torch.nn.Linear(self.hidden, n),
+        )
+        return enc, dec
+
+    def fit(self, W: np.ndarray) -> Autoencoder:
+        import torch
+
+        torch.set_num_threads(2)
+        Z = torch.as_tensor(self.scaler_.fit(W, self.standardise).forward(W), dtype=torch.float32)
+        self.n_ = Z.shape[1]
+        enc, dec = self._network(self.n_)
+        params = list(enc.parameters()) + list(dec.parameters())
+        opt = torch.optim.Adam(params, lr=self.lr)
+        gen = torch.Generator().manual_seed(self.seed)
+        steps_per_epoch = max(1, len(Z) // self.batch)
+        for _ in range(self.epochs):
+            order = torch.randperm(len(Z), generator=gen)
+            for s in range(steps_per_epoch):
+                x = Z[order[s * self.batch : (s + 1) * self.batch]]
+                y = enc(x)
+                if self.composable:  # m_d: one d per step, drawn uniformly in 1..d_max
+                    d = int(torch.randint(1, self.d_max + 1, (1,), generator=gen))
+                    y = y * (torch.arange(self.d_max) < d).float()
+                loss = torch.mean((dec(y) - x) ** 2)
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+        self.state_ = {"enc": enc.state_dict(), "dec": dec.state_dict()}
+        return self
+
+    def _nets(self):
+        if getattr(self, "_cache", None) is None:
+            enc, dec = self._network(self.n_)
+            enc.load_state_dict(self.state_["enc"])
+            dec.load_state_dict(self.state_["dec"])
+            self._cache = (enc.eval(), dec.eval())
+        return self._cache
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "_cache"}
+
+    def encode(self, W: np.ndarray, d: int) -> np.ndarray:
+        import torch
+
+        d = self._check_d(d)
+        enc, _ = self._nets()
+        with torch.no_grad():
+            y = enc(torch.as_tensor(self.scaler_.forward(W), dtype=torch.float32))
+        return y[:, :d].numpy().astype(np.float64)
+
+    def decode(self, Y: np.ndarray) -> np.ndarray:
+        import torch
+
+        _, dec = self._nets()
+        padded = np.zeros((len(Y), self.d_max), np.float32)  # zero padding past d
+        padded[:, : Y.shape[1]] = Y
+        with torch.no_grad():
+            out = dec(torch.as_tensor(padded)).numpy().astype(np.float64)
+        return self.scaler_.inverse(out)
+
+
+class ComposableAutoencoder(Autoencoder):
+    kind = "composable"
+
+    def __init__(self, **kwargs):
+        super().__init__(**{"composable": True, **kwargs})
+
+    @classmethod
+    def paper_exact(cls, **kwargs) -> ComposableAutoencoder:
+        """The paper's variant: no input standardisation (only centring, as PCA does)."""
+        return cls(**{"standardise": False, **kwargs})
+
+
+def make_model(kind: str, d_max: int = 80, **kwargs):
+    if kind == "pca":
+        return PCA(d_max=d_max)
+    if kind == "ae":
+        return Autoencoder(d_max=d_max, **kwargs)
+    if kind == "composable":
+        return ComposableAutoencoder(d_max=d_max, **kwargs)
+    raise ValueError(f"model must be one of {MODEL_KINDS}, got {kind!r}")
+
+
+def mse_curve(model, W: np.ndarray, ds) -> dict[int, float]:
+    """Mean squared error of decode(encode(W, d)) against W for each d."""
+    return {int(d): float(np.mean((model.decode(model.encode(W, d)) - W) ** 2)) for d in ds}
