@@ -175,3 +175,39 @@ def test_codec_commands_reject_bad_input(tmp_path):
     revi("render", folder, "--frames", "0:3", "--out", tmp_path / "three")
     out = revi("vmaf", tmp_path / "two", tmp_path / "three")
     assert out.returncode == 2 and "reference 2 vs distorted 3 frames" in out.stderr
+
+
+def test_weights_train_and_curve_on_a_users_glb(tmp_path):
+    from tests.fixtures import gltf_builders as gb
+
+    path = gb.build_mixamo_character(tmp_path / "hero.glb", vertices=300).path
+    for model, extra in (("pca", []), ("composable", ["--epochs", "2"])):
+        out = revi(
+            "weights",
+            "train",
+            "--data",
+            path,
+            "--model",
+            model,
+            "--dmax",
+            "8",
+            *extra,
+            "--out",
+            tmp_path / f"{model}.pkl",
+        )
+        assert out.returncode == 0, out.stderr
+    out = revi(
+        "weights",
+        "curve",
+        tmp_path / "pca.pkl",
+        tmp_path / "composable.pkl",
+        "--data",
+        path,
+        "--json",
+        "--plot",
+        tmp_path / "curve.png",
+    )
+    assert out.returncode == 0, out.stderr
+    curves = json.loads(out.stdout)
+    assert set(curves) == {"pca", "composable"} and len(curves["pca"]) == 8
+    assert (tmp_path / "curve.png").stat().st_size > 1000

@@ -22,6 +22,8 @@ asset_app = typer.Typer(no_args_is_help=True, help="Inspect glTF assets.")
 scene_app = typer.Typer(no_args_is_help=True, help="Make, import and inspect scenes.")
 app.add_typer(asset_app, name="asset")
 app.add_typer(scene_app, name="scene")
+weights_app = typer.Typer(no_args_is_help=True, help="Compaction of control weights.")
+app.add_typer(weights_app, name="weights")
 
 USER_ERRORS = (GltfError, SceneError, CodecError)
 
@@ -410,6 +412,75 @@ def simulate(
                 f"{r['policy']:>10}: saving {r['bitrate_saving']:.1%}, client "
                 f"{r['mean_client_c']:.2f}, tracking error {r['tracking_error']:.3f}"
             )
+
+
+@weights_app.command("train")
+def weights_train(
+    out: Annotated[Path, typer.Option(help="Model file to write.")],
+    data: Annotated[str, typer.Option(help="rig, or a glTF file with 2+ animations")] = "rig",
+    model: Annotated[str, typer.Option(help="composable | composable-paper | pca | ae")] = (
+        "composable"
+    ),
+    dmax: int = 80,
+    epochs: int = 150,
+    seed: int = 0,
+) -> None:
+    """Train a compaction model on the training sequences."""
+    from revi.compaction.data import load_weights
+    from revi.compaction.models import ComposableAutoencoder, make_model
+
+    weights = load_weights(data)
+    if model == "composable-paper":
+        m = ComposableAutoencoder.paper_exact(d_max=dmax, epochs=epochs, seed=seed)
+    else:
+        kwargs = {} if model == "pca" else {"epochs": epochs, "seed": seed}
+        m = make_model(model, dmax, **kwargs)
+    m.fit(weights.train).save(out)
+    typer.echo(f"wrote {out} ({model}, n={weights.train.shape[1]}, d_max={dmax})")
+
+
+@weights_app.command("curve")
+def weights_curve(
+    models: Annotated[list[Path], typer.Argument(help="Model files.")],
+    data: str = "rig",
+    plot: Annotated[Path | None, typer.Option(help="Write the curves as a PNG.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Held-out MSE at every d = 1..d_max for each model (the paper's Fig. 3a)."""
+    from revi.compaction.data import load_weights
+    from revi.compaction.models import load_model, mse_curve
+
+    test = load_weights(data).test
+    curves = {}
+    for path in models:
+        m = load_model(path)
+        curves[path.stem] = mse_curve(m, test, range(1, m.d_max + 1))
+    if plot:
+        _plot_curves(curves, plot)
+    if as_json:
+        _print_json({k: {str(d): v for d, v in c.items()} for k, c in curves.items()})
+        return
+    for name, c in curves.items():
+        picks = [d for d in (1, 2, 5, 10, 20, 40, 80) if d in c]
+        typer.echo(f"{name:>20}: " + ", ".join(f"d={d} {c[d]:.2e}" for d in picks))
+
+
+def _plot_curves(curves: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    for name, c in curves.items():
+        ax.semilogy(list(c), list(c.values()), label=name)
+    ax.set_xlabel("latent dimensions d")
+    ax.set_ylabel("held-out MSE")
+    ax.set_title("Compaction of control weights (Fig. 3a)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 @app.command()

@@ -54,3 +54,25 @@ def rig_weights(
         tuple(test_names),
         tuple(asset.layout.labels()),
     )
+
+
+def asset_weights(path, fps: int = 30) -> WeightSet:
+    """A user's glTF asset: every animation sampled at `fps`; the last one is held out."""
+    from revi.scene.asset import load_asset
+
+    asset = load_asset(path)
+    if len(asset.animations) < 2:
+        raise ValueError(f"{path}: needs at least two animations (one is held out)")
+    sets = []
+    for anim in asset.animations:
+        t = anim.start + np.arange(max(2, int(anim.duration * fps))) / fps
+        sets.append(canonical_weights(asset, asset.weights_at(anim.name, t)))
+    names = tuple(a.name for a in asset.animations)
+    return WeightSet(
+        np.concatenate(sets[:-1]), sets[-1], names[:-1], names[-1:], tuple(asset.layout.labels())
+    )
+
+
+def load_weights(source: str) -> WeightSet:
+    """`rig` (the kit's motion library) or a glTF file."""
+    return rig_weights() if source == "rig" else asset_weights(source)

@@ -5,9 +5,10 @@ autoencoder (the paper's Section 4). One interface: `fit(W)`, `encode(W, d) -> Y
 The composable AE is the paper's: an MLP encoder and decoder with one ReLU hidden layer
 each, an L2 loss, a bottleneck of d_max, and in every training step the latent multiplied
 by m_d = [1..1, 0..0] with d drawn at random, so information piles into the first
-dimensions and any d <= d_max decodes. `standardise=True` (per-dimension mean and scale,
-removed before encoding and restored after decoding) is our addition; `paper_exact()`
-gives the variant without it.
+dimensions and any d <= d_max decodes. Our default adds linear skip paths initialised to
+PCA (`pca_skip`); `ComposableAutoencoder.paper_exact()` is the paper's plain variant.
+All models see centred data; `standardise=True` also scales each number (off by default:
+on rig data it hurt).
 """
 
 from __future__ import annotations
@@ -107,27 +108,39 @@ class Autoencoder(_Model):
     batch: int = 256
     lr: float = 1e-3
     seed: int = 0
-    standardise: bool = True
+    standardise: bool = False
     composable: bool = False
+    # Ours: linear skip paths initialised to PCA (encoder x -> P x, decoder y -> P^T y),
+    # the MLPs learning only the non-linear rest; training starts from PCA's composable
+    # solution instead of from scratch. The paper's variant has no skip.
+    pca_skip: bool = False
     kind = "ae"
     state_: dict | None = field(default=None, repr=False)
     scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
     n_: int = 0
 
-    def _network(self, n: int):
+    def _network(self, n: int, pca: np.ndarray | None = None):
         import torch
 
         torch.manual_seed(self.seed)
-        enc = torch.nn.Sequential(
-            torch.nn.Linear(n, self.hidden),
-            torch.nn.ReLU(),
-            torch.nn.Linear(self.hidden, self.d_max),
+        nn = torch.nn
+        enc = nn.Sequential(
+            nn.Linear(n, self.hidden), nn.ReLU(), nn.Linear(self.hidden, self.d_max)
         )
-        dec = torch.nn.Sequential(
-            torch.nn.Linear(self.d_max, self.hidden),
-            torch.nn.ReLU(),
-            torch.nn.Linear(self.hidden, n),
+        dec = nn.Sequential(
+            nn.Linear(self.d_max, self.hidden), nn.ReLU(), nn.Linear(self.hidden, n)
         )
+        if not self.pca_skip:
+            return enc, dec
+        enc, dec = _Skip(enc, n, self.d_max), _Skip(dec, self.d_max, n)
+        if pca is not None:
+            p = torch.as_tensor(pca, dtype=torch.float32)
+            with torch.no_grad():
+                enc.linear.weight.copy_(p)
+                dec.linear.weight.copy_(p.T)
+                for half in (enc.mlp, dec.mlp):  # the non-linear part starts silent
+                    half[-1].weight.mul_(0.0)
+                    half[-1].bias.mul_(0.0)
         return enc, dec
 
     def fit(self, W: np.ndarray) -> Autoencoder:
@@ -136,7 +149,11 @@ class Autoencoder(_Model):
         torch.set_num_threads(2)
         Z = torch.as_tensor(self.scaler_.fit(W, self.standardise).forward(W), dtype=torch.float32)
         self.n_ = Z.shape[1]
-        enc, dec = self._network(self.n_)
+        pca = None
+        if self.pca_skip:
+            pca = PCA(d_max=self.d_max).fit(Z.numpy()).components_
+            pca = np.pad(pca, ((0, self.d_max - len(pca)), (0, 0)))
+        enc, dec = self._network(self.n_, pca)
         params = list(enc.parameters()) + list(dec.parameters())
         opt = torch.optim.Adam(params, lr=self.lr)
         gen = torch.Generator().manual_seed(self.seed)
@@ -187,16 +204,36 @@ class Autoencoder(_Model):
         return self.scaler_.inverse(out)
 
 
+class _Skip:
+    """y = linear(x) + mlp(x): a torch module built lazily (torch imports on use)."""
+
+    def __new__(cls, mlp, n_in: int, n_out: int):
+        import torch
+
+        class Skip(torch.nn.Module):
+            def __init__(self):
+                super().__init__()
+                self.mlp = mlp
+                self.linear = torch.nn.Linear(n_in, n_out, bias=False)
+
+            def forward(self, x):
+                return self.linear(x) + self.mlp(x)
+
+        return Skip()
+
+
 class ComposableAutoencoder(Autoencoder):
+    """Our default variant: PCA-initialised skip paths (see `pca_skip`)."""
+
     kind = "composable"
 
     def __init__(self, **kwargs):
-        super().__init__(**{"composable": True, **kwargs})
+        super().__init__(**{"composable": True, "pca_skip": True, **kwargs})
 
     @classmethod
     def paper_exact(cls, **kwargs) -> ComposableAutoencoder:
-        """The paper's variant: no input standardisation (only centring, as PCA does)."""
-        return cls(**{"standardise": False, **kwargs})
+        """The paper's variant: plain MLPs, trained from scratch."""
+        return cls(**{"pca_skip": False, **kwargs})
 
 
 def make_model(kind: str, d_max: int = 80, **kwargs):
