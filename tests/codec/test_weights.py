@@ -1,0 +1,70 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from revi.codec.errors import CodecError
+from revi.codec.weights import (
+    WeightDecoder,
+    WeightEncoder,
+    _decode_values,
+    _encode_values,
+    choose_step,
+    kbps,
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(-(2**20), 2**20), min_size=1, max_size=60))
+def test_entropy_coder_round_trips_exactly(values):
+    v = np.array(values, dtype=np.int64)
+    np.testing.assert_array_equal(_decode_values(_encode_values(v), len(v)), v)
+
+
+def _latents(frames=90, d=24, seed=0):
+    rng = np.random.default_rng(seed)
+    t = np.arange(frames)[:, None] / 30
+    return np.sin(t * rng.uniform(0.5, 3, d) + rng.uniform(0, 6, d)) * rng.uniform(0.1, 2, d)
+
+
+def test_stream_gives_the_encoders_quantised_values_and_uses_deltas():
+    Y = _latents()
+    step = choose_step(Y)
+    enc, dec = WeightEncoder(step), WeightDecoder()
+    packets = [enc.encode(y, i) for i, y in enumerate(Y)]
+    out = np.stack([dec.decode(p.data)[0] for p in packets])
+    step = enc.step  # the step as sent (float32)
+    np.testing.assert_array_equal(out, np.round(Y / step) * step)
+    assert np.abs(out - Y).max() <= step / 2 + 1e-12
+    intra = WeightEncoder(step).encode(Y[1], 1).size  # no previous frame: intra
+    assert packets[1].size < intra  # the smooth stream codes differences
+    assert 0 < kbps(packets, 60) < 24 * 16 * 60 / 1000  # well under raw float16
+
+
+def test_d_can_change_between_frames():
+    Y = _latents(frames=6, d=16)
+    enc, dec = WeightEncoder(0.01), WeightDecoder()
+    sizes = [16, 16, 8, 8, 12, 16]
+    for i, d in enumerate(sizes):
+        y, frame = dec.decode(enc.encode(Y[i, :d], i).data)
+        assert y.shape == (d,) and frame == i
+
+
+def test_bad_packets_are_clear_errors():
+    enc = WeightEncoder(0.01)
+    first = enc.encode(_latents(frames=1)[0], 0).data
+    second = enc.encode(_latents(frames=2)[1], 1).data
+    with pytest.raises(CodecError, match="truncated"):
+        WeightDecoder().decode(first[:10])
+    with pytest.raises(CodecError, match="truncated"):
+        WeightDecoder().decode(first[:-6] + first[-4:])
+    broken = bytearray(first)
+    broken[20] ^= 0xFF
+    with pytest.raises(CodecError, match="corrupt"):
+        WeightDecoder().decode(bytes(broken))
+    with pytest.raises(CodecError, match="magic"):
+        WeightDecoder().decode(b"XX" + first[2:])
+    with pytest.raises(CodecError, match="previous frame is missing"):
+        WeightDecoder().decode(second)  # a delta frame without its predecessor
+    with pytest.raises(CodecError, match="positive"):
+        WeightEncoder(0.0)
