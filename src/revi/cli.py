@@ -465,6 +465,61 @@ def weights_curve(
         typer.echo(f"{name:>20}: " + ", ".join(f"d={d} {c[d]:.2e}" for d in picks))
 
 
+@weights_app.command("rate")
+def weights_rate(
+    data: Annotated[str, typer.Argument(help="avatar (a kit head, per vertex) or a glTF file")],
+    model: Annotated[Path, typer.Option(help="A model trained on the same data.")],
+    q: float = 95.0,
+    frames: Annotated[int, typer.Option(help="Held-out frames to judge on.")] = 60,
+    size: str = "256x256",
+    plot: Annotated[Path | None, typer.Option(help="Write the VMAF curve as a PNG.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """The smallest d whose render is visually lossless (VMAF >= q): Fig. 3b."""
+    from revi.compaction.data import load_asset_weights
+    from revi.compaction.models import load_model
+    from revi.compaction.rate import rate_search
+
+    asset, weights = load_asset_weights(data)
+    test = weights.test[:: max(1, len(weights.test) // frames)][:frames]
+    r = rate_search(asset, load_model(model), test, q=q, size=_parse_size(size))
+    report = {
+        "d": r.d,
+        "n": r.n,
+        "compaction": round(r.compaction, 2),
+        "kbps": round(r.kbps, 2),
+        "vmaf": round(r.vmaf, 3),
+        "hit_limit": r.hit_limit,
+        "curve": [[d, round(v, 3)] for d, v in sorted(r.curve)],
+    }
+    if plot:
+        _plot_vmaf(report["curve"], q, plot)
+    if as_json:
+        _print_json(report)
+    else:
+        typer.echo(
+            f"d={r.d} of n={r.n} ({r.compaction:.1f}x), VMAF {r.vmaf:.2f}, {r.kbps:.1f} kbps"
+        )
+
+
+def _plot_vmaf(curve: list, q: float, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    ax.plot([c[0] for c in curve], [c[1] for c in curve], "o-")
+    ax.axhline(q, linestyle="--", color="grey")
+    ax.set_xscale("log")
+    ax.set_xlabel("latent dimensions d")
+    ax.set_ylabel("VMAF")
+    ax.set_title("Perceptual rate search (Fig. 3b)")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def _plot_curves(curves: dict, path: Path) -> None:
     import matplotlib
 

@@ -73,6 +73,46 @@ def asset_weights(path, fps: int = 30) -> WeightSet:
     )
 
 
+def avatar_weights(
+    avatar: int = 0, seconds: float = 10.0, fps: int = 30, sequences: int = 3, rings: int = 84
+) -> tuple[Asset, WeightSet]:
+    """A kit head avatar's per-vertex positions (n = 3 x vertices, the paper's Fig. 3b
+    data) over `sequences` talking animations; the last is held out."""
+    from revi.scene.kit.avatar import avatar_catalog, build_head_avatar, talking_animation
+
+    spec = avatar_catalog()[avatar]
+    doc = build_head_avatar(spec.seed, spec.name, rings=rings, sides=rings)
+    for k in range(sequences):
+        doc.animations.append(talking_animation(doc, seconds, spec.seed * 10 + k, f"talk-{k}"))
+    asset = Asset(spec.name, "avatar", doc)
+    t = np.arange(int(seconds * fps)) / fps
+    sets = []
+    for anim in asset.animations:
+        w = asset.weights_at(anim.name, t)
+        sets.append(np.stack([asset.vertex_controls(x) for x in w]).astype(np.float32))
+    names = tuple(a.name for a in asset.animations)
+    return asset, WeightSet(
+        np.concatenate(sets[:-1]),
+        sets[-1],
+        names[:-1],
+        names[-1:],
+        tuple(f"v{i // 3}.{'xyz'[i % 3]}" for i in range(sets[0].shape[1])),
+    )
+
+
 def load_weights(source: str) -> WeightSet:
-    """`rig` (the kit's motion library) or a glTF file."""
-    return rig_weights() if source == "rig" else asset_weights(source)
+    """`rig` (the kit's motion library), `avatar` (a kit head, per vertex) or a glTF file."""
+    if source == "rig":
+        return rig_weights()
+    if source == "avatar":
+        return avatar_weights()[1]
+    return asset_weights(source)
+
+
+def load_asset_weights(source: str) -> tuple[Asset, WeightSet]:
+    """The asset and its weights, for searches that render: `avatar` or a glTF file."""
+    if source == "avatar":
+        return avatar_weights()
+    from revi.scene.asset import load_asset
+
+    return load_asset(source), asset_weights(source)

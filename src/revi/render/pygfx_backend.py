@@ -204,7 +204,7 @@ class PygfxSession:
                     asset_id, np.arange(self.scene.frames)
                 )
             w = self._clip_weights[asset_id][frame]
-        for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.deform(w), strict=True):
+        for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.pose(w), strict=True):
             part.geometry.positions.data[:] = pos
             part.geometry.positions.update_full()
             if nrm is not None:

@@ -226,6 +226,27 @@ class Asset:
             self._weight_cache[key] = weights / np.where(total > 0, total, 1.0)
         return self._weight_cache[key]
 
+    def pose_vertices(self, v: np.ndarray) -> list[tuple[Primitive, np.ndarray, np.ndarray]]:
+        """The per-vertex layout back to posed primitives: positions from `v` (3 x
+        vertices, as `vertex_controls` gives), normals recomputed from the faces."""
+        v = np.asarray(v, dtype=np.float32).reshape(-1, 3)
+        if len(v) != self.vertex_count:
+            raise ValueError(
+                f"per-vertex vector has {len(v)} vertices, asset has {self.vertex_count}"
+            )
+        out, start = [], 0
+        for _, prim in self._primitives():
+            pos = v[start : start + prim.vertex_count]
+            start += prim.vertex_count
+            out.append((prim, pos, _face_normals(pos, prim.indices)))
+        return out
+
+    def pose(self, w: np.ndarray) -> list[tuple[Primitive, np.ndarray, np.ndarray | None]]:
+        """Posed primitives from either layout: control weights (n = layout.dims) or
+        per-vertex positions (n = 3 x vertices)."""
+        w = np.asarray(w)
+        return self.deform(w) if w.size == self.layout.dims else self.pose_vertices(w)
+
     def vertex_controls(self, w: np.ndarray) -> np.ndarray:
         """The per-vertex layout: posed positions of all vertices, flattened (3 x vertices)."""
         return np.concatenate([pos.reshape(-1) for _, pos, _ in self.deform(w)])
@@ -331,6 +352,16 @@ def _morph_offsets(doc: Document, layout: ControlLayout) -> dict[int, int]:
         offsets[n] = start
         start += doc.meshes[doc.nodes[n].mesh].target_count
     return offsets
+
+
+def _face_normals(pos: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """Area-weighted vertex normals of a triangle mesh."""
+    tris = indices.reshape(-1, 3)
+    face = np.cross(pos[tris[:, 1]] - pos[tris[:, 0]], pos[tris[:, 2]] - pos[tris[:, 0]])
+    normals = np.zeros_like(pos)
+    for k in range(3):
+        np.add.at(normals, tris[:, k], face)
+    return normals / np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
 
 
 def _apply(blend: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -1,0 +1,93 @@
+"""The perceptual rate search (the paper's eq. 1): the smallest d whose rendered
+reconstruction is visually lossless, VMAF(render(decode(encode(w, d)))) >= q against
+render(w), on frames kept apart from training.
+
+Search: d = 1, 2, 4, ... until the target is met (logarithmic, as the paper proposes),
+then bisection between the last miss and the first hit, then a local check that d - 1
+misses. Each d costs one decode, one render pass and one VMAF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from revi.codec.quality import vmaf
+from revi.codec.weights import WeightDecoder, WeightEncoder, choose_step, kbps
+from revi.render.preview import alone_scene
+from revi.scene.asset import Asset
+
+
+@dataclass(frozen=True)
+class RateResult:
+    d: int
+    n: int
+    vmaf: float
+    kbps: float  # the weight bitstream at d
+    curve: tuple[tuple[int, float], ...]  # (d, VMAF) in the order tried
+    hit_limit: bool  # even d_max missed the target
+
+    @property
+    def compaction(self) -> float:
+        return self.n / self.d
+
+
+def rate_search(
+    asset: Asset,
+    model,
+    W: np.ndarray,
+    q: float = 95.0,
+    size: tuple[int, int] = (256, 256),
+    fps: int = 30,
+    bits: int = 10,
+) -> RateResult:
+    """W: (F, n) vectors of `asset` in the layout the model was trained on (control
+    weights or per-vertex positions), frames not used in training."""
+    from revi import render
+
+    scene = alone_scene(asset, size)
+    lo, hi = asset.rest_bounds()
+    extent = float(np.max(hi - lo))
+    cam = scene.spec.camera.model_copy(update={"radius": 2.2 * extent, "height": 0.0})
+    scene.spec = scene.spec.model_copy(update={"camera": cam})
+    session = render.open(scene, size)
+    reference = [session.render(0, weights={asset.id: w}).rgb for w in W]
+    scores: dict[int, float] = {}
+
+    def score(d: int) -> float:
+        if d not in scores:  # through the bitstream's quantisation, as the client sees it
+            W_hat = model.decode(_quantised(model.encode(W, d), bits))
+            frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
+            scores[d] = vmaf(frames, reference, fps).mean
+        return scores[d]
+
+    d_max = model.d_max
+    d, miss = 1, 0
+    while d < d_max and score(d) < q:  # logarithmic: 1, 2, 4, ...
+        miss, d = d, min(2 * d, d_max)
+    if score(d) < q:
+        return _result(asset, model, W, d, scores, fps, bits, hit_limit=True)
+    lo_d, hi_d = miss, d  # lo_d misses (or is 0), hi_d meets the target
+    while hi_d - lo_d > 1:
+        mid = (lo_d + hi_d) // 2
+        lo_d, hi_d = (lo_d, mid) if score(mid) >= q else (mid, hi_d)
+    if hi_d > 1:
+        score(hi_d - 1)  # the local check: one fewer must miss
+    return _result(asset, model, W, hi_d, scores, fps, bits, hit_limit=False)
+
+
+def _quantised(Y: np.ndarray, bits: int) -> np.ndarray:
+    step = float(np.float32(choose_step(Y, bits)))
+    return np.round(Y / step) * step
+
+
+def _result(asset, model, W, d, scores, fps, bits, hit_limit) -> RateResult:
+    Y = model.encode(W, d)
+    enc, dec = WeightEncoder(choose_step(Y, bits)), WeightDecoder()
+    packets = [enc.encode(y, i) for i, y in enumerate(Y)]
+    for p in packets:  # the stream must decode: this is what the client would receive
+        dec.decode(p.data)
+    return RateResult(
+        d, W.shape[1], scores[d], kbps(packets, fps), tuple(scores.items()), hit_limit
+    )
