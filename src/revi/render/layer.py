@@ -42,8 +42,9 @@ class RenderSession(Protocol):
 
         shadow_casters: assets whose shadows are cast, visible or not (default: all, since
         geometry lives on both sides). background: an RGB(A) colour in 0..1, the scene's
-        sky ("scene"), or None for a transparent layer. weights: control vectors to pose
-        assets with instead of the scene's own (e.g. decoded, lossy ones).
+        sky ("scene"), or None for a transparent layer. weights: vectors to pose assets
+        with instead of the scene's own (e.g. decoded, lossy ones), in either layout:
+        control weights (n = layout.dims) or per-vertex positions (n = 3 x vertices).
         """
         ...
 
