@@ -502,40 +502,40 @@ def weights_rate(
         )
 
 
-def _plot_vmaf(curve: list, q: float, path: Path) -> None:
+def _save_plot(path: Path, title: str, xlabel: str, ylabel: str, draw) -> None:
+    """One matplotlib figure, drawn by `draw(ax)`, saved as a PNG."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    ax.plot([c[0] for c in curve], [c[1] for c in curve], "o-")
-    ax.axhline(q, linestyle="--", color="grey")
-    ax.set_xscale("log")
-    ax.set_xlabel("latent dimensions d")
-    ax.set_ylabel("VMAF")
-    ax.set_title("Perceptual rate search (Fig. 3b)")
+    draw(ax)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _plot_vmaf(curve: list, q: float, path: Path) -> None:
+    def draw(ax):
+        ax.plot([c[0] for c in curve], [c[1] for c in curve], "o-")
+        ax.axhline(q, linestyle="--", color="grey")
+        ax.set_xscale("log")
+
+    _save_plot(path, "Perceptual rate search (Fig. 3b)", "latent dimensions d", "VMAF", draw)
 
 
 def _plot_curves(curves: dict, path: Path) -> None:
-    import matplotlib
+    def draw(ax):
+        for name, c in curves.items():
+            ax.semilogy(list(c), list(c.values()), label=name)
+        ax.legend()
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    for name, c in curves.items():
-        ax.semilogy(list(c), list(c.values()), label=name)
-    ax.set_xlabel("latent dimensions d")
-    ax.set_ylabel("held-out MSE")
-    ax.set_title("Compaction of control weights (Fig. 3a)")
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    title = "Compaction of control weights (Fig. 3a)"
+    _save_plot(path, title, "latent dimensions d", "held-out MSE", draw)
 
 
 @app.command()

@@ -10,6 +10,16 @@ import numpy as np
 from revi.scene.model import Animation, Channel, Document, Node
 
 
+def node_offsets(docs: list[Document]) -> list[int]:
+    """Where each input's nodes start in the merged document (each input adds its own
+    nodes, then one placement node)."""
+    starts, total = [], 0
+    for doc in docs:
+        starts.append(total)
+        total += len(doc.nodes) + 1
+    return starts
+
+
 def merge_documents(
     docs: list[Document],
     placements: list[np.ndarray],
@@ -18,7 +28,7 @@ def merge_documents(
 ) -> Document:
     """One document: each input's nodes, then one placement node that holds its roots.
 
-    Node k of input i becomes node k + sum(len(nodes) + 1 for the inputs before i)."""
+    Node k of input i becomes node k + node_offsets(docs)[i]."""
     out = Document(nodes=[], roots=[])
     for doc, placement, name in zip(docs, placements, names, strict=True):
         n0, m0, s0 = len(out.nodes), len(out.meshes), len(out.skins)

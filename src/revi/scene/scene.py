@@ -12,7 +12,7 @@ from pydantic import ValidationError
 from revi.scene.asset import Asset, load_asset
 from revi.scene.errors import SceneError
 from revi.scene.gltf_write import save_document
-from revi.scene.merge import merge_documents
+from revi.scene.merge import merge_documents, node_offsets
 from revi.scene.model import Animation, AnimationSampler, Channel
 from revi.scene.spec import Placement, SceneSpec
 from revi.scene.transforms import axis_angle_quaternion, trs_matrices
@@ -101,8 +101,7 @@ class Scene:
         frames = np.arange(self.frames)
         times = frames / self.fps
         channels: list[Channel] = []
-        offset = 0
-        for entry, doc in zip(self.spec.assets, docs, strict=True):
+        for entry, doc, offset in zip(self.spec.assets, docs, node_offsets(docs), strict=True):
             asset = self.assets[entry.id]
             quats, trans, morphs = asset.layout.split(self.weights(entry.id, frames))
             for k, node in enumerate(asset.layout.node_ids):
@@ -116,7 +115,6 @@ class Scene:
                 start += count
                 if values.size and np.ptp(values, axis=0).max() > 0:
                     channels.append(Channel(node + offset, "weights", _keys(times, values)))
-            offset += len(doc.nodes) + 1  # merge_documents adds one placement node per asset
         return Animation("clip", channels)
 
 
