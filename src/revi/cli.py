@@ -11,6 +11,7 @@ import typer
 
 from revi.codec.errors import CodecError
 from revi.scene.errors import GltfError, SceneError
+from revi.stream.wire import ProtocolError, StreamError
 
 app = typer.Typer(
     add_completion=False,
@@ -25,7 +26,7 @@ app.add_typer(scene_app, name="scene")
 weights_app = typer.Typer(no_args_is_help=True, help="Compaction of control weights.")
 app.add_typer(weights_app, name="weights")
 
-USER_ERRORS = (GltfError, SceneError, CodecError)
+USER_ERRORS = (GltfError, SceneError, CodecError, ProtocolError, StreamError)
 
 
 def _print_json(obj: object) -> None:
@@ -536,6 +537,83 @@ def _plot_curves(curves: dict, path: Path) -> None:
 
     title = "Compaction of control weights (Fig. 3a)"
     _save_plot(path, title, "latent dimensions d", "held-out MSE", draw)
+
+
+@app.command()
+def serve(
+    scene_dir: Annotated[Path, typer.Argument(help="The scene folder to stream.")],
+    host: str = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="0: any free port (printed).")] = 8765,
+    token: Annotated[str | None, typer.Option(help="Require this session token.")] = None,
+    crf: Annotated[int | None, typer.Option(help="Fixed CRF (default: VMAF search).")] = None,
+    target_vmaf: float = 95.0,
+    refresh: Annotated[int, typer.Option(help="Intervals per manifest.")] = 1,
+    request_timeout: Annotated[float, typer.Option(help="Seconds to wait for a request.")] = 30.0,
+) -> None:
+    """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
+    from revi.stream.server import ServerConfig
+    from revi.stream.server import serve as run
+    from revi.stream.session import StreamOptions
+
+    options = StreamOptions(target_vmaf=target_vmaf, crf=crf, refresh=refresh)
+    run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
+
+
+@app.command()
+def play(
+    url: Annotated[str, typer.Argument(help="ws://HOST:PORT of a revi server.")],
+    scene: Annotated[Path, typer.Option(help="The client's own copy of the scene folder.")],
+    out: Annotated[Path, typer.Option(help="Folder for composite.mp4, metrics, summary.")],
+    mode: Annotated[str, typer.Option(help="client-foreground | client-background")] = (
+        "client-background"
+    ),
+    target_time: Annotated[float | None, typer.Option(help="Theta: normalised client time.")] = (
+        None
+    ),
+    target_kbps: Annotated[float | None, typer.Option(help="A bitrate target instead.")] = None,
+    token: str | None = None,
+    realtime: Annotated[bool, typer.Option(help="Pace at fps; late frames skipped.")] = False,
+    tracker: str = "moving-average",
+    json_out: Annotated[bool, typer.Option("--json", help="Print the summary as JSON.")] = False,
+) -> None:
+    """A REVI client: decides the split per interval, renders its set, composes."""
+    from revi.stream.client import PlayOptions
+    from revi.stream.manifest import MODE_ORDER
+    from revi.stream.play import play as run
+
+    if mode not in MODE_ORDER:
+        raise typer.BadParameter(f"mode must be one of {sorted(MODE_ORDER)}, got {mode!r}")
+    if target_time is not None and target_kbps is not None:
+        raise typer.BadParameter("give --target-time or --target-kbps, not both")
+    if target_time is None and target_kbps is None:
+        target_time = 0.5
+    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker)
+    summary = run(url, scene, out, options, token)
+    if json_out:
+        _print_json(summary)
+    else:
+        typer.echo(_headline(summary))
+
+
+def _headline(s: dict) -> str:
+    return (
+        f"{s['scene']} {s['mode']}: {s['mean_kbps']:.0f} kbps vs full cloud "
+        f"{s['full_cloud_kbps']:.0f} (saving {100 * s['bitrate_saving']:.1f}%), client time "
+        f"{s['mean_client_time']:.2f} of the full render, VMAF {s['vmaf']:.1f}, "
+        f"k per interval {s['k']}"
+    )
+
+
+@app.command()
+def schema(
+    out: Annotated[Path, typer.Option(help="Where to write it.")] = Path(
+        "docs/manifest.schema.json"
+    ),
+) -> None:
+    """Write the manifest's JSON Schema."""
+    from revi.stream.manifest import write_schema
+
+    typer.echo(str(write_schema(out)))
 
 
 @app.command()

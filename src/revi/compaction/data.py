@@ -56,6 +56,15 @@ def rig_weights(
     )
 
 
+def animation_weights(asset: Asset, fps: int = 30) -> list[np.ndarray]:
+    """Every animation of `asset` sampled at `fps`, canonical quaternions: (F_i, n) each."""
+    sets = []
+    for anim in asset.animations:
+        t = anim.start + np.arange(max(2, int(anim.duration * fps))) / fps
+        sets.append(canonical_weights(asset, asset.weights_at(anim.name, t)))
+    return sets
+
+
 def asset_weights(path, fps: int = 30) -> WeightSet:
     """A user's glTF asset: every animation sampled at `fps`; the last one is held out."""
     from revi.scene.asset import load_asset
@@ -63,10 +72,7 @@ def asset_weights(path, fps: int = 30) -> WeightSet:
     asset = load_asset(path)
     if len(asset.animations) < 2:
         raise ValueError(f"{path}: needs at least two animations (one is held out)")
-    sets = []
-    for anim in asset.animations:
-        t = anim.start + np.arange(max(2, int(anim.duration * fps))) / fps
-        sets.append(canonical_weights(asset, asset.weights_at(anim.name, t)))
+    sets = animation_weights(asset, fps)
     names = tuple(a.name for a in asset.animations)
     return WeightSet(
         np.concatenate(sets[:-1]), sets[-1], names[:-1], names[-1:], tuple(asset.layout.labels())

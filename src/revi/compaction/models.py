@@ -13,6 +13,7 @@ on rig data it hurt).
 
 from __future__ import annotations
 
+import io
 import pickle
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -95,6 +96,31 @@ class PCA(_Model):
 
     def decode(self, Y: np.ndarray) -> np.ndarray:
         return self.scaler_.inverse(Y @ self.components_[: Y.shape[1]])
+
+    def to_bytes(self) -> bytes:
+        """The fitted model as a plain .npz (no pickle): safe to send to a client."""
+        buf = io.BytesIO()
+        np.savez(buf, mean=self.scaler_.mean_, scale=self.scaler_.scale_,
+                 components=self.components_)
+        return buf.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> PCA:
+        """The inverse of `to_bytes`; ValueError when the data is not such a model."""
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                mean, scale, comps = z["mean"], z["scale"], z["components"]
+        except Exception as err:  # zip, npy or key errors: all mean "not a model"
+            raise ValueError(f"not a PCA model: {err}") from None
+        n = mean.shape[0] if mean.ndim == 1 else -1
+        if n < 1 or scale.shape != (n,) or comps.ndim != 2 or comps.shape[1] != n:
+            raise ValueError("not a PCA model: inconsistent shapes")
+        if not all(np.all(np.isfinite(a)) for a in (mean, scale, comps)):
+            raise ValueError("not a PCA model: non-finite values")
+        model = cls(d_max=comps.shape[0])
+        model.components_ = comps.astype(np.float64)
+        model.scaler_ = _Scaler(mean.astype(np.float64), scale.astype(np.float64))
+        return model
 
 
 @dataclass

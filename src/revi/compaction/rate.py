@@ -57,27 +57,37 @@ def rate_search(
 
     def score(d: int) -> float:
         if d not in scores:  # through the bitstream's quantisation, as the client sees it
-            W_hat = model.decode(_quantised(model.encode(W, d), bits))
+            W_hat = model.decode(quantised(model.encode(W, d), bits))
             frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
             scores[d] = vmaf(frames, reference, fps).mean
         return scores[d]
 
-    d_max = model.d_max
+    d, hit_limit = smallest_d(model.d_max, lambda d: score(d) >= q)
+    return _result(asset, model, W, d, scores, fps, bits, hit_limit=hit_limit)
+
+
+def smallest_d(d_max: int, passes) -> tuple[int, bool]:
+    """The smallest d in 1..d_max with passes(d), assuming passing is monotone in d:
+    d = 1, 2, 4, ... until one passes (logarithmic, as the paper proposes), bisection
+    between the last miss and the first pass, then the local check that d - 1 misses
+    (bisection already tried it unless d is the first power of two tried).
+    Returns (d, hit_limit); hit_limit means even d_max missed, and d is d_max."""
     d, miss = 1, 0
-    while d < d_max and score(d) < q:  # logarithmic: 1, 2, 4, ...
+    while d < d_max and not passes(d):
         miss, d = d, min(2 * d, d_max)
-    if score(d) < q:
-        return _result(asset, model, W, d, scores, fps, bits, hit_limit=True)
-    lo_d, hi_d = miss, d  # lo_d misses (or is 0), hi_d meets the target
+    if not passes(d):
+        return d, True
+    lo_d, hi_d = miss, d  # lo_d misses (or is 0), hi_d passes
     while hi_d - lo_d > 1:
         mid = (lo_d + hi_d) // 2
-        lo_d, hi_d = (lo_d, mid) if score(mid) >= q else (mid, hi_d)
+        lo_d, hi_d = (lo_d, mid) if passes(mid) else (mid, hi_d)
     if hi_d > 1:
-        score(hi_d - 1)  # the local check: one fewer must miss
-    return _result(asset, model, W, hi_d, scores, fps, bits, hit_limit=False)
+        passes(hi_d - 1)  # the local check: one fewer must miss
+    return hi_d, False
 
 
-def _quantised(Y: np.ndarray, bits: int) -> np.ndarray:
+def quantised(Y: np.ndarray, bits: int) -> np.ndarray:
+    """Y as the bitstream carries it: rounded to the per-asset step."""
     step = float(np.float32(choose_step(Y, bits)))
     return np.round(Y / step) * step
 

@@ -26,21 +26,28 @@ def write_frames(
         for f in frames:
             Image.fromarray(session.render(f, visible=visible).rgb).save(out / f"frame_{f:05d}.png")
         return out
+    return write_mp4((session.render(f, visible=visible).rgb for f in frames), out, fps)
+
+
+def write_mp4(frames: Iterable[np.ndarray], out: Path, fps: int = 60) -> Path:
+    """RGB frames to an H.264 mp4 (CRF 18), which every browser and player shows."""
     import av
 
+    out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    w, h = session.size
-    with av.open(str(out), mode="w") as container:
-        stream = container.add_stream("libx264", rate=fps)
-        stream.width, stream.height = w - w % 2, h - h % 2  # yuv420p needs even sizes
-        stream.pix_fmt = "yuv420p"
-        stream.options = {"crf": "18", "preset": "veryfast"}
-        for f in frames:
-            rgb = np.ascontiguousarray(
-                session.render(f, visible=visible).rgb[: stream.height, : stream.width]
-            )
+    with av.open(str(out), mode="w", format="mp4") as container:
+        stream = None
+        for rgb in frames:
+            if stream is None:
+                h, w = rgb.shape[:2]
+                stream = container.add_stream("libx264", rate=fps)
+                stream.width, stream.height = w - w % 2, h - h % 2  # yuv420p: even sizes
+                stream.pix_fmt = "yuv420p"
+                stream.options = {"crf": "18", "preset": "veryfast"}
+            rgb = np.ascontiguousarray(rgb[: stream.height, : stream.width])
             for packet in stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
                 container.mux(packet)
-        for packet in stream.encode(None):
-            container.mux(packet)
+        if stream is not None:
+            for packet in stream.encode(None):
+                container.mux(packet)
     return out

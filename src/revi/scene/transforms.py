@@ -42,6 +42,26 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     return m
 
 
+def matrix_to_quaternion(m: np.ndarray) -> np.ndarray:
+    """A (3, 3) rotation matrix to its unit quaternion (x, y, z, w), w >= 0 (Shepperd's
+    method: divide by the largest of the four candidate terms, never by a small one)."""
+    m = np.asarray(m, dtype=np.float64)
+    trace = np.trace(m)
+    diag = np.diag(m)
+    i = int(np.argmax([*diag, trace]))
+    if i == 3:
+        r = np.sqrt(1.0 + trace) * 2
+        q = [(m[2, 1] - m[1, 2]) / r, (m[0, 2] - m[2, 0]) / r, (m[1, 0] - m[0, 1]) / r, r / 4]
+    else:
+        j, k = (i + 1) % 3, (i + 2) % 3
+        r = np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k]) * 2
+        q = [0.0] * 4
+        q[i], q[j], q[k] = r / 4, (m[j, i] + m[i, j]) / r, (m[k, i] + m[i, k]) / r
+        q[3] = (m[k, j] - m[j, k]) / r
+    q = np.asarray(q)
+    return canonical_quaternions(q / np.linalg.norm(q))
+
+
 def quaternion_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b (apply b, then a)."""
     ax, ay, az, aw = np.moveaxis(np.asarray(a, dtype=np.float64), -1, 0)

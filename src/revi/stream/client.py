@@ -1,0 +1,284 @@
+"""The client's side of a session: the decision loop (tracker, AIMD, resource adapter,
+water-filling) on each manifest, and per frame: decode the video, mask and weights, render
+the client set with its own renderer, compose, and time the rendering.
+
+`ClientPipeline` does the work on messages; `play` runs it over a WebSocket.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from revi.codec.errors import CodecError
+from revi.codec.video import AccessUnit, HevcDecoder
+from revi.codec.weights import WeightDecoder
+from revi.control.adapter import ResourceAdapter
+from revi.control.aimd import Aimd, AimdBitrate
+from revi.control.split import AssetEstimate, dual_split, waterfill
+from revi.control.trackers import Kalman, MovingAverage
+from revi.render.compose import client_background, client_foreground
+from revi.scene.scene import Scene
+from revi.stream.codebook import Codebook
+from revi.stream.manifest import MODE_ORDER, Accepted, Manifest, Request, Welcome
+from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
+
+
+@dataclass
+class PlayOptions:
+    mode: str = "client-background"
+    target_time: float | None = 0.5  # normalised client render time (Theta)
+    target_kbps: float | None = None  # the dual scenario: a bitrate target instead
+    realtime: bool = False
+    tracker: str = "moving-average"
+
+
+@dataclass
+class FrameRecord:
+    frame: int
+    interval: int
+    bytes: dict[str, int]
+    client_ms: float
+    theta: float
+    client: tuple[str, ...]
+    late: bool = False
+
+
+@dataclass
+class IntervalRecord:
+    interval: int
+    theta: float
+    client: tuple[str, ...]
+    server: tuple[str, ...]
+    predicted_c: float
+    predicted_kbps: float
+    full_cloud_kbps: float
+    full_render_ms: float
+    measured_c: float = 0.0
+    measured_kbps: float = 0.0
+    full_cloud_kbps_measured: float = 0.0  # filled in by the evaluation
+    b_enc_offered: dict[str, float] = field(default_factory=dict)
+    b_enc_measured: dict[str, float] = field(default_factory=dict)
+
+
+class ClientPipeline:
+    def __init__(self, welcome: Welcome, scene: Scene, options: PlayOptions):
+        from revi import render
+
+        if (welcome.width, welcome.height) != scene.size or welcome.frames != scene.frames:
+            raise ProtocolError(
+                f"the local scene is {scene.size} x {scene.frames} frames, the server's "
+                f"{(welcome.width, welcome.height)} x {welcome.frames}"
+            )
+        self.welcome, self.scene, self.options = welcome, scene, options
+        self.ids = [a.id for a in welcome.assets]
+        self.background = {a.id for a in welcome.assets if a.kind == "background"}
+        self.renderer = render.open(scene)
+        self.codebooks: dict[str, Codebook] = {}
+        self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
+        self.weight_decoders = {a: WeightDecoder() for a in self.ids}
+        self.state_decoder = WeightDecoder()
+        target = options.target_time if options.target_kbps is None else 1.0
+        self.aimd = (AimdBitrate if options.target_kbps is not None else Aimd)(theta0=target)
+        self.tracker = Kalman() if options.tracker == "kalman" else MovingAverage(window=4)
+        self.adapter = ResourceAdapter()
+        self.manifest: Manifest | None = None
+        self.request: Request | None = None
+        self.active: Accepted | None = None  # the split the server confirmed
+        self.frames: list[FrameRecord] = []
+        self.intervals: list[IntervalRecord] = []
+        self.composites: list[np.ndarray] = []
+        self.errors: list = []  # the server's non-fatal error messages, in order
+        self._pending: list[Chunk] = []
+        self._last_server_rgb: np.ndarray | None = None
+        self._last_mask: np.ndarray | None = None
+
+    # ---- offline part: decoders ----
+    def add_model(self, chunk: Chunk) -> None:
+        if not 0 <= chunk.stream < len(self.ids):
+            raise ProtocolError(f"model for stream {chunk.stream}: no such asset")
+        try:
+            self.codebooks[self.ids[chunk.stream]] = Codebook.from_bytes(chunk.payload)
+        except ValueError as err:
+            raise ProtocolError(f"model of {self.ids[chunk.stream]}: {err}") from None
+
+    # ---- per interval: the decision ----
+    def on_manifest(self, m: Manifest) -> Request:
+        self.manifest = m
+        order = MODE_ORDER[self.options.mode]
+        estimates = self.adapter.correct(
+            [AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc) for a in m.assets]
+        )
+        if self.options.target_kbps is None:
+            split = waterfill(estimates, self.aimd.theta, order)
+        else:
+            split = dual_split(estimates, self.aimd.theta * m.full_cloud_kbps, order)
+        raw_c = sum(a.c for a in m.assets if a.id in split.client_ids)
+        self.intervals.append(IntervalRecord(
+            m.interval, self.aimd.theta, split.client_ids, split.server_ids, raw_c,
+            split.predicted_kbps, m.full_cloud_kbps, m.full_render_ms,
+            b_enc_offered={a.id: a.b_enc for a in m.assets if a.id in split.client_ids},
+        ))
+        self.request = Request(
+            interval=m.interval, client=list(split.client_ids), server=list(split.server_ids),
+            order=order, d={a.id: a.d for a in m.assets if a.id in split.client_ids and a.d},
+        )
+        return self.request
+
+    def on_accepted(self, accepted: Accepted) -> None:
+        """The server's word on the split; a kept split (a refused or late request) is
+        what the frames follow, so the record follows it too."""
+        self.active = accepted
+        rec = self.intervals[-1] if self.intervals else None
+        if rec is None or rec.interval != accepted.interval:
+            m = self.manifest
+            rec = IntervalRecord(accepted.interval, self.aimd.theta, (), (), 0.0, 0.0,
+                                 m.full_cloud_kbps, m.full_render_ms)
+            self.intervals.append(rec)
+        if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
+            c = {a.id: a.c for a in self.manifest.assets}
+            rec.client, rec.server = tuple(accepted.client), tuple(accepted.server)
+            rec.predicted_c = sum(c.get(a, 0.0) for a in rec.client)
+
+    def on_interval_end(self) -> None:
+        """Feed the interval's measurements back: tracker, AIMD, resource adapter."""
+        rec = self.intervals[-1]
+        frames = [f for f in self.frames if f.interval == rec.interval]
+        if not frames:
+            return
+        seconds = len(frames) / self.welcome.fps
+        rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
+        rec.measured_kbps = sum(sum(f.bytes.values()) for f in frames) * 8 / 1000 / seconds
+        rec.b_enc_measured = {
+            a: sum(f.bytes.get(f"weights:{a}", 0) for f in frames) * 8 / 1000 / seconds
+            for a in rec.client
+        }
+        if self.options.target_kbps is None:
+            tracked = self.tracker.update(rec.measured_c)
+            self.aimd.update(tracked, self.options.target_time)
+        else:
+            tracked = self.tracker.update(rec.measured_kbps / rec.full_cloud_kbps)
+            self.aimd.update(tracked, self.options.target_kbps / rec.full_cloud_kbps)
+        if rec.client:
+            self.adapter.update(rec.predicted_c, rec.measured_c)
+
+    # ---- per frame ----
+    def on_chunk(self, chunk: Chunk, late: bool = False) -> FrameRecord | None:
+        """Collect a frame's chunks; at its END, decode and (unless late) show it."""
+        if chunk.type == ChunkType.END:
+            chunks, self._pending = self._pending, []
+            return self._frame(chunk.frame, chunks, late)
+        if chunk.type not in (ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS,
+                              ChunkType.SHADOW, ChunkType.STATE):
+            raise ProtocolError(f"unexpected {chunk.type.name} chunk during frame {chunk.frame}")
+        if self._pending and self._pending[0].frame != chunk.frame:
+            raise ProtocolError(f"chunk of frame {chunk.frame} inside frame "
+                                f"{self._pending[0].frame}")
+        self._pending.append(chunk)
+        return None
+
+    def _frame(self, frame: int, chunks: list[Chunk], late: bool) -> FrameRecord:
+        if self.active is None or self.manifest is None:
+            raise ProtocolError(f"frame {frame} before any manifest and split")
+        if frame // self.welcome.interval != self.active.interval:
+            raise ProtocolError(f"frame {frame} outside interval {self.active.interval}")
+        sizes: dict[str, int] = {}
+        weights: dict[str, np.ndarray] = {}
+        state = None
+        for c in chunks:
+            sizes[self._stream_name(c)] = len(c.payload)
+            if c.type == ChunkType.STATE:
+                state = state_from_vector(self._packet(self.state_decoder, c, "state"),
+                                          len(self.welcome.lights))
+            elif c.type == ChunkType.VIDEO:
+                self._last_server_rgb = self._decode(self.video, c)
+            elif c.type == ChunkType.MASK:
+                self._last_mask = self._decode(self.mask, c)
+            else:
+                weights[self._asset(c)] = self._weights(c)
+        if state is None:
+            raise ProtocolError(f"frame {frame} has no state chunk")
+        client = tuple(self.active.client)
+        ms = 0.0
+        if not late:
+            out, ms = self._show(frame, state, weights)
+            self.composites.append(out)
+        elif self.composites:
+            self.composites.append(self.composites[-1])  # a late frame repeats the last one
+        record = FrameRecord(frame, self.active.interval, sizes, ms, self.aimd.theta, client,
+                             late)
+        self.frames.append(record)
+        return record
+
+    def _show(self, frame: int, state, weights: dict) -> tuple[np.ndarray, float]:
+        camera, lights = state
+        view = self.renderer.view
+        view.camera[frame] = camera
+        for light_id, value in zip(self.welcome.lights, lights, strict=True):
+            view.lights[light_id][frame] = value
+        client, server = list(self.active.client), list(self.active.server)
+        bg_here = bool(self.background & set(client))
+        if server and self._last_server_rgb is None:
+            raise ProtocolError(f"frame {frame}: the server set has no video")
+        if not client:
+            return self._last_server_rgb.copy(), 0.0
+        # Shadows: every asset whose pose this side knows (static ones always).
+        casters = [a for a in self.ids if a in weights or a not in self.codebooks]
+        layer = self.renderer.render(
+            frame, visible=client, shadow_casters=casters,
+            background="scene" if bg_here else None,
+            weights={a: w for a, w in weights.items()},
+        )
+        if not server:
+            out = layer.rgb.copy()
+        elif bg_here:
+            if self._last_mask is None:
+                raise ProtocolError(f"frame {frame}: client-background needs the mask stream")
+            out = client_background(layer.rgb, self._last_server_rgb, self._last_mask)
+        else:
+            out = client_foreground(self._last_server_rgb, layer)
+        return out, layer.seconds * 1000
+
+    def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:
+        image = decoder.decode(AccessUnit(chunk.payload, chunk.frame, False))
+        if image is None:
+            raise ProtocolError(f"frame {chunk.frame}: {chunk.type.name} unit did not decode")
+        return image
+
+    def _weights(self, chunk: Chunk) -> np.ndarray:
+        asset = self._asset(chunk)
+        if asset not in self.codebooks:
+            raise ProtocolError(f"weights for {asset}, which has no model")
+        y = self._packet(self.weight_decoders[asset], chunk, asset)
+        return self.codebooks[asset].weights(y)[0]
+
+    def _packet(self, decoder: WeightDecoder, chunk: Chunk, what: str) -> np.ndarray:
+        try:
+            y, frame = decoder.decode(chunk.payload)
+        except CodecError as err:
+            raise ProtocolError(f"{what}: {err}") from None
+        if frame != chunk.frame:
+            raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
+        return y
+
+    def _asset(self, chunk: Chunk) -> str:
+        if not 0 <= chunk.stream < len(self.ids):
+            raise ProtocolError(f"{chunk.type.name} chunk for stream {chunk.stream}: no such "
+                                "asset")
+        return self.ids[chunk.stream]
+
+    def _stream_name(self, chunk: Chunk) -> str:
+        if chunk.type in (ChunkType.WEIGHTS, ChunkType.SHADOW):
+            prefix = "weights" if chunk.type == ChunkType.WEIGHTS else "shadow"
+            return f"{prefix}:{self._asset(chunk)}"
+        return chunk.type.name.lower()
+
+    def close(self) -> None:
+        self.renderer.close()
+
+
+def clock() -> float:
+    """The real clock, used only under --realtime (virtual time never reads it)."""
+    return time.perf_counter()

@@ -1,0 +1,91 @@
+"""An asset's control-weight codec for streaming: the compaction model both sides hold,
+the bitstream's quantisation step, and the latent size d the server offers.
+
+The model is PCA fitted on all of the asset's own animations (the offline part: it ships
+with the asset) and sent to the client once per session as a plain .npz. The offered d is
+the smallest whose decoded, quantised weights pose the asset within `tolerance_m` of the
+true pose at every checked frame (a geometric stand-in for the perceptual rate search,
+which renders and costs seconds per asset; `revi weights rate` runs that one).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+
+import numpy as np
+
+from revi.codec.weights import choose_step
+from revi.compaction.data import animation_weights, canonical_weights
+from revi.compaction.models import PCA
+from revi.compaction.rate import smallest_d
+from revi.scene.asset import Asset
+
+D_MAX = 80
+BITS = 10
+TOLERANCE_M = 1e-3  # 1 mm: under a pixel for a character a few metres away
+CHECK_FRAMES = 24
+
+
+@dataclass
+class Codebook:
+    model: PCA
+    step: float  # quantisation step of the bitstream
+    d: int  # the latent size offered in the manifest
+
+    @property
+    def d_max(self) -> int:
+        return self.model.d_max
+
+    def latents(self, asset: Asset, W: np.ndarray, d: int) -> np.ndarray:
+        return self.model.encode(canonical_weights(asset, np.atleast_2d(W)), d)
+
+    def weights(self, Y: np.ndarray) -> np.ndarray:
+        return self.model.decode(np.atleast_2d(Y))
+
+    def to_bytes(self) -> bytes:
+        buf = io.BytesIO()
+        np.savez(buf, model=np.frombuffer(self.model.to_bytes(), np.uint8),
+                 step=np.float64(self.step), d=np.int64(self.d))
+        return buf.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> Codebook:
+        """ValueError when `data` is not a codebook."""
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as z:
+                model_bytes, step, d = z["model"].tobytes(), float(z["step"]), int(z["d"])
+        except Exception as err:
+            raise ValueError(f"not a codebook: {err}") from None
+        model = PCA.from_bytes(model_bytes)
+        if not (step > 0 and 1 <= d <= model.d_max):
+            raise ValueError(f"not a codebook: step {step}, d {d}")
+        return cls(model, step, d)
+
+
+def fit_codebook(asset: Asset, clip_weights: np.ndarray, fps: int,
+                 tolerance_m: float | None = None) -> Codebook:
+    """The codebook of a dynamic asset; `clip_weights` (F, n) is what it plays in the
+    scene, used to check the offered d (and to train when the asset has no animations)."""
+    tolerance_m = TOLERANCE_M if tolerance_m is None else tolerance_m
+    train = animation_weights(asset, fps) if asset.animations else []
+    W = np.concatenate(train) if train else canonical_weights(asset, clip_weights)
+    model = PCA(d_max=min(D_MAX, asset.layout.dims)).fit(W)
+    model.d_max = len(model.components_)  # the data's rank may be lower
+    step = choose_step(model.encode(W, model.d_max), BITS)
+    picks = np.linspace(0, len(clip_weights) - 1, min(CHECK_FRAMES, len(clip_weights)))
+    check = clip_weights[np.round(picks).astype(int)]
+    truth = [_vertices(asset, w) for w in check]
+
+    def close_enough(d: int) -> bool:
+        Y = np.round(model.encode(canonical_weights(asset, check), d) / step) * step
+        W_hat = model.decode(Y)
+        return all(np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
+                   for w, t in zip(W_hat, truth, strict=True))
+
+    d, _ = smallest_d(model.d_max, close_enough)
+    return Codebook(model, float(np.float32(step)), d)
+
+
+def _vertices(asset: Asset, w: np.ndarray) -> np.ndarray:
+    return np.concatenate([pos for _prim, pos, _n in asset.deform(w)])

@@ -1,0 +1,114 @@
+"""What a client run is worth, measured after the session: the composite against the full
+render of the same frames (VMAF), the full-cloud bitrate (the full render through the
+session's recipe), and the files of `revi play --out DIR`.
+
+The reference is rendered by the client's own renderer from its scene copy with the
+scene's true poses: evaluation only, never part of what is shown.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from revi.codec.quality import vmaf
+from revi.codec.video import HevcEncoder, Recipe
+from revi.render.output import write_mp4
+from revi.stream.client import ClientPipeline
+
+
+def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarray]]:
+    """(summary, the reference frames)."""
+    frames = [f.frame for f in pipe.frames]
+    if not frames:
+        raise ValueError("the session delivered no frames")
+    m = pipe.manifest
+    fps = pipe.welcome.fps
+    reference = [pipe.renderer.render(f) for f in frames]
+    ref_rgb = [layer.rgb for layer in reference]
+    recipe = Recipe(preset=m.video.preset, crf=m.video.crf, gop=m.video.gop)
+    units = HevcEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(ref_rgb)
+    duration = len(frames) / fps
+    full_bytes = sum(u.size for u in units)
+    revi_bytes = sum(sum(f.bytes.values()) for f in pipe.frames)
+    scores = vmaf(pipe.composites, ref_rgb, fps)
+    interval = pipe.welcome.interval
+    per_interval_full = {}
+    for f, u in zip(frames, units, strict=True):
+        per_interval_full[f // interval] = per_interval_full.get(f // interval, 0) + u.size
+    for rec in pipe.intervals:
+        n = sum(1 for f in frames if f // interval == rec.interval)
+        if n:
+            rec.full_cloud_kbps_measured = per_interval_full[rec.interval] * 8 / 1000 / (n / fps)
+    full_ms = 1000 * float(np.median([layer.seconds for layer in reference]))
+    shown = [f for f in pipe.frames if not f.late]
+    rel = [f.client_ms / i.full_render_ms for f in shown for i in pipe.intervals
+           if i.interval == f.interval]
+    worst = int(np.argmin(scores.per_frame))
+    return {
+        "scene": pipe.welcome.scene,
+        "mode": pipe.options.mode,
+        "target_time": pipe.options.target_time if pipe.options.target_kbps is None else None,
+        "target_kbps": pipe.options.target_kbps,
+        "frames": len(frames),
+        "late_frames": len(frames) - len(shown),
+        "intervals": len(pipe.intervals),
+        "mean_kbps": revi_bytes * 8 / 1000 / duration,
+        "full_cloud_kbps": full_bytes * 8 / 1000 / duration,
+        "bitrate_saving": 1 - revi_bytes / full_bytes,
+        "kbps_by_stream": _kbps_by_stream(pipe, duration),
+        "mean_client_time": float(np.mean(rel)) if rel else 0.0,
+        "mean_client_ms": float(np.mean([f.client_ms for f in shown])) if shown else 0.0,
+        "client_full_render_ms": full_ms,
+        "server_full_render_ms": float(np.mean([i.full_render_ms for i in pipe.intervals])),
+        "vmaf": scores.mean,
+        "vmaf_min": scores.min,
+        "vmaf_worst_frame": frames[worst],
+        "k": [len(i.client) for i in pipe.intervals],
+        "crf": m.video.crf,
+        "wall_seconds": seconds,
+    }, ref_rgb
+
+
+def _kbps_by_stream(pipe: ClientPipeline, duration: float) -> dict[str, float]:
+    totals: dict[str, int] = {}
+    for f in pipe.frames:
+        for name, size in f.bytes.items():
+            kind = name.split(":")[0]
+            totals[kind] = totals.get(kind, 0) + size
+    return {k: v * 8 / 1000 / duration for k, v in sorted(totals.items())}
+
+
+def write_outputs(pipe: ClientPipeline, summary: dict, reference: list, out: Path) -> Path:
+    """DIR/composite.mp4, DIR/metrics.jsonl (frames, then intervals), DIR/summary.json,
+    and DIR/worst.png: the composite, the reference and their difference (x4) at the
+    frame of lowest VMAF. Written to temporary names and renamed, so an interrupted run
+    leaves no half files."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    i = [f.frame for f in pipe.frames].index(summary["vmaf_worst_frame"])
+    diff = np.abs(pipe.composites[i].astype(int) - reference[i].astype(int)) * 4
+    strip = np.concatenate([pipe.composites[i], reference[i], np.clip(diff, 0, 255)], axis=1)
+    Image.fromarray(strip.astype(np.uint8)).save(out / "worst.png")
+    tmp = out / ".composite.mp4.part"
+    write_mp4(pipe.composites, tmp, pipe.welcome.fps)
+    tmp.replace(out / "composite.mp4")
+    lines = [json.dumps({"kind": "frame", **_plain(asdict(f))}) for f in pipe.frames]
+    lines += [json.dumps({"kind": "interval", **_plain(asdict(i))}) for i in pipe.intervals]
+    _write_text(out / "metrics.jsonl", "\n".join(lines) + "\n")
+    _write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    return out
+
+
+def _plain(record: dict) -> dict:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in record.items()}
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.part")
+    tmp.write_text(text)
+    tmp.replace(path)

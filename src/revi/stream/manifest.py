@@ -1,0 +1,177 @@
+"""The control half of the wire protocol: typed JSON messages (pydantic), the manifest
+first among them.
+
+Inspired by MPEG-DASH's client-driven adaptation: per interval the server describes its
+options (the manifest), the client picks (the request). The manifest's JSON Schema is
+exported to docs/manifest.schema.json (`revi schema`); docs/protocol.md describes the
+whole exchange.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+from revi.stream.wire import ProtocolError
+
+PROTOCOL_VERSION = 1
+Mode = Literal["client-foreground", "client-background"]
+Order = Literal["nearest-first", "farthest-first"]
+# The order in which each mode's client takes assets (the paper's occlusion rule).
+MODE_ORDER: dict[str, str] = {
+    "client-foreground": "nearest-first",
+    "client-background": "farthest-first",
+}
+
+
+class _Message(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class VideoRepresentation(_Message):
+    codec: str = Field(description="encoder of the server set's video, e.g. libx265")
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    fps: int = Field(gt=0)
+    preset: str
+    crf: int = Field(ge=0, le=51, description="constant rate factor of this session")
+    gop: int = Field(gt=0, description="frames between keyframes")
+    target_vmaf: float = Field(description="VMAF the CRF was chosen to reach on the full scene")
+
+
+class AssetOffer(_Message):
+    id: str
+    kind: str
+    distance: float = Field(description="metres from the camera (mean over the interval)")
+    order: int = Field(ge=0, description="rank by distance, nearest first")
+    b_vid: float = Field(ge=0, description="kbps if the server renders it (alone, estimated)")
+    b_enc: float = Field(ge=0, description="kbps of its control weights at d")
+    c: float = Field(ge=0, description="client render time, normalised by full_render_ms")
+    c_ms: float = Field(ge=0, description="client render time per frame, ms (estimated)")
+    box: tuple[float, float, float, float] = Field(
+        description="screen box x0, y0, x1, y1 in pixels (union over the interval)"
+    )
+    d: int = Field(ge=0, description="the latent size offered (0: static, no weights)")
+    d_max: int = Field(ge=0, description="the largest latent size the decoder takes")
+
+
+class Manifest(_Message):
+    type: Literal["manifest"] = "manifest"
+    version: int = PROTOCOL_VERSION
+    session: str
+    interval: int = Field(ge=0)
+    frame_start: int = Field(ge=0)
+    frame_end: int = Field(gt=0, description="exclusive")
+    fps: int = Field(gt=0)
+    video: VideoRepresentation
+    assets: list[AssetOffer]
+    full_cloud_kbps: float = Field(ge=0, description="kbps of the whole scene as video")
+    full_render_ms: float = Field(gt=0, description="server render time of the whole scene")
+    estimator: str = Field(description="where b_vid and c come from, e.g. previous-interval")
+    refresh: int = Field(gt=0, description="intervals until the next manifest")
+
+
+class Hello(_Message):
+    type: Literal["hello"] = "hello"
+    version: int = PROTOCOL_VERSION
+    mode: Mode
+    realtime: bool = Field(False, description="pace frames at fps (else virtual time)")
+
+
+class AssetInfo(_Message):
+    id: str
+    kind: str
+    dims: int = Field(ge=0, description="control weights per frame (0: static)")
+
+
+class Welcome(_Message):
+    type: Literal["welcome"] = "welcome"
+    version: int = PROTOCOL_VERSION
+    session: str
+    scene: str
+    scene_hash: str = Field(description="SHA-256 of scene.json and the asset files")
+    frames: int = Field(gt=0)
+    fps: int = Field(gt=0)
+    width: int = Field(gt=0)
+    height: int = Field(gt=0)
+    interval: int = Field(gt=0)
+    assets: list[AssetInfo] = Field(description="stream id i is assets[i]")
+    lights: list[str]
+    mode: Mode
+
+
+class Request(_Message):
+    type: Literal["request"] = "request"
+    interval: int = Field(ge=0)
+    client: list[str] = Field(description="assets the client renders")
+    server: list[str] = Field(description="assets the server renders")
+    order: Order
+    d: dict[str, int] = Field(default_factory=dict, description="latent size per client asset")
+
+
+class Accepted(_Message):
+    type: Literal["accepted"] = "accepted"
+    interval: int
+    client: list[str]
+    server: list[str]
+    d: dict[str, int]
+    kept: bool = Field(description="true: no valid request came, the last split goes on")
+
+
+class Ack(_Message):
+    """Virtual time: the client has shown `frame`; the server sends the next one only then,
+    so the two never render at once and each one's timings are its own."""
+
+    type: Literal["ack"] = "ack"
+    frame: int
+
+
+class IntervalEnd(_Message):
+    type: Literal["interval-end"] = "interval-end"
+    interval: int
+    server_render_ms: float = Field(description="mean server render time per frame")
+    bytes: dict[str, int] = Field(description="bytes sent per stream kind")
+
+
+class ErrorMessage(_Message):
+    type: Literal["error"] = "error"
+    code: str
+    message: str
+    fatal: bool = False
+
+
+class Bye(_Message):
+    type: Literal["bye"] = "bye"
+    frames: int
+    reason: str = "end of clip"
+
+
+ControlMessage = Annotated[
+    Manifest | Hello | Welcome | Request | Accepted | Ack | IntervalEnd | ErrorMessage | Bye,
+    Field(discriminator="type"),
+]
+_CONTROL = TypeAdapter(ControlMessage)
+
+
+def parse_control(text: str | bytes):
+    """A JSON text message to its typed record; ProtocolError naming the bad field."""
+    try:
+        return _CONTROL.validate_json(text)
+    except ValidationError as err:
+        first = err.errors()[0]
+        where = ".".join(str(p) for p in first["loc"]) or "message"
+        raise ProtocolError(f"invalid control message: {where}: {first['msg']}") from None
+
+
+def manifest_schema() -> dict:
+    return Manifest.model_json_schema()
+
+
+def write_schema(path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(manifest_schema(), indent=2, sort_keys=True) + "\n")
+    return path

@@ -1,0 +1,134 @@
+"""`revi play`: a REVI client over WebSocket, from handshake to the files of --out."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from pathlib import Path
+
+import aiohttp
+
+from revi.scene.scene import Scene
+from revi.stream.client import ClientPipeline, PlayOptions, clock
+from revi.stream.evaluate import evaluate, write_outputs
+from revi.stream.manifest import (
+    Accepted,
+    Ack,
+    Bye,
+    ErrorMessage,
+    Hello,
+    IntervalEnd,
+    Manifest,
+    Welcome,
+    parse_control,
+)
+from revi.stream.session import scene_hash
+from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
+
+RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
+
+
+def play(url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions,
+         token: str | None = None) -> dict:
+    """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
+    and return the summary."""
+    return asyncio.run(play_async(url, scene_dir, out, options, token))
+
+
+async def play_async(url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions,
+                     token: str | None = None) -> dict:
+    scene_dir = Path(scene_dir)
+    scene = Scene.load(scene_dir)
+    local_hash = scene_hash(scene_dir)
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    started = time.perf_counter()
+    async with aiohttp.ClientSession() as http:
+        try:
+            ws = await http.ws_connect(_session_url(url), headers=headers,
+                                       max_msg_size=64 << 20)
+        except aiohttp.WSServerHandshakeError as err:
+            if err.status == 401:
+                raise StreamError("the server refused the session: missing or wrong token "
+                                  "(HTTP 401)") from None
+            raise StreamError(f"the server refused the session: HTTP {err.status}") from None
+        except aiohttp.ClientError as err:
+            raise StreamError(f"cannot reach {url}: {err}") from None
+        async with ws:
+            await ws.send_str(Hello(mode=options.mode, realtime=options.realtime)
+                              .model_dump_json())
+            welcome = await _expect_welcome(ws)
+            if welcome.scene_hash != local_hash:
+                raise StreamError(f"{scene_dir} is not the server's scene {welcome.scene!r} "
+                                  "(content hash differs)")
+            pipe = ClientPipeline(welcome, scene, options)
+            try:
+                await _session(ws, pipe)
+            finally:
+                await ws.close()
+    try:
+        summary, reference = evaluate(pipe, time.perf_counter() - started)
+        summary["errors"] = [e.model_dump() for e in pipe.errors]
+        write_outputs(pipe, summary, reference, Path(out))
+    finally:
+        pipe.close()
+    return summary
+
+
+def _session_url(url: str) -> str:
+    return url if url.rstrip("/").endswith("/session") else url.rstrip("/") + "/session"
+
+
+async def _receive(ws):
+    msg = await ws.receive(timeout=RECEIVE_TIMEOUT)
+    if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
+                    aiohttp.WSMsgType.CLOSING, aiohttp.WSMsgType.ERROR):
+        raise StreamError("the server closed the session before its end")
+    return msg
+
+
+async def _expect_welcome(ws) -> Welcome:
+    msg = await _receive(ws)
+    if msg.type != aiohttp.WSMsgType.TEXT:
+        raise ProtocolError("expected the welcome message first")
+    message = parse_control(msg.data)
+    if isinstance(message, ErrorMessage):
+        raise StreamError(f"server error ({message.code}): {message.message}")
+    if not isinstance(message, Welcome):
+        raise ProtocolError(f"expected a welcome, got {message.type}")
+    return message
+
+
+async def _session(ws, pipe: ClientPipeline) -> None:
+    t0 = None
+    fps = pipe.welcome.fps
+    while True:
+        msg = await _receive(ws)
+        if msg.type == aiohttp.WSMsgType.BINARY:
+            chunk = unpack(msg.data)
+            if chunk.type == ChunkType.MODEL:
+                pipe.add_model(chunk)
+                continue
+            late = False
+            if pipe.options.realtime and chunk.type == ChunkType.END:
+                now = clock()
+                t0 = now - chunk.frame / fps if t0 is None else t0
+                late = now > t0 + (chunk.frame + 1) / fps  # a frame of slack
+            record = pipe.on_chunk(chunk, late)
+            if record is not None and not pipe.options.realtime:
+                await ws.send_str(Ack(frame=record.frame).model_dump_json())
+            continue
+        message = parse_control(msg.data)
+        if isinstance(message, Manifest):
+            await ws.send_str(pipe.on_manifest(message).model_dump_json())
+        elif isinstance(message, Accepted):
+            pipe.on_accepted(message)
+        elif isinstance(message, IntervalEnd):
+            pipe.on_interval_end()
+        elif isinstance(message, ErrorMessage):
+            if message.fatal:
+                raise StreamError(f"server error ({message.code}): {message.message}")
+            pipe.errors.append(message)
+        elif isinstance(message, Bye):
+            return
+        else:
+            raise ProtocolError(f"unexpected {message.type} message")

@@ -1,0 +1,170 @@
+"""`revi serve`: the REVI server over WebSocket (aiohttp).
+
+One route, GET /session (a WebSocket). The handshake must carry
+`Authorization: Bearer TOKEN` when the server has a token; otherwise it answers HTTP 401
+and never upgrades. Each connection is a session with its own renderer, encoders and
+split; sessions interleave on one event loop (each yields between frames).
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import itertools
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from aiohttp import WSMsgType, web
+
+from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
+from revi.stream.session import RequestError, SceneHost, ServerSession, StreamOptions
+from revi.stream.wire import ProtocolError
+
+REQUEST_TIMEOUT = 30.0
+
+
+@dataclass
+class ServerConfig:
+    scene_dir: Path
+    host: str = "127.0.0.1"
+    port: int = 8765
+    token: str | None = None
+    request_timeout: float = REQUEST_TIMEOUT
+    options: StreamOptions = field(default_factory=StreamOptions)
+
+
+class _Closed(Exception):
+    """The client went away; the session ends quietly."""
+
+
+class Server:
+    def __init__(self, config: ServerConfig):
+        self.config = config
+        self.host = SceneHost.load(config.scene_dir)
+        self._ids = itertools.count(1)
+        self.sessions: dict[str, ServerSession] = {}
+
+    def app(self) -> web.Application:
+        app = web.Application()
+        app.router.add_get("/session", self.handle)
+        return app
+
+    def _authorised(self, request: web.Request) -> bool:
+        if self.config.token is None:
+            return True
+        given = request.headers.get("Authorization", "")
+        return hmac.compare_digest(given.encode(), f"Bearer {self.config.token}".encode())
+
+    async def handle(self, request: web.Request) -> web.StreamResponse:
+        if not self._authorised(request):
+            return web.Response(status=401, text="missing or wrong session token\n")
+        ws = web.WebSocketResponse(max_msg_size=64 << 20)
+        await ws.prepare(request)
+        session = None
+        try:
+            hello = await self._receive(ws, Hello, timeout=self.config.request_timeout)
+            session_id = f"s{next(self._ids)}"
+            session = ServerSession(self.host, session_id, hello.mode, self.config.options)
+            self.sessions[session_id] = session
+            await self._run(ws, session, hello)
+        except _Closed:
+            pass
+        except ProtocolError as err:
+            await self._send_error(ws, "protocol", str(err), fatal=True)
+        finally:
+            if session is not None:
+                self.sessions.pop(session.id, None)
+                session.close()
+            await ws.close()
+        return ws
+
+    async def _run(self, ws, session: ServerSession, hello: Hello) -> None:
+        await self._send(ws, session.welcome())
+        for chunk in session.model_chunks():
+            await ws.send_bytes(chunk.pack())
+        loop = asyncio.get_running_loop()
+        start = loop.time()
+        for index, (first, end) in enumerate(self.host.intervals()):
+            if index % session.options.refresh == 0:
+                await self._send(ws, session.make_manifest(index))
+                await self._take_request(ws, session)
+            await self._send(ws, session.accepted(index))
+            sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
+            session.render_seconds.clear()
+            for frame in range(first, end):
+                if hello.realtime:  # pace at fps; a slow frame is never made up for
+                    await asyncio.sleep(max(0.0, start + frame / session.fps - loop.time()))
+                for chunk in session.frame_chunks(frame):
+                    name = chunk.type.name.lower()
+                    if name in sent:
+                        sent[name] += len(chunk.payload)
+                    await ws.send_bytes(chunk.pack())
+                if not hello.realtime:
+                    ack = await self._receive(ws, Ack, timeout=self.config.request_timeout)
+                    if ack.frame != frame:
+                        raise ProtocolError(f"ack for frame {ack.frame}, expected {frame}")
+                await asyncio.sleep(0)  # let other sessions run
+            seconds = session.render_seconds
+            ms = 1000 * sum(seconds) / len(seconds) if seconds else 0.0
+            await self._send(ws, IntervalEnd(interval=index, server_render_ms=ms, bytes=sent))
+        await self._send(ws, Bye(frames=self.host.scene.frames))
+
+    async def _take_request(self, ws, session: ServerSession) -> None:
+        """Wait for the interval's request; on a timeout or a bad request, keep the last
+        split (and say why, for a bad one)."""
+        try:
+            request = await self._receive(ws, Request, timeout=self.config.request_timeout)
+        except TimeoutError:
+            return
+        except ProtocolError as err:
+            await self._send_error(ws, "bad-request", str(err))
+            return
+        try:
+            session.apply(request)
+        except RequestError as err:
+            await self._send_error(ws, err.code, str(err))
+
+    async def _receive(self, ws, kind, timeout: float):
+        msg = await ws.receive(timeout=timeout)
+        if msg.type in (WSMsgType.CLOSE, WSMsgType.CLOSING, WSMsgType.CLOSED, WSMsgType.ERROR):
+            raise _Closed()
+        if msg.type != WSMsgType.TEXT:
+            raise ProtocolError(f"expected a {kind.__name__} text message, got {msg.type.name}")
+        message = parse_control(msg.data)
+        if not isinstance(message, kind):
+            raise ProtocolError(f"expected a {kind.__name__}, got {message.type}")
+        return message
+
+    async def _send(self, ws, message) -> None:
+        if ws.closed:
+            raise _Closed()
+        await ws.send_str(message.model_dump_json())
+
+    async def _send_error(self, ws, code: str, text: str, fatal: bool = False) -> None:
+        if not ws.closed:
+            await ws.send_str(ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json())
+
+
+def serve(config: ServerConfig) -> None:
+    """Run until interrupted; prints one JSON line with the address once listening."""
+    server = Server(config)
+
+    async def main() -> None:
+        runner = web.AppRunner(server.app())
+        await runner.setup()
+        site = web.TCPSite(runner, config.host, config.port)
+        await site.start()
+        port = runner.addresses[0][1]
+        print(json.dumps({"listening": f"ws://{config.host}:{port}/session",
+                          "scene": server.host.scene.spec.name}), flush=True)
+        try:
+            await asyncio.Event().wait()
+        finally:
+            await runner.cleanup()
+
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        sys.exit(0)

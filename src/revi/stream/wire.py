@@ -1,0 +1,102 @@
+"""The binary half of the wire protocol: media chunks, one per WebSocket binary message.
+
+Every chunk starts with a 16-byte header (big-endian):
+
+    magic  b"RV"   2 bytes
+    version        1 byte   (WIRE_VERSION)
+    type           1 byte   (ChunkType)
+    stream id      4 bytes  (the asset's index in the welcome message's asset list; 0 for
+                            the video, mask and state streams)
+    frame          4 bytes  (the frame index the payload belongs to)
+    length         4 bytes  (payload bytes that follow)
+
+Control messages (manifest, request, ...) travel as JSON text messages; see
+`revi.stream.manifest` and docs/protocol.md.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+
+MAGIC = b"RV"
+WIRE_VERSION = 1
+HEADER = struct.Struct(">2sBBIII")
+MAX_PAYLOAD = 64 << 20  # a chunk never carries more than a 64 MiB payload
+
+
+class ProtocolError(Exception):
+    """A message that does not follow the protocol (names what is wrong)."""
+
+
+class StreamError(Exception):
+    """A session that could not run: refused, a scene mismatch, a server error."""
+
+
+class ChunkType(IntEnum):
+    VIDEO = 1  # an HEVC access unit of the server set
+    MASK = 2  # an HEVC (luma) access unit of the server set's coverage mask
+    WEIGHTS = 3  # a control-weight packet of a client-rendered asset
+    SHADOW = 4  # a control-weight packet of a server-rendered asset (its shadows only)
+    STATE = 5  # camera-to-world (16 float32) then x, y, z, intensity per light (float32)
+    END = 6  # the frame is complete (no payload)
+    MODEL = 7  # an asset's weight decoder (npz, sent once after the welcome)
+
+
+@dataclass(frozen=True)
+class Chunk:
+    type: ChunkType
+    stream: int
+    frame: int
+    payload: bytes
+
+    def pack(self) -> bytes:
+        return HEADER.pack(MAGIC, WIRE_VERSION, self.type, self.stream, self.frame,
+                           len(self.payload)) + self.payload
+
+
+def unpack(message: bytes) -> Chunk:
+    """One binary message to a chunk; ProtocolError when it is not a whole, valid chunk."""
+    if len(message) < HEADER.size:
+        raise ProtocolError(f"truncated chunk: {len(message)} bytes, header needs {HEADER.size}")
+    magic, version, kind, stream, frame, length = HEADER.unpack_from(message)
+    if magic != MAGIC:
+        raise ProtocolError(f"not a REVI chunk (magic {magic!r})")
+    if version != WIRE_VERSION:
+        raise ProtocolError(f"wire version {version} is not supported (this is {WIRE_VERSION})")
+    try:
+        kind = ChunkType(kind)
+    except ValueError:
+        raise ProtocolError(f"unknown chunk type {kind}") from None
+    if length > MAX_PAYLOAD or len(message) != HEADER.size + length:
+        raise ProtocolError(
+            f"truncated {kind.name} chunk for frame {frame}: header says {length} bytes, "
+            f"{len(message) - HEADER.size} arrived"
+        )
+    return Chunk(kind, stream, frame, bytes(message[HEADER.size :]))
+
+
+# The camera and the dynamic lights travel as one more control-weight stream (the paper
+# counts moving lights among the control weights): camera position (3), camera rotation
+# (quaternion, 4), then x, y, z, intensity per light, quantised to STATE_STEP.
+STATE_STEP = 1e-4
+
+
+def state_vector(camera: np.ndarray, lights: list[np.ndarray]) -> np.ndarray:
+    from revi.scene.transforms import matrix_to_quaternion
+
+    camera = np.asarray(camera, np.float64)
+    parts = [camera[:3, 3], matrix_to_quaternion(camera[:3, :3])]
+    return np.concatenate(parts + [np.asarray(x, np.float64).reshape(4) for x in lights])
+
+
+def state_from_vector(v: np.ndarray, lights: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    from revi.scene.transforms import trs_matrices
+
+    if v.shape != (7 + 4 * lights,) or not np.all(np.isfinite(v)):
+        raise ProtocolError(f"state vector has {v.size} numbers, expected {7 + 4 * lights}")
+    camera = trs_matrices(v[:3], v[3:7], np.ones(3))
+    return camera, list(v[7:].reshape(lights, 4))
