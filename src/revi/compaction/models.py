@@ -100,8 +100,9 @@ class PCA(_Model):
     def to_bytes(self) -> bytes:
         """The fitted model as a plain .npz (no pickle): safe to send to a client."""
         buf = io.BytesIO()
-        np.savez(buf, mean=self.scaler_.mean_, scale=self.scaler_.scale_,
-                 components=self.components_)
+        np.savez(
+            buf, mean=self.scaler_.mean_, scale=self.scaler_.scale_, components=self.components_
+        )
         return buf.getvalue()
 
     @classmethod

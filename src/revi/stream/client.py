@@ -116,14 +116,25 @@ class ClientPipeline:
         else:
             split = dual_split(estimates, self.aimd.theta * m.full_cloud_kbps, order)
         raw_c = sum(a.c for a in m.assets if a.id in split.client_ids)
-        self.intervals.append(IntervalRecord(
-            m.interval, self.aimd.theta, split.client_ids, split.server_ids, raw_c,
-            split.predicted_kbps, m.full_cloud_kbps, m.full_render_ms,
-            b_enc_offered={a.id: a.b_enc for a in m.assets if a.id in split.client_ids},
-        ))
+        self.intervals.append(
+            IntervalRecord(
+                m.interval,
+                self.aimd.theta,
+                split.client_ids,
+                split.server_ids,
+                raw_c,
+                split.predicted_kbps,
+                m.full_cloud_kbps,
+                m.full_render_ms,
+                b_enc_offered={a.id: a.b_enc for a in m.assets if a.id in split.client_ids},
+            )
+        )
         self.request = Request(
-            interval=m.interval, client=list(split.client_ids), server=list(split.server_ids),
-            order=order, d={a.id: a.d for a in m.assets if a.id in split.client_ids and a.d},
+            interval=m.interval,
+            client=list(split.client_ids),
+            server=list(split.server_ids),
+            order=order,
+            d={a.id: a.d for a in m.assets if a.id in split.client_ids and a.d},
         )
         return self.request
 
@@ -134,8 +145,16 @@ class ClientPipeline:
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
             m = self.manifest
-            rec = IntervalRecord(accepted.interval, self.aimd.theta, (), (), 0.0, 0.0,
-                                 m.full_cloud_kbps, m.full_render_ms)
+            rec = IntervalRecord(
+                accepted.interval,
+                self.aimd.theta,
+                (),
+                (),
+                0.0,
+                0.0,
+                m.full_cloud_kbps,
+                m.full_render_ms,
+            )
             self.intervals.append(rec)
         if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
             c = {a.id: a.c for a in self.manifest.assets}
@@ -170,12 +189,18 @@ class ClientPipeline:
         if chunk.type == ChunkType.END:
             chunks, self._pending = self._pending, []
             return self._frame(chunk.frame, chunks, late)
-        if chunk.type not in (ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS,
-                              ChunkType.SHADOW, ChunkType.STATE):
+        if chunk.type not in (
+            ChunkType.VIDEO,
+            ChunkType.MASK,
+            ChunkType.WEIGHTS,
+            ChunkType.SHADOW,
+            ChunkType.STATE,
+        ):
             raise ProtocolError(f"unexpected {chunk.type.name} chunk during frame {chunk.frame}")
         if self._pending and self._pending[0].frame != chunk.frame:
-            raise ProtocolError(f"chunk of frame {chunk.frame} inside frame "
-                                f"{self._pending[0].frame}")
+            raise ProtocolError(
+                f"chunk of frame {chunk.frame} inside frame {self._pending[0].frame}"
+            )
         self._pending.append(chunk)
         return None
 
@@ -190,8 +215,9 @@ class ClientPipeline:
         for c in chunks:
             sizes[self._stream_name(c)] = len(c.payload)
             if c.type == ChunkType.STATE:
-                state = state_from_vector(self._packet(self.state_decoder, c, "state"),
-                                          len(self.welcome.lights))
+                state = state_from_vector(
+                    self._packet(self.state_decoder, c, "state"), len(self.welcome.lights)
+                )
             elif c.type == ChunkType.VIDEO:
                 self._last_server_rgb = self._decode(self.video, c)
             elif c.type == ChunkType.MASK:
@@ -207,8 +233,7 @@ class ClientPipeline:
             self.composites.append(out)
         elif self.composites:
             self.composites.append(self.composites[-1])  # a late frame repeats the last one
-        record = FrameRecord(frame, self.active.interval, sizes, ms, self.aimd.theta, client,
-                             late)
+        record = FrameRecord(frame, self.active.interval, sizes, ms, self.aimd.theta, client, late)
         self.frames.append(record)
         return record
 
@@ -227,7 +252,9 @@ class ClientPipeline:
         # Shadows: every asset whose pose this side knows (static ones always).
         casters = [a for a in self.ids if a in weights or a not in self.codebooks]
         layer = self.renderer.render(
-            frame, visible=client, shadow_casters=casters,
+            frame,
+            visible=client,
+            shadow_casters=casters,
             background="scene" if bg_here else None,
             weights={a: w for a, w in weights.items()},
         )
@@ -265,8 +292,7 @@ class ClientPipeline:
 
     def _asset(self, chunk: Chunk) -> str:
         if not 0 <= chunk.stream < len(self.ids):
-            raise ProtocolError(f"{chunk.type.name} chunk for stream {chunk.stream}: no such "
-                                "asset")
+            raise ProtocolError(f"{chunk.type.name} chunk for stream {chunk.stream}: no such asset")
         return self.ids[chunk.stream]
 
     def _stream_name(self, chunk: Chunk) -> str:

@@ -45,8 +45,12 @@ class Codebook:
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()
-        np.savez(buf, model=np.frombuffer(self.model.to_bytes(), np.uint8),
-                 step=np.float64(self.step), d=np.int64(self.d))
+        np.savez(
+            buf,
+            model=np.frombuffer(self.model.to_bytes(), np.uint8),
+            step=np.float64(self.step),
+            d=np.int64(self.d),
+        )
         return buf.getvalue()
 
     @classmethod
@@ -63,8 +67,9 @@ class Codebook:
         return cls(model, step, d)
 
 
-def fit_codebook(asset: Asset, clip_weights: np.ndarray, fps: int,
-                 tolerance_m: float | None = None) -> Codebook:
+def fit_codebook(
+    asset: Asset, clip_weights: np.ndarray, fps: int, tolerance_m: float | None = None
+) -> Codebook:
     """The codebook of a dynamic asset; `clip_weights` (F, n) is what it plays in the
     scene, used to check the offered d (and to train when the asset has no animations)."""
     tolerance_m = TOLERANCE_M if tolerance_m is None else tolerance_m
@@ -80,8 +85,10 @@ def fit_codebook(asset: Asset, clip_weights: np.ndarray, fps: int,
     def close_enough(d: int) -> bool:
         Y = np.round(model.encode(canonical_weights(asset, check), d) / step) * step
         W_hat = model.decode(Y)
-        return all(np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
-                   for w, t in zip(W_hat, truth, strict=True))
+        return all(
+            np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
+            for w, t in zip(W_hat, truth, strict=True)
+        )
 
     d, _ = smallest_d(model.d_max, close_enough)
     return Codebook(model, float(np.float32(step)), d)

@@ -46,8 +46,12 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
             rec.full_cloud_kbps_measured = per_interval_full[rec.interval] * 8 / 1000 / (n / fps)
     full_ms = 1000 * float(np.median([layer.seconds for layer in reference]))
     shown = [f for f in pipe.frames if not f.late]
-    rel = [f.client_ms / i.full_render_ms for f in shown for i in pipe.intervals
-           if i.interval == f.interval]
+    rel = [
+        f.client_ms / i.full_render_ms
+        for f in shown
+        for i in pipe.intervals
+        if i.interval == f.interval
+    ]
     worst = int(np.argmin(scores.per_frame))
     return {
         "scene": pipe.welcome.scene,

@@ -28,15 +28,17 @@ from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
 
 
-def play(url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions,
-         token: str | None = None) -> dict:
+def play(
+    url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions, token: str | None = None
+) -> dict:
     """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
     and return the summary."""
     return asyncio.run(play_async(url, scene_dir, out, options, token))
 
 
-async def play_async(url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions,
-                     token: str | None = None) -> dict:
+async def play_async(
+    url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions, token: str | None = None
+) -> dict:
     scene_dir = Path(scene_dir)
     scene = Scene.load(scene_dir)
     local_hash = scene_hash(scene_dir)
@@ -44,22 +46,23 @@ async def play_async(url: str, scene_dir: str | Path, out: str | Path, options: 
     started = time.perf_counter()
     async with aiohttp.ClientSession() as http:
         try:
-            ws = await http.ws_connect(_session_url(url), headers=headers,
-                                       max_msg_size=64 << 20)
+            ws = await http.ws_connect(_session_url(url), headers=headers, max_msg_size=64 << 20)
         except aiohttp.WSServerHandshakeError as err:
             if err.status == 401:
-                raise StreamError("the server refused the session: missing or wrong token "
-                                  "(HTTP 401)") from None
+                raise StreamError(
+                    "the server refused the session: missing or wrong token (HTTP 401)"
+                ) from None
             raise StreamError(f"the server refused the session: HTTP {err.status}") from None
         except aiohttp.ClientError as err:
             raise StreamError(f"cannot reach {url}: {err}") from None
         async with ws:
-            await ws.send_str(Hello(mode=options.mode, realtime=options.realtime)
-                              .model_dump_json())
+            await ws.send_str(Hello(mode=options.mode, realtime=options.realtime).model_dump_json())
             welcome = await _expect_welcome(ws)
             if welcome.scene_hash != local_hash:
-                raise StreamError(f"{scene_dir} is not the server's scene {welcome.scene!r} "
-                                  "(content hash differs)")
+                raise StreamError(
+                    f"{scene_dir} is not the server's scene {welcome.scene!r} "
+                    "(content hash differs)"
+                )
             pipe = ClientPipeline(welcome, scene, options)
             try:
                 await _session(ws, pipe)
@@ -80,8 +83,12 @@ def _session_url(url: str) -> str:
 
 async def _receive(ws):
     msg = await ws.receive(timeout=RECEIVE_TIMEOUT)
-    if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED,
-                    aiohttp.WSMsgType.CLOSING, aiohttp.WSMsgType.ERROR):
+    if msg.type in (
+        aiohttp.WSMsgType.CLOSE,
+        aiohttp.WSMsgType.CLOSED,
+        aiohttp.WSMsgType.CLOSING,
+        aiohttp.WSMsgType.ERROR,
+    ):
         raise StreamError("the server closed the session before its end")
     return msg
 

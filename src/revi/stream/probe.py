@@ -43,7 +43,10 @@ def probe_frames(start: int, end: int, count: int = PROBE_FRAMES) -> list[int]:
 
 
 def probe(
-    session: RenderSession, assets: Sequence[str], frames: Sequence[int], recipe: Recipe,
+    session: RenderSession,
+    assets: Sequence[str],
+    frames: Sequence[int],
+    recipe: Recipe,
     fps: int,
 ) -> Probe:
     w, h = session.size

@@ -157,8 +157,15 @@ def serve(config: ServerConfig) -> None:
         site = web.TCPSite(runner, config.host, config.port)
         await site.start()
         port = runner.addresses[0][1]
-        print(json.dumps({"listening": f"ws://{config.host}:{port}/session",
-                          "scene": server.host.scene.spec.name}), flush=True)
+        print(
+            json.dumps(
+                {
+                    "listening": f"ws://{config.host}:{port}/session",
+                    "scene": server.host.scene.spec.name,
+                }
+            ),
+            flush=True,
+        )
         try:
             await asyncio.Event().wait()
         finally:

@@ -131,27 +131,40 @@ class ServerSession:
     def welcome(self) -> Welcome:
         spec = self.host.scene.spec
         return Welcome(
-            session=self.id, scene=spec.name, scene_hash=self.host.hash,
-            frames=self.host.scene.frames, fps=self.fps, width=self.width, height=self.height,
-            interval=spec.interval, mode=self.mode, lights=[light.id for light in spec.lights],
+            session=self.id,
+            scene=spec.name,
+            scene_hash=self.host.hash,
+            frames=self.host.scene.frames,
+            fps=self.fps,
+            width=self.width,
+            height=self.height,
+            interval=spec.interval,
+            mode=self.mode,
+            lights=[light.id for light in spec.lights],
             assets=[
-                AssetInfo(id=a, kind=self.host.scene.assets[a].kind,
-                          dims=self.host.scene.assets[a].layout.dims)
+                AssetInfo(
+                    id=a,
+                    kind=self.host.scene.assets[a].kind,
+                    dims=self.host.scene.assets[a].layout.dims,
+                )
                 for a in self.host.ids
             ],
         )
 
     def model_chunks(self) -> list[Chunk]:
-        return [Chunk(ChunkType.MODEL, self.host.ids.index(a), 0, cb.to_bytes())
-                for a, cb in self.host.codebooks.items()]
+        return [
+            Chunk(ChunkType.MODEL, self.host.ids.index(a), 0, cb.to_bytes())
+            for a, cb in self.host.codebooks.items()
+        ]
 
     def make_manifest(self, index: int) -> Manifest:
         """The manifest of interval `index`, from the previous interval's probe."""
         start, end = self.host.intervals()[index]
         if index > 0:
             prev = self.host.intervals()[index - 1]
-            self._probe = probe(self.renderer, self.host.ids, probe_frames(*prev),
-                                self.recipe, self.fps)
+            self._probe = probe(
+                self.renderer, self.host.ids, probe_frames(*prev), self.recipe, self.fps
+            )
         self.manifest = self._manifest(index, start, end, self._probe)
         return self.manifest
 
@@ -163,23 +176,48 @@ class ServerSession:
             track = self.host.state.assets[a]
             cb = self.host.codebooks.get(a)
             boxes = track.screen_box[frames]
-            offers.append(AssetOffer(
-                id=a, kind=track.kind, distance=self._distance(a, frames), order=rank.index(a),
-                b_vid=p.b_vid[a], b_enc=self._weights_kbps(a, frames) if cb else 0.0,
-                c=p.c_ms[a] / p.full_ms, c_ms=p.c_ms[a],
-                box=(float(boxes[:, 0].min()), float(boxes[:, 1].min()),
-                     float(boxes[:, 2].max()), float(boxes[:, 3].max())),
-                d=cb.d if cb else 0, d_max=cb.d_max if cb else 0,
-            ))
+            offers.append(
+                AssetOffer(
+                    id=a,
+                    kind=track.kind,
+                    distance=self._distance(a, frames),
+                    order=rank.index(a),
+                    b_vid=p.b_vid[a],
+                    b_enc=self._weights_kbps(a, frames) if cb else 0.0,
+                    c=p.c_ms[a] / p.full_ms,
+                    c_ms=p.c_ms[a],
+                    box=(
+                        float(boxes[:, 0].min()),
+                        float(boxes[:, 1].min()),
+                        float(boxes[:, 2].max()),
+                        float(boxes[:, 3].max()),
+                    ),
+                    d=cb.d if cb else 0,
+                    d_max=cb.d_max if cb else 0,
+                )
+            )
         video = VideoRepresentation(
-            codec=self.video.recipe.codec, width=self.width, height=self.height, fps=self.fps,
-            preset=self.recipe.preset, crf=int(self.recipe.crf), gop=self.recipe.gop,
+            codec=self.video.recipe.codec,
+            width=self.width,
+            height=self.height,
+            fps=self.fps,
+            preset=self.recipe.preset,
+            crf=int(self.recipe.crf),
+            gop=self.recipe.gop,
             target_vmaf=self.options.target_vmaf,
         )
         return Manifest(
-            session=self.id, interval=index, frame_start=start, frame_end=end, fps=self.fps,
-            video=video, assets=offers, full_cloud_kbps=p.full_kbps, full_render_ms=p.full_ms,
-            estimator="previous-interval", refresh=self.options.refresh,
+            session=self.id,
+            interval=index,
+            frame_start=start,
+            frame_end=end,
+            fps=self.fps,
+            video=video,
+            assets=offers,
+            full_cloud_kbps=p.full_kbps,
+            full_render_ms=p.full_ms,
+            estimator="previous-interval",
+            refresh=self.options.refresh,
         )
 
     def _distance(self, asset_id: str, frames: np.ndarray) -> float:
@@ -201,8 +239,11 @@ class ServerSession:
         fit the current manifest."""
         m = self.manifest
         if m is None or request.interval != m.interval:
-            raise RequestError("wrong-interval", f"request for interval {request.interval}, "
-                               f"the current manifest is {None if m is None else m.interval}")
+            raise RequestError(
+                "wrong-interval",
+                f"request for interval {request.interval}, "
+                f"the current manifest is {None if m is None else m.interval}",
+            )
         offered = {a.id: a for a in m.assets}
         named = list(request.client) + list(request.server)
         unknown = sorted(set(named) - set(offered))
@@ -211,8 +252,9 @@ class ServerSession:
         twice = sorted({a for a in named if named.count(a) > 1})
         missing = sorted(set(offered) - set(named))
         if twice or missing:
-            raise RequestError("bad-split", f"every asset once: repeated {twice}, "
-                               f"missing {missing}")
+            raise RequestError(
+                "bad-split", f"every asset once: repeated {twice}, missing {missing}"
+            )
         d = {}
         for a in request.client:
             offer = offered[a]
@@ -222,15 +264,23 @@ class ServerSession:
             if offer.d_max:
                 d[a] = want
         if set(request.d) - set(request.client):
-            raise RequestError("bad-d", "d given for assets the client does not render: "
-                               f"{sorted(set(request.d) - set(request.client))}")
+            raise RequestError(
+                "bad-d",
+                "d given for assets the client does not render: "
+                f"{sorted(set(request.d) - set(request.client))}",
+            )
         self.client, self.server, self.d = tuple(request.client), tuple(request.server), d
         self._requested = request.interval
 
     def accepted(self, index: int) -> Accepted:
         """The split the frames of interval `index` follow."""
-        return Accepted(interval=index, client=list(self.client), server=list(self.server),
-                        d=dict(self.d), kept=self._requested != index)
+        return Accepted(
+            interval=index,
+            client=list(self.client),
+            server=list(self.server),
+            d=dict(self.d),
+            kept=self._requested != index,
+        )
 
     def background_on_client(self) -> bool:
         return bool(self.host.background() & set(self.client))
@@ -240,8 +290,9 @@ class ServerSession:
         chunks = [self._state_chunk(frame)]
         if self.server:
             transparent = self.background_on_client()
-            layer = self.renderer.render(frame, visible=self.server,
-                                         background=None if transparent else "scene")
+            layer = self.renderer.render(
+                frame, visible=self.server, background=None if transparent else "scene"
+            )
             self.render_seconds.append(layer.seconds)
             chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
             if transparent:
@@ -264,8 +315,7 @@ class ServerSession:
         return Chunk(kind, self.host.ids.index(asset_id), frame, packet.data)
 
     def _state_chunk(self, frame: int) -> Chunk:
-        lights = [self.host.state.lights[light.id][frame]
-                  for light in self.host.scene.spec.lights]
+        lights = [self.host.state.lights[light.id][frame] for light in self.host.scene.spec.lights]
         packet = self.state.encode(state_vector(self.host.state.camera[frame], lights), frame)
         return Chunk(ChunkType.STATE, 0, frame, packet.data)
 

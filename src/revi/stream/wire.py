@@ -54,8 +54,10 @@ class Chunk:
     payload: bytes
 
     def pack(self) -> bytes:
-        return HEADER.pack(MAGIC, WIRE_VERSION, self.type, self.stream, self.frame,
-                           len(self.payload)) + self.payload
+        return (
+            HEADER.pack(MAGIC, WIRE_VERSION, self.type, self.stream, self.frame, len(self.payload))
+            + self.payload
+        )
 
 
 def unpack(message: bytes) -> Chunk:
