@@ -64,7 +64,9 @@ class IntervalRecord:
 
 
 class ClientPipeline:
-    def __init__(self, welcome: Welcome, scene: Scene, options: PlayOptions):
+    def __init__(self, welcome: Welcome, scene: Scene, options: PlayOptions, renderer=None):
+        """renderer: the client's render session of `scene` (opened here when None; open
+        it before connecting, as `play` does, so the server never waits for it)."""
         from revi import render
 
         if (welcome.width, welcome.height) != scene.size or welcome.frames != scene.frames:
@@ -75,7 +77,7 @@ class ClientPipeline:
         self.welcome, self.scene, self.options = welcome, scene, options
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}
-        self.renderer = render.open(scene)
+        self.renderer = renderer or render.open(scene)
         self.codebooks: dict[str, Codebook] = {}
         self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
         self.weight_decoders = {a: WeightDecoder() for a in self.ids}

@@ -22,7 +22,8 @@ from revi.compaction.rate import smallest_d
 from revi.scene.asset import Asset
 
 D_MAX = 80
-BITS = 10
+BITS = 10  # quantisation levels (2^bits over the latents' range), raised as needed
+MAX_BITS = 16
 TOLERANCE_M = 1e-3  # 1 mm: under a pixel for a character a few metres away
 CHECK_FRAMES = 24
 
@@ -77,21 +78,26 @@ def fit_codebook(
     W = np.concatenate(train) if train else canonical_weights(asset, clip_weights)
     model = PCA(d_max=min(D_MAX, asset.layout.dims)).fit(W)
     model.d_max = len(model.components_)  # the data's rank may be lower
-    step = choose_step(model.encode(W, model.d_max), BITS)
+    Y_train = model.encode(W, model.d_max)
     picks = np.linspace(0, len(clip_weights) - 1, min(CHECK_FRAMES, len(clip_weights)))
     check = clip_weights[np.round(picks).astype(int)]
     truth = [_vertices(asset, w) for w in check]
 
-    def close_enough(d: int) -> bool:
+    def close_enough(d: int, step: float) -> bool:
         Y = np.round(model.encode(canonical_weights(asset, check), d) / step) * step
-        W_hat = model.decode(Y)
         return all(
             np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
-            for w, t in zip(W_hat, truth, strict=True)
+            for w, t in zip(model.decode(Y), truth, strict=True)
         )
 
-    d, _ = smallest_d(model.d_max, close_enough)
-    return Codebook(model, float(np.float32(step)), d)
+    # The finest step needed: quantisation alone must keep within the tolerance at d_max
+    # (a root that walks metres needs more levels than a joint that turns a little).
+    for bits in range(BITS, MAX_BITS + 1):
+        step = float(np.float32(choose_step(Y_train, bits)))
+        if close_enough(model.d_max, step):
+            break
+    d, _ = smallest_d(model.d_max, lambda d: close_enough(d, step))
+    return Codebook(model, step, d)
 
 
 def _vertices(asset: Asset, w: np.ndarray) -> np.ndarray:

@@ -40,8 +40,11 @@ async def play_async(
     url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions, token: str | None = None
 ) -> dict:
     scene_dir = Path(scene_dir)
+    from revi import render
+
     scene = Scene.load(scene_dir)
     local_hash = scene_hash(scene_dir)
+    renderer = render.open(scene)  # before connecting: pipelines compile here, not live
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     started = time.perf_counter()
     async with aiohttp.ClientSession() as http:
@@ -63,7 +66,7 @@ async def play_async(
                     f"{scene_dir} is not the server's scene {welcome.scene!r} "
                     "(content hash differs)"
                 )
-            pipe = ClientPipeline(welcome, scene, options)
+            pipe = ClientPipeline(welcome, scene, options, renderer)
             try:
                 await _session(ws, pipe)
             finally:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import asyncio
 import hmac
+import logging
 import itertools
 import json
 import sys
@@ -23,6 +24,8 @@ from revi.stream.session import RequestError, SceneHost, ServerSession, StreamOp
 from revi.stream.wire import ProtocolError
 
 REQUEST_TIMEOUT = 30.0
+SILENCE_TIMEOUT = 120.0  # a client silent this long after a frame is gone
+log = logging.getLogger("revi.stream.server")
 
 
 @dataclass
@@ -63,17 +66,22 @@ class Server:
         ws = web.WebSocketResponse(max_msg_size=64 << 20)
         await ws.prepare(request)
         session = None
+        reason = "end of clip"
         try:
-            hello = await self._receive(ws, Hello, timeout=self.config.request_timeout)
+            hello = await self._receive(ws, Hello, timeout=SILENCE_TIMEOUT)
             session_id = f"s{next(self._ids)}"
             session = ServerSession(self.host, session_id, hello.mode, self.config.options)
             self.sessions[session_id] = session
             await self._run(ws, session, hello)
         except _Closed:
-            pass
+            reason = "client closed the connection"
+        except TimeoutError:
+            reason = "client went silent"
         except ProtocolError as err:
+            reason = f"protocol error: {err}"
             await self._send_error(ws, "protocol", str(err), fatal=True)
         finally:
+            log.info("session %s ended: %s", session.id if session else "-", reason)
             if session is not None:
                 self.sessions.pop(session.id, None)
                 session.close()
@@ -102,14 +110,28 @@ class Server:
                         sent[name] += len(chunk.payload)
                     await ws.send_bytes(chunk.pack())
                 if not hello.realtime:
-                    ack = await self._receive(ws, Ack, timeout=self.config.request_timeout)
-                    if ack.frame != frame:
-                        raise ProtocolError(f"ack for frame {ack.frame}, expected {frame}")
+                    await self._await_ack(ws, frame)
                 await asyncio.sleep(0)  # let other sessions run
             seconds = session.render_seconds
             ms = 1000 * sum(seconds) / len(seconds) if seconds else 0.0
             await self._send(ws, IntervalEnd(interval=index, server_render_ms=ms, bytes=sent))
         await self._send(ws, Bye(frames=self.host.scene.frames))
+
+    async def _await_ack(self, ws, frame: int) -> None:
+        """Virtual time: wait until the client has shown `frame`. A request that comes
+        after its interval started is refused (the split was kept) and not fatal."""
+        while True:
+            message = await self._receive(ws, (Ack, Request), timeout=SILENCE_TIMEOUT)
+            if isinstance(message, Request):
+                await self._send_error(
+                    ws,
+                    "late-request",
+                    f"the request for interval {message.interval} came after its frames began",
+                )
+                continue
+            if message.frame != frame:
+                raise ProtocolError(f"ack for frame {message.frame}, expected {frame}")
+            return
 
     async def _take_request(self, ws, session: ServerSession) -> None:
         """Wait for the interval's request; on a timeout or a bad request, keep the last
@@ -130,11 +152,13 @@ class Server:
         msg = await ws.receive(timeout=timeout)
         if msg.type in (WSMsgType.CLOSE, WSMsgType.CLOSING, WSMsgType.CLOSED, WSMsgType.ERROR):
             raise _Closed()
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        names = " or ".join(k.__name__ for k in kinds)
         if msg.type != WSMsgType.TEXT:
-            raise ProtocolError(f"expected a {kind.__name__} text message, got {msg.type.name}")
+            raise ProtocolError(f"expected a {names} text message, got {msg.type.name}")
         message = parse_control(msg.data)
-        if not isinstance(message, kind):
-            raise ProtocolError(f"expected a {kind.__name__}, got {message.type}")
+        if not isinstance(message, kinds):
+            raise ProtocolError(f"expected a {names}, got {message.type}")
         return message
 
     async def _send(self, ws, message) -> None:
@@ -149,6 +173,7 @@ class Server:
 
 def serve(config: ServerConfig) -> None:
     """Run until interrupted; prints one JSON line with the address once listening."""
+    logging.basicConfig(level=logging.INFO, format="revi serve: %(message)s", stream=sys.stderr)
     server = Server(config)
 
     async def main() -> None:

@@ -1,0 +1,68 @@
+import pytest
+
+from revi.stream.client import ClientPipeline, PlayOptions
+from revi.stream.session import ServerSession, StreamOptions
+from revi.stream.wire import Chunk, ChunkType, ProtocolError
+
+
+@pytest.fixture()
+def pair(stream_host):
+    server = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    pipe = ClientPipeline(server.welcome(), stream_host.scene, PlayOptions("client-foreground"))
+    for chunk in server.model_chunks():
+        pipe.add_model(chunk)
+    yield server, pipe
+    server.close()
+    pipe.close()
+
+
+def _start(server, pipe):
+    server.apply(pipe.on_manifest(server.make_manifest(0)))
+    pipe.on_accepted(server.accepted(0))
+
+
+def test_frames_before_a_manifest_are_refused(pair):
+    server, pipe = pair
+    with pytest.raises(ProtocolError, match="before any manifest"):
+        for chunk in server.frame_chunks(0):
+            pipe.on_chunk(chunk)
+
+
+def test_chunks_of_two_frames_do_not_mix(pair):
+    server, pipe = pair
+    _start(server, pipe)
+    first = server.frame_chunks(0)
+    pipe.on_chunk(first[0])
+    with pytest.raises(ProtocolError, match="chunk of frame 1 inside frame 0"):
+        pipe.on_chunk(server.frame_chunks(1)[0])
+
+
+def test_corrupt_weights_and_unknown_streams_are_clear_errors(pair):
+    server, pipe = pair
+    _start(server, pipe)
+    chunks = server.frame_chunks(0)
+    weights = next(c for c in chunks if c.type == ChunkType.WEIGHTS)
+    broken = Chunk(weights.type, weights.stream, 0, weights.payload[:-3])
+    for c in chunks:
+        pipe.on_chunk(broken if c is weights else c) if c.type != ChunkType.END else None
+    with pytest.raises(ProtocolError, match="truncated|corrupt"):
+        pipe.on_chunk(chunks[-1])
+    with pytest.raises(ProtocolError, match="no such asset"):
+        pipe.on_chunk(Chunk(ChunkType.WEIGHTS, 99, 1, b"x"))
+        pipe.on_chunk(Chunk(ChunkType.END, 0, 1, b""))
+
+
+def test_a_model_that_is_not_one_is_refused(pair):
+    _server, pipe = pair
+    with pytest.raises(ProtocolError, match="not a codebook"):
+        pipe.add_model(Chunk(ChunkType.MODEL, 1, 0, b"not an npz"))
+    with pytest.raises(ProtocolError, match="no such asset"):
+        pipe.add_model(Chunk(ChunkType.MODEL, 42, 0, b""))
+
+
+def test_a_scene_of_another_size_is_refused(stream_host):
+    server = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    welcome = server.welcome().model_copy(update={"width": 640})
+    server.close()
+    with pytest.raises(ProtocolError, match="local scene"):
+        ClientPipeline(welcome, stream_host.scene, PlayOptions())

@@ -1,0 +1,147 @@
+"""A real `revi serve` process and real clients on 127.0.0.1."""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import aiohttp
+import pytest
+
+from revi.stream.client import PlayOptions
+from revi.stream.manifest import (
+    Accepted,
+    ErrorMessage,
+    Hello,
+    Manifest,
+    Request,
+    Welcome,
+    parse_control,
+)
+from revi.stream.play import play, play_async
+from revi.stream.wire import StreamError
+
+TOKEN = "s3cret"
+
+
+@pytest.fixture(scope="module")
+def server(stream_scene):
+    """`revi serve` on a free port, with a token and a short request timeout."""
+    cmd = [
+        sys.executable,
+        "-m",
+        "revi.cli",
+        "serve",
+        str(stream_scene),
+        "--port",
+        "0",
+        "--token",
+        TOKEN,
+        "--request-timeout",
+        "3",
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if not line:
+        proc.kill()
+        raise RuntimeError(f"revi serve did not start: {proc.stderr.read()}")
+    yield json.loads(line)["listening"]
+    proc.terminate()
+    proc.wait(timeout=10)
+    assert proc.returncode in (0, -15), proc.stderr.read()
+
+
+def test_end_to_end_saves_bits_and_looks_like_the_full_render(server, stream_scene, tmp_path):
+    out = tmp_path / "play"
+    summary = play(server, stream_scene, out, PlayOptions("client-background", 0.5), token=TOKEN)
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk["bitrate_saving"] == pytest.approx(summary["bitrate_saving"])
+    assert on_disk["intervals"] == 2 and on_disk["frames"] == 16
+    assert on_disk["bitrate_saving"] > 0
+    assert on_disk["vmaf"] >= 95
+    assert on_disk["errors"] == []
+    lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
+    frames = [x for x in lines if x["kind"] == "frame"]
+    intervals = [x for x in lines if x["kind"] == "interval"]
+    assert len(frames) == 16 and len(intervals) == 2
+    assert all(x["bytes"]["state"] > 0 for x in frames)
+    assert all(x["measured_c"] > 0 and x["predicted_c"] > 0 for x in intervals)
+    assert (out / "composite.mp4").stat().st_size > 0 and (out / "worst.png").exists()
+
+
+def test_two_clients_at_once_get_their_own_sessions(server, stream_scene, tmp_path):
+    async def both():
+        return await asyncio.gather(
+            play_async(
+                server, stream_scene, tmp_path / "a", PlayOptions("client-foreground", 0.3), TOKEN
+            ),
+            play_async(
+                server, stream_scene, tmp_path / "b", PlayOptions("client-background", 0.5), TOKEN
+            ),
+        )
+
+    fg, bg = asyncio.run(both())
+    assert (fg["mode"], bg["mode"]) == ("client-foreground", "client-background")
+    assert fg["vmaf"] >= 95 and bg["vmaf"] >= 95
+    assert "mask" not in fg["kbps_by_stream"] and "mask" in bg["kbps_by_stream"]
+    assert fg["frames"] == bg["frames"] == 16
+
+
+def test_a_wrong_token_is_refused(server, stream_scene, tmp_path):
+    with pytest.raises(StreamError, match="401"):
+        play(server, stream_scene, tmp_path / "x", PlayOptions(), token="wrong")
+    with pytest.raises(StreamError, match="401"):
+        play(server, stream_scene, tmp_path / "x", PlayOptions(), token=None)
+    assert not (tmp_path / "x").exists()
+
+
+async def _control(ws, kind):
+    """The next control message of `kind`, skipping media."""
+    while True:
+        msg = await ws.receive(timeout=60)
+        assert msg.type in (aiohttp.WSMsgType.TEXT, aiohttp.WSMsgType.BINARY), msg
+        if msg.type == aiohttp.WSMsgType.TEXT:
+            message = parse_control(msg.data)
+            if isinstance(message, kind):
+                return message
+
+
+def test_a_bad_request_gets_an_error_and_the_session_goes_on(server):
+    async def session():
+        headers = {"Authorization": f"Bearer {TOKEN}"}
+        async with aiohttp.ClientSession() as http:
+            async with http.ws_connect(server, headers=headers) as ws:
+                await ws.send_str(Hello(mode="client-foreground").model_dump_json())
+                welcome = await _control(ws, Welcome)
+                m = await _control(ws, Manifest)
+                ids = [a.id for a in m.assets]
+                bad = Request(interval=0, client=["ghost"], server=ids, order="nearest-first")
+                await ws.send_str(bad.model_dump_json())
+                error = await _control(ws, ErrorMessage)
+                kept = await _control(ws, Accepted)
+                # No acks: the server waits for one, times out and ends the session;
+                # a well-behaved client is tested above. Here: the error, then the split.
+                return welcome, error, kept
+
+    welcome, error, kept = asyncio.run(session())
+    assert error.code == "unknown-asset" and "ghost" in error.message and not error.fatal
+    assert kept.kept and kept.client == [] and len(kept.server) == len(welcome.assets)
+
+
+def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_path):
+    async def vanish():
+        headers = {"Authorization": f"Bearer {TOKEN}"}
+        async with aiohttp.ClientSession() as http:
+            ws = await http.ws_connect(server, headers=headers)
+            await ws.send_str(Hello(mode="client-background").model_dump_json())
+            await _control(ws, Manifest)
+            await ws.close()  # gone mid-session, before its request
+
+    asyncio.run(vanish())
+    summary = play(
+        server, stream_scene, tmp_path / "after", PlayOptions("client-foreground", 0.5), token=TOKEN
+    )
+    assert summary["frames"] == 16

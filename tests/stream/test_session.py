@@ -1,0 +1,101 @@
+import numpy as np
+import pytest
+
+from revi.codec.quality import vmaf
+from revi.stream.client import PlayOptions
+from revi.stream.manifest import Request
+from revi.stream.session import RequestError, ServerSession, StreamOptions
+from revi.stream.wire import ChunkType
+
+from .conftest import run_in_process
+
+
+@pytest.fixture()
+def session(stream_host):
+    s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    s.make_manifest(0)
+    yield s
+    s.close()
+
+
+def _request(session, client, server=None, **kw):
+    ids = [a.id for a in session.manifest.assets]
+    server = [a for a in ids if a not in client] if server is None else server
+    return Request(
+        interval=kw.pop("interval", 0), client=client, server=server, order="nearest-first", **kw
+    )
+
+
+def test_manifest_describes_every_asset(session):
+    m = session.manifest
+    assert [a.order for a in sorted(m.assets, key=lambda a: a.distance)] == [0, 1, 2, 3]
+    chars = [a for a in m.assets if a.kind == "character"]
+    assert all(a.b_vid > 0 and a.b_enc > 0 and a.c > 0 and 1 <= a.d <= a.d_max for a in chars)
+    background = next(a for a in m.assets if a.kind == "background")
+    assert (background.b_enc, background.d) == (0.0, 0)
+    assert m.full_render_ms > 0 and m.full_cloud_kbps > 0
+    assert (m.frame_start, m.frame_end, m.estimator) == (0, 8, "previous-interval")
+
+
+@pytest.mark.parametrize(
+    "make, code",
+    [
+        (lambda s: _request(s, ["nobody"]), "unknown-asset"),
+        (lambda s: _request(s, [s.host.ids[1]], server=[]), "bad-split"),
+        (lambda s: _request(s, [s.host.ids[1], s.host.ids[1]]), "bad-split"),
+        (lambda s: _request(s, [s.host.ids[1]], d={s.host.ids[1]: 10_000}), "bad-d"),
+        (lambda s: _request(s, [], d={s.host.ids[1]: 2}), "bad-d"),
+        (lambda s: _request(s, [s.host.ids[1]], interval=5), "wrong-interval"),
+    ],
+)
+def test_bad_requests_are_refused_and_the_split_stays(session, make, code):
+    before = (session.client, session.server)
+    with pytest.raises(RequestError) as err:
+        session.apply(make(session))
+    assert err.value.code == code
+    assert (session.client, session.server) == before
+    assert session.accepted(0).kept
+
+
+def test_frames_carry_what_the_split_needs(stream_host):
+    s = ServerSession(stream_host, "t", "client-background", StreamOptions(crf=30))
+    try:
+        s.make_manifest(0)
+        chars = [a for a in s.host.ids if a != "stage"]
+        s.apply(
+            Request(
+                interval=0, client=["stage", chars[0]], server=chars[1:], order="farthest-first"
+            )
+        )
+        kinds = [(c.type, c.stream) for c in s.frame_chunks(0)]
+    finally:
+        s.close()
+    types = [k for k, _ in kinds]
+    assert types[0] == ChunkType.STATE and types[-1] == ChunkType.END
+    assert types.count(ChunkType.VIDEO) == types.count(ChunkType.MASK) == 1
+    assert (ChunkType.WEIGHTS, s.host.ids.index(chars[0])) in kinds
+    assert {st for k, st in kinds if k == ChunkType.SHADOW} == {
+        s.host.ids.index(a) for a in chars[1:]
+    }
+
+
+@pytest.mark.parametrize("mode", ["client-foreground", "client-background"])
+def test_in_process_session_composes_what_the_full_render_shows(stream_host, mode):
+    pipe = run_in_process(stream_host, PlayOptions(mode=mode, target_time=0.5))
+    frames = stream_host.scene.frames
+    assert len(pipe.composites) == frames and not any(f.late for f in pipe.frames)
+    reference = [pipe.renderer.render(f).rgb for f in range(frames)]
+    score = vmaf(pipe.composites, reference, 30).mean
+    assert score >= 95, score
+    assert all(rec.client for rec in pipe.intervals)  # Theta = 0.5 buys the client assets
+    assert pipe.intervals[0].measured_c > 0
+    pipe.close()
+
+
+def test_the_client_follows_its_target(stream_host):
+    """A tiny target keeps (almost) everything on the server; the client's theta rises
+    only while its measured time is under the target."""
+    pipe = run_in_process(stream_host, PlayOptions(mode="client-foreground", target_time=0.01))
+    assert all(rec.client == () for rec in pipe.intervals)
+    assert np.all(np.array([f.client_ms for f in pipe.frames]) == 0)
+    pipe.close()
