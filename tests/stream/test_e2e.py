@@ -6,7 +6,6 @@ import asyncio
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import aiohttp
 import pytest
@@ -112,19 +111,20 @@ async def _control(ws, kind):
 def test_a_bad_request_gets_an_error_and_the_session_goes_on(server):
     async def session():
         headers = {"Authorization": f"Bearer {TOKEN}"}
-        async with aiohttp.ClientSession() as http:
-            async with http.ws_connect(server, headers=headers) as ws:
-                await ws.send_str(Hello(mode="client-foreground").model_dump_json())
-                welcome = await _control(ws, Welcome)
-                m = await _control(ws, Manifest)
-                ids = [a.id for a in m.assets]
-                bad = Request(interval=0, client=["ghost"], server=ids, order="nearest-first")
-                await ws.send_str(bad.model_dump_json())
-                error = await _control(ws, ErrorMessage)
-                kept = await _control(ws, Accepted)
-                # No acks: the server waits for one, times out and ends the session;
-                # a well-behaved client is tested above. Here: the error, then the split.
-                return welcome, error, kept
+        async with (
+            aiohttp.ClientSession() as http,
+            http.ws_connect(server, headers=headers) as ws,
+        ):
+            await ws.send_str(Hello(mode="client-foreground").model_dump_json())
+            welcome = await _control(ws, Welcome)
+            m = await _control(ws, Manifest)
+            ids = [a.id for a in m.assets]
+            bad = Request(interval=0, client=["ghost"], server=ids, order="nearest-first")
+            await ws.send_str(bad.model_dump_json())
+            error = await _control(ws, ErrorMessage)
+            kept = await _control(ws, Accepted)
+            # The error, then the split the frames follow; leaving ends the session.
+            return welcome, error, kept
 
     welcome, error, kept = asyncio.run(session())
     assert error.code == "unknown-asset" and "ghost" in error.message and not error.fatal

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import asyncio
 import hmac
-import logging
 import itertools
 import json
+import logging
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
