@@ -14,7 +14,7 @@ TORCH := torch==2.13.0
 .PHONY: demo test lint setup clean blender
 
 demo: setup
-	$(VENV)/bin/revi demo --out runs/demo
+	$(VENV)/bin/revi demo --out runs/demo $(if $(QUICK),--quick)
 
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks

@@ -3,15 +3,24 @@ import json
 import numpy as np
 from PIL import Image
 
-from revi.demo import run_demo
+from revi.demo import RUNS, DemoPlan, run_demo
+
+from .stream.conftest import STREAM_CLIP
 
 
-def test_demo_writes_preview_and_report(tmp_path):
-    report = run_demo(tmp_path, size=(64, 36))
+def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
+    plan = DemoPlan(STREAM_CLIP, interval=8, runs=RUNS)
+    result = run_demo(tmp_path, plan=plan)
     strip = np.asarray(Image.open(tmp_path / "preview.png"))
-    assert strip.shape == (36, 3 * 64, 3)
-    assert strip.std() > 5  # a picture, not a blank
-    assert (tmp_path / "state.png").exists() and (tmp_path / "scene.glb").stat().st_size > 1000
-    on_disk = json.loads((tmp_path / "report.json").read_text())
-    assert on_disk == json.loads(json.dumps(report))
-    assert {a["kind"] for a in on_disk["assets"]} == {"background", "character"}
+    assert strip.shape == (54, 3 * 96, 3) and strip.std() > 5  # a picture, not a blank
+    assert (tmp_path / "scene.glb").stat().st_size > 1000
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert {a["kind"] for a in report["assets"]} == {"background", "character"}
+    page = (tmp_path / "report.html").read_text()
+    for name, mode, theta in RUNS:
+        summary = json.loads((tmp_path / name / "summary.json").read_text())
+        assert summary == result["runs"][name]
+        assert (summary["mode"], summary["target_time"], summary["frames"]) == (mode, theta, 16)
+        plot = np.asarray(Image.open(tmp_path / name / "report.png"))
+        assert plot.std() > 5
+        assert f"{name}/composite.mp4" in page and f"{name}/report.png" in page

@@ -619,12 +619,12 @@ def schema(
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option(help="Folder for the demo's outputs.")] = Path("runs/demo"),
-    size: str = "640x360",
+    quick: Annotated[bool, typer.Option(help="A smaller, shorter run (about 2 min).")] = False,
 ) -> None:
-    """The main job on the embedded default scene."""
+    """The whole pipeline on the embedded default scene: serve, play twice, report."""
     from revi.demo import run_demo
 
-    run_demo(out, _parse_size(size))
+    run_demo(out, quick)
 
 
 def main() -> None:

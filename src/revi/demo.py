@@ -1,14 +1,19 @@
-"""`make demo`: the main job on the embedded default scene.
+"""`make demo`: the whole REVI pipeline on the embedded default scene.
 
-Until the streaming pipeline lands, it generates a small third-person scene, renders a
-preview strip with the real renderer, draws the computed screen boxes over one frame (so the
-state computation can be checked by eye), and writes a scene report.
+It generates a third-person scene (the kit's room, 9 characters, an orbiting camera),
+starts `revi serve` on a free loopback port, runs `revi play` twice (client-background at
+Theta = 0.5, client-foreground at Theta = 0.3), and writes runs/demo/report.html with the
+per-interval plots, the composite videos and the headline numbers. QUICK=1 runs a
+smaller, shorter version of the same.
 """
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,16 +23,27 @@ from revi.scene.inspect import scene_report
 from revi.scene.scenarios import ClipSpec, make_scene
 from revi.scene.state import SceneState, compute_state
 
-# The embedded default: a small third-person clip in the kit's room.
-DEMO_CLIP = ClipSpec(
-    name="demo",
-    scenario="tpv",
-    background="room",
-    camera="orbit",
-    characters=4,
-    seconds=2.0,
-    fps=60,
-    seed=7,
+
+@dataclass(frozen=True)
+class DemoPlan:
+    clip: ClipSpec
+    interval: int  # frames per interval
+    runs: tuple[tuple[str, str, float], ...]  # (name, mode, Theta)
+
+
+RUNS = (("background-0.5", "client-background", 0.5), ("foreground-0.3", "client-foreground", 0.3))
+# The embedded default: 16 s at 30 fps in 8 intervals of 2 s, 320x180.
+DEMO = DemoPlan(
+    ClipSpec(name="demo", scenario="tpv", background="room", camera="orbit", characters=9,
+             seconds=16.0, fps=30, width=320, height=180, seed=7),
+    interval=60,
+    runs=RUNS,
+)
+# QUICK=1: the same scene, 6 s in 6 intervals of 1 s, 160x90.
+QUICK = DemoPlan(
+    DEMO.clip.model_copy(update={"seconds": 6.0, "width": 160, "height": 90}),
+    interval=30,
+    runs=RUNS,
 )
 
 
@@ -81,32 +97,80 @@ def _composites(session, scene, state, frame: int, path: Path) -> dict:
     return {"frame": frame, "client_or_server_nearest": 2, "psnr_db": scores}
 
 
-def run_demo(out: Path, size: tuple[int, int] = (640, 360)) -> dict:
+def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
+    """The scene folder, plus scene.glb, preview.png (first, middle, last frame),
+    state.png (screen boxes), composite.png (both modes' layers) and report.json."""
     from revi import render
 
     out.mkdir(parents=True, exist_ok=True)
-    scene = make_scene(DEMO_CLIP.model_copy(update={"width": size[0], "height": size[1]}))
+    scene = make_scene(plan.clip)
+    scene.spec = scene.spec.model_copy(update={"interval": plan.interval})
     scene.save(out / "scene")
     scene.export_glb(out / "scene.glb")
-    t0 = time.perf_counter()
     state = compute_state(scene)
-    state_seconds = time.perf_counter() - t0
-
-    session = render.open(scene, size)
+    session = render.open(scene)
     picks = [0, scene.frames // 2, scene.frames - 1]
     frames = [session.render(f).rgba for f in picks]
-    strip = np.concatenate([f[..., :3] for f in frames], axis=1)
-    Image.fromarray(strip).save(out / "preview.png")
-    _boxes_overlay(frames[1], state, picks[1]).save(out / "state.png")
-
-    report = scene_report(scene, out / "scene")
-    report["preview_frames"] = picks
-    report["composites"] = _composites(session, scene, state, picks[1], out / "composite.png")
-    (out / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
-    print(f"scene: {out / 'scene'} ({len(scene.assets)} assets, {scene.frames} frames)")
-    print(f"state of all frames computed in {state_seconds * 1000:.1f} ms")
-    print(
-        f"wrote {out / 'preview.png'}, {out / 'state.png'}, {out / 'composite.png'}, "
-        f"{out / 'report.json'}, {out / 'scene.glb'}"
+    Image.fromarray(np.concatenate([f[..., :3] for f in frames], axis=1)).save(
+        out / "preview.png"
     )
-    return report
+    _boxes_overlay(frames[1], state, picks[1]).save(out / "state.png")
+    report = scene_report(scene, out / "scene")
+    report["composites"] = _composites(session, scene, state, picks[1], out / "composite.png")
+    session.close()
+    (out / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
+    return out / "scene"
+
+
+def _revi(*args: str) -> list[str]:
+    return [sys.executable, "-m", "revi.cli", *args]
+
+
+def start_server(scene_dir: Path) -> tuple[subprocess.Popen, str]:
+    """`revi serve` on a free loopback port; (process, its ws:// URL)."""
+    proc = subprocess.Popen(
+        _revi("serve", str(scene_dir), "--port", "0"), stdout=subprocess.PIPE, text=True
+    )
+    line = proc.stdout.readline()
+    if not line:
+        proc.wait()
+        raise RuntimeError("revi serve did not start (see its messages above)")
+    return proc, json.loads(line)["listening"]
+
+
+def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> dict:
+    """The demo (`plan` overrides the embedded default, e.g. for a tiny test run)."""
+    from revi.experiments.stream_report import headline, plot_run, write_html
+
+    plan = plan or (QUICK if quick else DEMO)
+    started = time.perf_counter()
+    scene_dir = write_demo_scene(out, plan)
+    clip = plan.clip
+    print(f"scene: {scene_dir} ({clip.characters} characters and the {clip.background}, "
+          f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, "
+          f"intervals of {plan.interval} frames)", flush=True)
+    server, url = start_server(scene_dir)
+    summaries, folders = {}, {}
+    try:
+        for name, mode, theta in plan.runs:
+            folder = out / name
+            t0 = time.perf_counter()
+            cmd = _revi("play", url, "--scene", str(scene_dir), "--out", str(folder),
+                        "--mode", mode, "--target-time", str(theta), "--json")
+            result = subprocess.run(cmd, check=True, capture_output=True, text=True)
+            summaries[name] = json.loads(result.stdout)
+            folders[name] = folder
+            plot_run(folder, f"{name}: {mode}, target {theta}")
+            print(f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}",
+                  flush=True)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    note = (f"Scene: the kit's {clip.background} with {clip.characters} characters, "
+            f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
+            f"of {plan.interval} frames; server and client on one machine (127.0.0.1), "
+            "virtual time.")
+    write_html(out / "report.html", folders, note)
+    total = time.perf_counter() - started
+    print(f"wrote {out / 'report.html'} in {total:.0f} s")
+    return {"seconds": total, "runs": summaries}

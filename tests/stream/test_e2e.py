@@ -145,3 +145,14 @@ def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_pa
         server, stream_scene, tmp_path / "after", PlayOptions("client-foreground", 0.5), token=TOKEN
     )
     assert summary["frames"] == 16
+
+
+def test_real_time_paces_and_counts_late_frames(server, stream_scene, tmp_path):
+    summary = play(server, stream_scene, tmp_path / "rt",
+                   PlayOptions("client-background", 0.5, realtime=True), token=TOKEN)
+    assert summary["frames"] == 16
+    assert 0 <= summary["late_frames"] < 16
+    lines = [json.loads(x) for x in (tmp_path / "rt" / "metrics.jsonl").read_text().splitlines()]
+    arrivals = [x["arrival_s"] for x in lines if x["kind"] == "frame"]
+    # Paced at 30 fps: frame 15 cannot arrive before 15/30 s after frame 0.
+    assert arrivals[0] == 0 and arrivals[-1] >= 15 / 30 - 0.02

@@ -4,8 +4,8 @@ Objects are built once from the scene model (one glTF parse, in the scene layer)
 frame only the posed vertex buffers, the camera and the lights change. Skinning and morphs
 are applied by the scene layer, so the renderer poses exactly the `w` it is given (a
 decoded, lossy `w` included). Every asset has two meshes over one geometry: its textured
-PBR mesh, and a shadow-only twin (no colour, no depth) that lets an asset the other side
-renders still cast its shadow here.
+PBR mesh, and a shadow-only twin (no material: only the shadow pass draws it) that lets
+an asset the other side renders still cast its shadow here.
 
 CPU settings (lavapipe): pixel_scale=1, pixel_filter='nearest', ppaa='none' skip the
 supersampling and post-processing passes that dominate pygfx's defaults on a CPU, and
@@ -129,17 +129,12 @@ class PygfxSession:
             pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
         self.parts: dict[str, list[_Part]] = {}
-        # The shadow-only material draws nothing: a clipping plane no point passes, so it
-        # stays an opaque, lit object (no blending pass), yet the shadow pass, which
-        # ignores materials, still sees its geometry.
-        self._ghost = gfx.MeshStandardMaterial(clipping_planes=[(0.0, 0.0, 0.0, 1.0)])
         cache: dict = {}
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
         self._posed: dict[str, int] = {}  # asset -> frame its buffers hold
         self._clip_weights: dict[str, np.ndarray] = {}
         self.render(0)  # warm-up: compiles every pipeline once, untimed by callers
-        self.render(0, shadow_casters=list(self.parts), visible=[], background=None)
 
     def _light(self, light):
         import pygfx as gfx
@@ -183,7 +178,12 @@ class PygfxSession:
             mat = None if prim.material is None else asset.document.materials[prim.material]
             mesh = gfx.Mesh(geometry, _material(asset, mat, cache))
             mesh.cast_shadow = mesh.receive_shadow = True
-            shadow = gfx.Mesh(geometry, self._ghost)
+            # The shadow-only twin has no material: pygfx's shadow pass, which ignores
+            # materials, draws its geometry, and the colour passes skip it entirely.
+            # (A material that discards every fragment gives the same pixels but is drawn
+            # in the main pass: measured 108 ms against 47 ms for a room with 9 such twins
+            # at 160x90.)
+            shadow = gfx.Mesh(geometry)
             shadow.cast_shadow = True
             group.add(mesh, shadow)
             parts.append(_Part(geometry, mesh, shadow))
@@ -225,6 +225,10 @@ class PygfxSession:
         )
         weights = weights or {}
         start = time.perf_counter()
+        if not visible:  # nothing to draw (pygfx would leave the last frame in place)
+            w, h = self.size
+            rgba = over_background(np.zeros((h, w, 4), np.uint8), background, self.sky)
+            return Layer(rgba, np.zeros((h, w), bool), time.perf_counter() - start)
         for asset_id, parts in self.parts.items():
             drawn, casts = asset_id in visible, asset_id in casters
             if drawn or casts:

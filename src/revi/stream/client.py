@@ -44,6 +44,7 @@ class FrameRecord:
     theta: float
     client: tuple[str, ...]
     late: bool = False
+    arrival_s: float | None = None  # real time only: seconds after the first frame
 
 
 @dataclass
@@ -186,11 +187,15 @@ class ClientPipeline:
             self.adapter.update(rec.predicted_c, rec.measured_c)
 
     # ---- per frame ----
-    def on_chunk(self, chunk: Chunk, late: bool = False) -> FrameRecord | None:
+    def on_chunk(
+        self, chunk: Chunk, late: bool = False, arrival_s: float | None = None
+    ) -> FrameRecord | None:
         """Collect a frame's chunks; at its END, decode and (unless late) show it."""
         if chunk.type == ChunkType.END:
             chunks, self._pending = self._pending, []
-            return self._frame(chunk.frame, chunks, late)
+            record = self._frame(chunk.frame, chunks, late)
+            record.arrival_s = arrival_s
+            return record
         if chunk.type not in (
             ChunkType.VIDEO,
             ChunkType.MASK,
@@ -230,11 +235,12 @@ class ClientPipeline:
             raise ProtocolError(f"frame {frame} has no state chunk")
         client = tuple(self.active.client)
         ms = 0.0
-        if not late:
+        late = late and bool(self.composites)  # the first frame is always shown
+        if late:  # skipped, never queued: the last frame stays on screen
+            self.composites.append(self.composites[-1])
+        else:
             out, ms = self._show(frame, state, weights)
             self.composites.append(out)
-        elif self.composites:
-            self.composites.append(self.composites[-1])  # a late frame repeats the last one
         record = FrameRecord(frame, self.active.interval, sizes, ms, self.aimd.theta, client, late)
         self.frames.append(record)
         return record

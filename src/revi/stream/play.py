@@ -118,12 +118,13 @@ async def _session(ws, pipe: ClientPipeline) -> None:
             if chunk.type == ChunkType.MODEL:
                 pipe.add_model(chunk)
                 continue
-            late = False
+            late, arrival = False, None
             if pipe.options.realtime and chunk.type == ChunkType.END:
                 now = clock()
                 t0 = now - chunk.frame / fps if t0 is None else t0
-                late = now > t0 + (chunk.frame + 1) / fps  # a frame of slack
-            record = pipe.on_chunk(chunk, late)
+                arrival = now - t0
+                late = arrival > (chunk.frame + 1) / fps  # a frame of slack
+            record = pipe.on_chunk(chunk, late, arrival)
             if record is not None and not pipe.options.realtime:
                 await ws.send_str(Ack(frame=record.frame).model_dump_json())
             continue

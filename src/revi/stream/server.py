@@ -177,7 +177,7 @@ def serve(config: ServerConfig) -> None:
     server = Server(config)
 
     async def main() -> None:
-        runner = web.AppRunner(server.app())
+        runner = web.AppRunner(server.app(), access_log=None)
         await runner.setup()
         site = web.TCPSite(runner, config.host, config.port)
         await site.start()

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from revi.codec.mask import mask_recipe, to_luma
+from revi.codec.mask import MASK_CRF, mask_recipe, to_luma
 from revi.codec.quality import visually_lossless
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import WeightEncoder
@@ -63,6 +63,7 @@ class StreamOptions:
     crf: int | None = None  # None: the visually-lossless search on the first probe
     preset: str = "ultrafast"
     refresh: int = 1  # intervals per manifest
+    mask_crf: int = MASK_CRF
 
 
 @dataclass
@@ -117,7 +118,9 @@ class ServerSession:
         self.recipe = recipe.with_crf(crf)
         self._probe = probe(self.renderer, host.ids, first, self.recipe, self.fps)
         self.video = HevcEncoder(self.width, self.height, self.fps, self.recipe)
-        self.mask = HevcEncoder(self.width, self.height, self.fps, mask_recipe(self.recipe))
+        self.mask = HevcEncoder(
+            self.width, self.height, self.fps, mask_recipe(self.recipe, options.mask_crf)
+        )
         self.weights = {a: WeightEncoder(cb.step) for a, cb in host.codebooks.items()}
         self.state = WeightEncoder(STATE_STEP)
         # Until the first request: the server renders everything (full cloud).

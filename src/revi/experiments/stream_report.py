@@ -1,0 +1,113 @@
+"""A streaming run's report: plots from `revi play`'s metrics.jsonl and summary.json, and
+one HTML page over several runs (the demo's runs/demo/report.html)."""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+def load_run(folder: Path) -> tuple[dict, list[dict], list[dict]]:
+    """(summary, frame records, interval records) of one `revi play --out` folder."""
+    summary = json.loads((folder / "summary.json").read_text())
+    lines = [json.loads(x) for x in (folder / "metrics.jsonl").read_text().splitlines()]
+    return (
+        summary,
+        [x for x in lines if x["kind"] == "frame"],
+        [x for x in lines if x["kind"] == "interval"],
+    )
+
+
+def plot_run(folder: Path, title: str) -> Path:
+    """folder/report.png: kbps against full cloud, theta and client time against the
+    target, and the split, per interval."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summary, _frames, intervals = load_run(folder)
+    t = np.array([i["interval"] for i in intervals])
+    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8), dpi=100)
+    ax = axes[0]
+    ax.plot(t, [i["full_cloud_kbps_measured"] for i in intervals], "k-o", label="full cloud")
+    ax.plot(t, [i["measured_kbps"] for i in intervals], "C0-o", label="REVI (measured)")
+    ax.plot(t, [i["predicted_kbps"] for i in intervals], "C0:", label="REVI (manifest)")
+    ax.set(xlabel="interval", ylabel="kbps", title="bitrate", ylim=(0, None))
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    target = summary["target_time"]
+    if target is not None:
+        ax.axhline(target, color="g", ls="--", label=f"target {target}")
+    ax.step(t, [i["theta"] for i in intervals], "C1", where="mid", label="theta_t")
+    ax.plot(t, [i["measured_c"] for i in intervals], "C3-o", label="client time (measured)")
+    ax.plot(t, [i["predicted_c"] for i in intervals], "C3:", label="client time (manifest)")
+    ax.set(xlabel="interval", ylabel="share of the full render", title="client render time",
+           ylim=(0, None))
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    assets = sorted({a for i in intervals for a in i["client"] + i["server"]})
+    grid = np.array([[a in i["client"] for i in intervals] for a in assets], float)
+    ax.imshow(grid, aspect="auto", cmap="Blues", vmin=0, vmax=1.4, interpolation="nearest",
+              extent=(t[0] - 0.5, t[-1] + 0.5, len(assets) - 0.5, -0.5))
+    ax.set_yticks(range(len(assets)), assets, fontsize=7)
+    ax.set(xlabel="interval", title="split (blue: client renders it)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    path = folder / "report.png"
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def headline(s: dict) -> str:
+    return (
+        f"{s['mode']}: {s['mean_kbps']:.0f} kbps against {s['full_cloud_kbps']:.0f} full "
+        f"cloud (saving {100 * s['bitrate_saving']:.1f}%), client time "
+        f"{s['mean_client_time']:.2f} of the full render, VMAF {s['vmaf']:.1f} "
+        f"(min {s['vmaf_min']:.1f}), k per interval {s['k']}"
+    )
+
+
+def write_html(out: Path, runs: dict[str, Path], scene_note: str) -> Path:
+    """out/report.html over `runs` (name -> play folder, relative to out's folder)."""
+    rows, sections = [], []
+    for name, folder in runs.items():
+        s, _, _ = load_run(folder)
+        rel = folder.relative_to(out.parent)
+        rows.append(
+            "<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in (
+                name, s["mode"], s["target_time"], f"{s['mean_kbps']:.0f}",
+                f"{s['full_cloud_kbps']:.0f}", f"{100 * s['bitrate_saving']:.1f}%",
+                f"{s['mean_client_time']:.2f}", f"{s['vmaf']:.1f}", f"{s['vmaf_min']:.1f}",
+                s["late_frames"], " ".join(map(str, s["k"])),
+            )) + "</tr>"
+        )
+        kbps = ", ".join(f"{k} {v:.0f}" for k, v in s["kbps_by_stream"].items())
+        sections.append(f"""
+<h2>{html.escape(name)}: {html.escape(s['mode'])}, target {s['target_time']}</h2>
+<p>{html.escape(headline(s))}. Streams (kbps): {html.escape(kbps)}.</p>
+<img src="{rel}/report.png" alt="per-interval plots of {html.escape(name)}" width="100%">
+<p>The composite the client showed:</p>
+<video src="{rel}/composite.mp4" controls loop muted width="640"></video>
+<p>Its worst frame (VMAF {s['vmaf_min']:.1f}): composite | full render | difference x4</p>
+<img src="{rel}/worst.png" alt="worst frame of {html.escape(name)}" width="100%">""")
+    head = ("<tr><th>run</th><th>mode</th><th>target</th><th>kbps</th><th>full cloud</th>"
+            "<th>saving</th><th>client time</th><th>VMAF</th><th>min</th><th>late</th>"
+            "<th>k per interval</th></tr>")
+    page = f"""<!doctype html>
+<html><head><meta charset="utf-8"><title>REVI demo</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
+table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px}}</style>
+</head><body>
+<h1>REVI: render-video streaming demo</h1>
+<p>{html.escape(scene_note)}</p>
+<table>{head}{''.join(rows)}</table>
+{''.join(sections)}
+</body></html>
+"""
+    out.write_text(page)
+    return out
