@@ -204,6 +204,8 @@ class PygfxSession:
                     asset_id, np.arange(self.scene.frames)
                 )
             w = self._clip_weights[asset_id][frame]
+        if not np.all(np.isfinite(w)):  # a NaN pose would silently vanish from the frame
+            raise ValueError(f"{asset_id}: non-finite control weights at frame {frame}")
         for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.pose(w), strict=True):
             part.geometry.positions.data[:] = pos
             part.geometry.positions.update_full()
