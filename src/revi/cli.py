@@ -605,6 +605,27 @@ def _headline(s: dict) -> str:
 
 
 @app.command()
+def profile(
+    path: Annotated[Path, typer.Argument(help="A scene folder, or a suite of them.")],
+    out: Annotated[Path, typer.Option(help="The trace folder (resumes what is there).")],
+    executor: Annotated[str, typer.Option(help="local (a process pool)")] = "local",
+    workers: int = 1,
+    json_out: Annotated[bool, typer.Option("--json", help="Print counts as JSON.")] = False,
+) -> None:
+    """Measured outcomes of every split of every interval: the trace tables."""
+    from revi.profile.run import profile as run
+
+    counts = run(path, out, executor, workers, progress=not json_out)
+    if json_out:
+        _print_json(counts)
+    else:
+        typer.echo(
+            f"{counts['measured']} shards measured, {counts['skipped']} already there, "
+            f"{'complete: ' + str(out) if counts['complete'] else 'incomplete'}"
+        )
+
+
+@app.command()
 def schema(
     out: Annotated[Path, typer.Option(help="Where to write it.")] = Path(
         "docs/manifest.schema.json"

@@ -34,14 +34,24 @@ class DemoPlan:
 RUNS = (("background-0.5", "client-background", 0.5), ("foreground-0.3", "client-foreground", 0.3))
 # The embedded default: 16 s at 30 fps in 8 intervals of 2 s, 320x180.
 DEMO = DemoPlan(
-    ClipSpec(name="demo", scenario="tpv", background="room", camera="orbit", characters=9,
-             seconds=16.0, fps=30, width=320, height=180, seed=7),
+    ClipSpec(
+        name="demo",
+        scenario="tpv",
+        background="room",
+        camera="orbit",
+        characters=9,
+        seconds=16.0,
+        fps=30,
+        width=320,
+        height=180,
+        seed=7,
+    ),
     interval=60,
     runs=RUNS,
 )
-# QUICK=1: the same scene, 6 s in 6 intervals of 1 s, 160x90.
+# QUICK=1: the same scene, 4 s in 4 intervals of 1 s, 160x90.
 QUICK = DemoPlan(
-    DEMO.clip.model_copy(update={"seconds": 6.0, "width": 160, "height": 90}),
+    DEMO.clip.model_copy(update={"seconds": 4.0, "width": 160, "height": 90}),
     interval=30,
     runs=RUNS,
 )
@@ -111,9 +121,7 @@ def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
     session = render.open(scene)
     picks = [0, scene.frames // 2, scene.frames - 1]
     frames = [session.render(f).rgba for f in picks]
-    Image.fromarray(np.concatenate([f[..., :3] for f in frames], axis=1)).save(
-        out / "preview.png"
-    )
+    Image.fromarray(np.concatenate([f[..., :3] for f in frames], axis=1)).save(out / "preview.png")
     _boxes_overlay(frames[1], state, picks[1]).save(out / "state.png")
     report = scene_report(scene, out / "scene")
     report["composites"] = _composites(session, scene, state, picks[1], out / "composite.png")
@@ -146,30 +154,48 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     started = time.perf_counter()
     scene_dir = write_demo_scene(out, plan)
     clip = plan.clip
-    print(f"scene: {scene_dir} ({clip.characters} characters and the {clip.background}, "
-          f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, "
-          f"intervals of {plan.interval} frames)", flush=True)
+    print(
+        f"scene: {scene_dir} ({clip.characters} characters and the {clip.background}, "
+        f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, "
+        f"intervals of {plan.interval} frames)",
+        flush=True,
+    )
     server, url = start_server(scene_dir)
     summaries, folders = {}, {}
     try:
         for name, mode, theta in plan.runs:
             folder = out / name
             t0 = time.perf_counter()
-            cmd = _revi("play", url, "--scene", str(scene_dir), "--out", str(folder),
-                        "--mode", mode, "--target-time", str(theta), "--json")
+            cmd = _revi(
+                "play",
+                url,
+                "--scene",
+                str(scene_dir),
+                "--out",
+                str(folder),
+                "--mode",
+                mode,
+                "--target-time",
+                str(theta),
+                "--json",
+            )
             result = subprocess.run(cmd, check=True, capture_output=True, text=True)
             summaries[name] = json.loads(result.stdout)
             folders[name] = folder
             plot_run(folder, f"{name}: {mode}, target {theta}")
-            print(f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}",
-                  flush=True)
+            print(
+                f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}",
+                flush=True,
+            )
     finally:
         server.terminate()
         server.wait(timeout=30)
-    note = (f"Scene: the kit's {clip.background} with {clip.characters} characters, "
-            f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
-            f"of {plan.interval} frames; server and client on one machine (127.0.0.1), "
-            "virtual time.")
+    note = (
+        f"Scene: the kit's {clip.background} with {clip.characters} characters, "
+        f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
+        f"of {plan.interval} frames; server and client on one machine (127.0.0.1), "
+        "virtual time."
+    )
     write_html(out / "report.html", folders, note)
     total = time.perf_counter() - started
     print(f"wrote {out / 'report.html'} in {total:.0f} s")

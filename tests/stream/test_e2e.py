@@ -148,8 +148,13 @@ def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_pa
 
 
 def test_real_time_paces_and_counts_late_frames(server, stream_scene, tmp_path):
-    summary = play(server, stream_scene, tmp_path / "rt",
-                   PlayOptions("client-background", 0.5, realtime=True), token=TOKEN)
+    summary = play(
+        server,
+        stream_scene,
+        tmp_path / "rt",
+        PlayOptions("client-background", 0.5, realtime=True),
+        token=TOKEN,
+    )
     assert summary["frames"] == 16
     assert 0 <= summary["late_frames"] < 16
     lines = [json.loads(x) for x in (tmp_path / "rt" / "metrics.jsonl").read_text().splitlines()]

@@ -45,14 +45,25 @@ def plot_run(folder: Path, title: str) -> Path:
     ax.step(t, [i["theta"] for i in intervals], "C1", where="mid", label="theta_t")
     ax.plot(t, [i["measured_c"] for i in intervals], "C3-o", label="client time (measured)")
     ax.plot(t, [i["predicted_c"] for i in intervals], "C3:", label="client time (manifest)")
-    ax.set(xlabel="interval", ylabel="share of the full render", title="client render time",
-           ylim=(0, None))
+    ax.set(
+        xlabel="interval",
+        ylabel="share of the full render",
+        title="client render time",
+        ylim=(0, None),
+    )
     ax.legend(fontsize=8)
     ax = axes[2]
     assets = sorted({a for i in intervals for a in i["client"] + i["server"]})
     grid = np.array([[a in i["client"] for i in intervals] for a in assets], float)
-    ax.imshow(grid, aspect="auto", cmap="Blues", vmin=0, vmax=1.4, interpolation="nearest",
-              extent=(t[0] - 0.5, t[-1] + 0.5, len(assets) - 0.5, -0.5))
+    ax.imshow(
+        grid,
+        aspect="auto",
+        cmap="Blues",
+        vmin=0,
+        vmax=1.4,
+        interpolation="nearest",
+        extent=(t[0] - 0.5, t[-1] + 0.5, len(assets) - 0.5, -0.5),
+    )
     ax.set_yticks(range(len(assets)), assets, fontsize=7)
     ax.set(xlabel="interval", title="split (blue: client renders it)")
     fig.suptitle(title)
@@ -79,25 +90,39 @@ def write_html(out: Path, runs: dict[str, Path], scene_note: str) -> Path:
         s, _, _ = load_run(folder)
         rel = folder.relative_to(out.parent)
         rows.append(
-            "<tr>" + "".join(f"<td>{html.escape(str(v))}</td>" for v in (
-                name, s["mode"], s["target_time"], f"{s['mean_kbps']:.0f}",
-                f"{s['full_cloud_kbps']:.0f}", f"{100 * s['bitrate_saving']:.1f}%",
-                f"{s['mean_client_time']:.2f}", f"{s['vmaf']:.1f}", f"{s['vmaf_min']:.1f}",
-                s["late_frames"], " ".join(map(str, s["k"])),
-            )) + "</tr>"
+            "<tr>"
+            + "".join(
+                f"<td>{html.escape(str(v))}</td>"
+                for v in (
+                    name,
+                    s["mode"],
+                    s["target_time"],
+                    f"{s['mean_kbps']:.0f}",
+                    f"{s['full_cloud_kbps']:.0f}",
+                    f"{100 * s['bitrate_saving']:.1f}%",
+                    f"{s['mean_client_time']:.2f}",
+                    f"{s['vmaf']:.1f}",
+                    f"{s['vmaf_min']:.1f}",
+                    s["late_frames"],
+                    " ".join(map(str, s["k"])),
+                )
+            )
+            + "</tr>"
         )
         kbps = ", ".join(f"{k} {v:.0f}" for k, v in s["kbps_by_stream"].items())
         sections.append(f"""
-<h2>{html.escape(name)}: {html.escape(s['mode'])}, target {s['target_time']}</h2>
+<h2>{html.escape(name)}: {html.escape(s["mode"])}, target {s["target_time"]}</h2>
 <p>{html.escape(headline(s))}. Streams (kbps): {html.escape(kbps)}.</p>
 <img src="{rel}/report.png" alt="per-interval plots of {html.escape(name)}" width="100%">
 <p>The composite the client showed:</p>
 <video src="{rel}/composite.mp4" controls loop muted width="640"></video>
-<p>Its worst frame (VMAF {s['vmaf_min']:.1f}): composite | full render | difference x4</p>
+<p>Its worst frame (VMAF {s["vmaf_min"]:.1f}): composite | full render | difference x4</p>
 <img src="{rel}/worst.png" alt="worst frame of {html.escape(name)}" width="100%">""")
-    head = ("<tr><th>run</th><th>mode</th><th>target</th><th>kbps</th><th>full cloud</th>"
-            "<th>saving</th><th>client time</th><th>VMAF</th><th>min</th><th>late</th>"
-            "<th>k per interval</th></tr>")
+    head = (
+        "<tr><th>run</th><th>mode</th><th>target</th><th>kbps</th><th>full cloud</th>"
+        "<th>saving</th><th>client time</th><th>VMAF</th><th>min</th><th>late</th>"
+        "<th>k per interval</th></tr>"
+    )
     page = f"""<!doctype html>
 <html><head><meta charset="utf-8"><title>REVI demo</title>
 <style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto}}
@@ -105,8 +130,8 @@ table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px}}<
 </head><body>
 <h1>REVI: render-video streaming demo</h1>
 <p>{html.escape(scene_note)}</p>
-<table>{head}{''.join(rows)}</table>
-{''.join(sections)}
+<table>{head}{"".join(rows)}</table>
+{"".join(sections)}
 </body></html>
 """
     out.write_text(page)

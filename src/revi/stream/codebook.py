@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from revi.codec.weights import choose_step
+from revi.codec.weights import WeightEncoder, choose_step
 from revi.compaction.data import animation_weights, canonical_weights
 from revi.compaction.models import PCA
 from revi.compaction.rate import smallest_d
@@ -43,6 +43,13 @@ class Codebook:
 
     def weights(self, Y: np.ndarray) -> np.ndarray:
         return self.model.decode(np.atleast_2d(Y))
+
+    def kbps(self, asset: Asset, W: np.ndarray, fps: int, d: int | None = None) -> float:
+        """The bitstream's kbps for the frames W (F, n) at d (default: the offered d)."""
+        Y = self.latents(asset, W, d or self.d)
+        enc = WeightEncoder(self.step)
+        total = sum(enc.encode(y, i).size for i, y in enumerate(Y))
+        return total * 8 / 1000 / (len(W) / fps)
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()

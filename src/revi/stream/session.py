@@ -228,14 +228,9 @@ class ServerSession:
         return float(np.mean(track.distance[frames]))
 
     def _weights_kbps(self, asset_id: str, frames: np.ndarray) -> float:
-        """The bitstream's kbps for the interval's weights at the offered d (cheap: the
-        server knows the game state)."""
-        cb = self.host.codebooks[asset_id]
-        asset = self.host.scene.assets[asset_id]
-        Y = cb.latents(asset, self.host.state.assets[asset_id].weights[frames], cb.d)
-        enc = WeightEncoder(cb.step)
-        total = sum(enc.encode(y, i).size for i, y in enumerate(Y))
-        return total * 8 / 1000 / (len(frames) / self.fps)
+        """The interval's weights at the offered d (exact: the server knows the state)."""
+        W = self.host.state.assets[asset_id].weights[frames]
+        return self.host.codebooks[asset_id].kbps(self.host.scene.assets[asset_id], W, self.fps)
 
     def apply(self, request: Request) -> None:
         """Take the client's split; RequestError (and the split unchanged) if it does not

@@ -1,0 +1,1 @@
+"""Executors: where independent jobs run (local processes by default)."""

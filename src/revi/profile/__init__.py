@@ -1,0 +1,1 @@
+"""Profiling: measured outcomes of every split of every interval (the trace tables)."""

@@ -1,0 +1,128 @@
+"""`revi profile`: plan the shards of every clip, measure the missing ones, and gather
+them into the trace tables (revi.control.trace).
+
+Each finished shard is written at once as TRACES/shards/CLIP/NAME.json (to a temporary
+name, then renamed), so an interrupted run loses at most the shards in flight, and a
+rerun measures only what is missing.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+from revi.control.split import ORDERS
+from revi.control.trace import AssetRow, SplitRow, Trace
+from revi.profile.measure import Shard, clip_name, measure
+
+
+def scene_dirs(path: str | Path) -> list[Path]:
+    """A scene folder, or a suite folder of scene folders."""
+    path = Path(path)
+    if (path / "scene.json").exists():
+        return [path]
+    found = sorted(p.parent for p in path.glob("*/scene.json"))
+    if not found:
+        raise ValueError(f"{path}: neither a scene folder nor a folder of scenes")
+    return found
+
+
+def plan(path: str | Path) -> list[Shard]:
+    from revi.scene.scene import Scene
+
+    shards = []
+    for folder in scene_dirs(path):
+        scene = Scene.load(folder)
+        n_assets = len(scene.spec.assets)
+        clip = clip_name(folder)
+        for interval in range(len(scene.intervals())):
+            shards.append(Shard(str(folder), clip, interval))
+            for order in ORDERS:
+                for k in range(n_assets + 1):
+                    shards.append(Shard(str(folder), clip, interval, order, k))
+    return shards
+
+
+def shard_path(out: Path, shard: Shard) -> Path:
+    return out / "shards" / f"{shard.name}.json"
+
+
+def _write_shard(out: Path, shard: Shard, result) -> None:
+    path = shard_path(out, shard)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rows = result if isinstance(result, list) else [result]
+    tmp = path.with_name(path.name + ".part")
+    tmp.write_text(json.dumps([asdict(r) for r in rows]))
+    tmp.replace(path)
+
+
+def profile(
+    path: str | Path,
+    out: str | Path,
+    executor: str = "local",
+    workers: int = 1,
+    limit: int | None = None,
+    progress: bool = True,
+) -> dict:
+    """Measure the shards not yet on disk (at most `limit` of them), then write
+    out/assets.csv and out/splits.csv from every finished shard. Returns counts."""
+    out = Path(out)
+    shards = plan(path)
+    todo = [s for s in shards if not shard_path(out, s).exists()]
+    skipped = len(shards) - len(todo)
+    todo = todo[:limit] if limit is not None else todo
+    if executor != "local":  # Ray is issue 9's next step
+        raise ValueError(f"executor must be local (Ray is not there yet), got {executor!r}")
+    from revi.exec.local import run_local
+
+    results = run_local(measure, todo, workers)
+    done = 0
+    with _progress(progress, len(todo)) as advance:
+        for shard, result in results:
+            _write_shard(out, shard, result)
+            done += 1
+            advance()
+    complete = all(shard_path(out, s).exists() for s in shards)
+    if complete:
+        gather(out, shards).save(out)
+    return {"shards": len(shards), "measured": done, "skipped": skipped, "complete": complete}
+
+
+def gather(out: Path, shards: list[Shard]) -> Trace:
+    assets, splits = [], []
+    for s in shards:
+        rows = json.loads(shard_path(out, s).read_text())
+        if s.order is None:
+            assets += [AssetRow(**r) for r in rows]
+        else:
+            splits += [SplitRow(**r) for r in rows]
+    return Trace(assets, splits)
+
+
+class _progress:
+    """A rich progress bar (shards done, time left), or nothing."""
+
+    def __init__(self, show: bool, total: int):
+        self.show, self.total = show and total > 0, total
+
+    def __enter__(self):
+        if not self.show:
+            return lambda: None
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TimeRemainingColumn,
+        )
+
+        self.bar = Progress(
+            "shards", BarColumn(), MofNCompleteColumn(), TimeRemainingColumn(), transient=True
+        )
+        self.bar.__enter__()
+        task = self.bar.add_task("profile", total=self.total)
+        return lambda: self.bar.advance(task)
+
+    def __exit__(self, *exc):
+        if self.show:
+            self.bar.__exit__(*exc)

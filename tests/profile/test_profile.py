@@ -1,0 +1,56 @@
+import json
+
+import pytest
+
+from revi.control.simulate import simulate
+from revi.control.trace import Trace
+from revi.profile.run import plan, profile, shard_path
+from revi.scene.scenarios import write_scene
+
+from ..conftest import TINY_CLIP
+
+
+@pytest.fixture(scope="module")
+def tiny_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("profile") / "tiny"
+    write_scene(TINY_CLIP, folder, glb=False)
+    spec = folder / "scene.json"
+    data = json.loads(spec.read_text())
+    data["interval"] = 8  # one interval of the clip's 8 frames
+    spec.write_text(json.dumps(data))
+    return folder
+
+
+def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp_path):
+    shards = plan(tiny_dir)
+    assert len(shards) == 1 + 2 * 4  # the asset shard, then 2 orders x k = 0..3
+    first = profile(tiny_dir, tmp_path, limit=3, progress=False)  # "interrupted"
+    assert first == {"shards": 9, "measured": 3, "skipped": 0, "complete": False}
+    assert not (tmp_path / "splits.csv").exists()
+    stamps = {s.name: shard_path(tmp_path, s).stat().st_mtime_ns for s in shards[:3]}
+    second = profile(tiny_dir, tmp_path, progress=False)
+    assert second == {"shards": 9, "measured": 6, "skipped": 3, "complete": True}
+    assert stamps == {s.name: shard_path(tmp_path, s).stat().st_mtime_ns for s in shards[:3]}
+
+    trace = Trace.load(tmp_path)
+    assert len(trace.assets) == 3 and len(trace.splits) == 8
+    rows = {(r.order, r.k): r for r in trace.splits}
+    for order in ("nearest-first", "farthest-first"):
+        assert rows[(order, 0)].client_c == 0 and rows[(order, 0)].weights_kbps == 0
+        everything = rows[(order, 3)]
+        assert everything.server_kbps == 0 and everything.client_c > 0
+    # The full render at k = 0 is the reference itself, through the recipe.
+    assert rows[("nearest-first", 0)].composite_vmaf >= 95
+    assert all(r.composite_vmaf >= 90 for r in trace.splits)
+    background = next(r for r in trace.assets if r.kind == "background")
+    assert background.kbps_weights == 0 and background.c_alone > 0
+    # The simulator runs on the measured trace.
+    oracle = simulate(trace, "oracle", 0.5)
+    assert len(oracle.steps) == 1 and oracle.mean_client_c <= 0.5  # meets it per interval
+    for policy in ("revi-norf", "fixed-k"):
+        assert len(simulate(trace, policy, 0.5).steps) == 1
+
+
+def test_profile_refuses_a_folder_without_scenes(tmp_path):
+    with pytest.raises(ValueError, match="neither a scene folder"):
+        profile(tmp_path, tmp_path / "out", progress=False)
