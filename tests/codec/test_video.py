@@ -87,3 +87,14 @@ def test_saved_streams_decode_and_bad_input_is_clear(renders, tmp_path):
         HevcEncoder(63, 36)
     with pytest.raises(CodecError, match="uint8"):
         HevcEncoder(64, 36).encode(np.zeros((30, 64, 3), np.uint8))
+
+
+def test_x87_arithmetic_still_works_after_encoding():
+    """x265 returns in MMX state; the encoder restores the FPU (revi.codec.fpu), else
+    np.mod gives NaN and LAPACK's SVD fails in the rest of the process."""
+    frames = [np.full((36, 64, 3), v, np.uint8) for v in range(0, 240, 30)]
+    HevcEncoder(64, 36, 30, Recipe()).encode_all(frames)
+    x = np.linspace(0.1, 0.9, 7)
+    assert np.all(np.isfinite(np.mod(7 * x, 2.0)))
+    assert np.isfinite(np.ldexp(np.longdouble(1), 10))
+    np.linalg.svd(np.outer(x, x) + np.eye(7))  # raises "did not converge" in MMX state

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from revi.codec.errors import CodecError
+from revi.codec.fpu import clear_mmx_state
 
 
 @dataclass(frozen=True)
@@ -136,6 +137,7 @@ class HevcEncoder:
             vf.pict_type = av.video.frame.PictureType.I
             self._key_requested = False
         packets = self.ctx.encode(vf)
+        clear_mmx_state()  # x265 returns in MMX state; see revi.codec.fpu
         self._pts += 1
         if len(packets) != 1:
             raise CodecError(f"expected one access unit per frame, got {len(packets)}")

@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from revi.codec.fpu import clear_mmx_state
 from revi.render.layer import RenderSession
 
 
@@ -47,6 +48,7 @@ def write_mp4(frames: Iterable[np.ndarray], out: Path, fps: int = 60) -> Path:
             rgb = np.ascontiguousarray(rgb[: stream.height, : stream.width])
             for packet in stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
                 container.mux(packet)
+            clear_mmx_state()  # as after x265: see revi.codec.fpu
         if stream is not None:
             for packet in stream.encode(None):
                 container.mux(packet)

@@ -57,11 +57,7 @@ class Scene:
         anim = asset.animations[asset.animation_index(entry.animation)]
         t = entry.time_offset + entry.speed * np.asarray(frames, dtype=np.float64) / self.fps
         if anim.duration > 0:
-            # Loop with floor, not np.mod: in a long-running server process np.mod (libm
-            # fmod) intermittently returned NaN after earlier sessions (a character went
-            # missing from a frame); the library that leaves the FPU in that state was not
-            # isolated. t - d * floor(t / d) does not go through fmod.
-            t = anim.start + (t - anim.duration * np.floor(t / anim.duration))
+            t = anim.start + np.mod(t, anim.duration)
         return asset.weights_at(entry.animation, t)
 
     # ---- files -----------------------------------------------------------------------

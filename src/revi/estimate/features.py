@@ -1,0 +1,40 @@
+"""Per-frame features of an asset (the paper's Section 6): over the past WINDOW frames, its
+screen box, world location and rotation, its first control-weight latents, and the
+camera's location and rotation."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from revi.scene.state import AssetTrack
+from revi.scene.transforms import matrix_to_quaternion
+
+WINDOW = 5
+LATENTS = 8  # leading PCA latents of the control weights (zeros for static assets)
+
+
+def frame_features(
+    track: AssetTrack, camera: np.ndarray, latents: np.ndarray, size: tuple[int, int]
+) -> np.ndarray:
+    """(F, D) features of each frame alone: box (normalised by the image size), world
+    location, world rotation quaternion, latents, camera location and rotation."""
+    w, h = size
+    box = track.screen_box / np.array([w, h, w, h], float)
+    location = track.world[:, :3, 3]
+    rotation = np.stack([matrix_to_quaternion(_unscaled(m[:3, :3])) for m in track.world])
+    cam_loc = camera[:, :3, 3]
+    cam_rot = np.stack([matrix_to_quaternion(m[:3, :3]) for m in camera])
+    lat = np.zeros((len(box), LATENTS))
+    lat[:, : min(LATENTS, latents.shape[1])] = latents[:, :LATENTS]
+    return np.concatenate([box, location, rotation, lat, cam_loc, cam_rot], axis=1)
+
+
+def windowed(per_frame: np.ndarray, frames: np.ndarray, window: int = WINDOW) -> np.ndarray:
+    """(len(frames), window * D): the features of each frame and the window - 1 before it
+    (the first frame repeated where the clip has no past yet)."""
+    idx = np.clip(frames[:, None] - np.arange(window)[None, ::-1], 0, None)
+    return per_frame[idx].reshape(len(frames), -1)
+
+
+def _unscaled(m: np.ndarray) -> np.ndarray:
+    return m / np.maximum(np.linalg.norm(m, axis=0, keepdims=True), 1e-12)

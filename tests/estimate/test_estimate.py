@@ -1,0 +1,57 @@
+import numpy as np
+import pytest
+
+from revi.estimate.dataset import Dataset, build_dataset
+from revi.estimate.evaluate import evaluate, previous_interval
+from revi.estimate.features import WINDOW
+from revi.estimate.models import Estimator
+
+from ..stream.conftest import write_stream_scene
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    scene = write_stream_scene(tmp_path_factory.mktemp("estimate") / "scene")
+    return build_dataset(scene, variants=2, intervals=2, samples=4)
+
+
+def test_dataset_has_real_targets_and_windowed_features(data, tmp_path):
+    assert len(np.unique(data.clips)) == 4 * 2  # every asset, every variant
+    assert np.all(data.y > 0)  # measured kbps and render ms
+    per_frame = data.X.shape[1] // WINDOW
+    assert data.X.shape[1] == WINDOW * per_frame
+    back = Dataset.load(data.save(tmp_path / "d.npz"))
+    np.testing.assert_array_equal(back.X, data.X)
+    assert list(back.clips) == list(data.clips)
+    # Nearer assets cost more bits: the character clips vary with the camera distance.
+    chars = data.assets != "stage"
+    assert np.std(data.y[chars, 0]) > 0
+
+
+@pytest.mark.parametrize("kind", ["rf", "svr", "gbm"])
+def test_estimators_fit_save_and_predict(data, kind, tmp_path):
+    est = Estimator(kind).fit(data.X, data.y)
+    again = Estimator.load(est.save(tmp_path / "e.pkl"))
+    np.testing.assert_allclose(again.predict(data.X), est.predict(data.X))
+    assert est.predict(data.X).shape == data.y.shape
+    report = evaluate(est, data, interval=8)
+    assert report["samples"] > 0
+    for name in ("estimator", "previous_interval"):
+        assert set(report[name]) == {"kbps", "c_ms"}
+        assert all(np.isfinite(v["mae"]) for v in report[name].values())
+
+
+def test_previous_interval_looks_one_interval_back(data):
+    prev = previous_interval(data, 8)
+    has = ~np.isnan(prev[:, 0])
+    assert has.any() and not has.all()
+    i = int(np.flatnonzero(has)[0])
+    j = int(np.flatnonzero((data.clips == data.clips[i]) & (data.frames == data.frames[i] - 8))[0])
+    np.testing.assert_array_equal(prev[i], data.y[j])
+
+
+def test_a_file_that_is_not_a_dataset_is_refused(tmp_path):
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"nope")
+    with pytest.raises(ValueError, match="not an estimator dataset"):
+        Dataset.load(bad)
