@@ -22,6 +22,7 @@ def test_dataset_has_real_targets_and_windowed_features(data, tmp_path):
     assert data.X.shape[1] == WINDOW * per_frame
     back = Dataset.load(data.save(tmp_path / "d.npz"))
     np.testing.assert_array_equal(back.X, data.X)
+    assert back.interval == data.interval == 8
     assert list(back.clips) == list(data.clips)
     # Nearer assets cost more bits: the character clips vary with the camera distance.
     chars = data.assets != "stage"
@@ -34,7 +35,7 @@ def test_estimators_fit_save_and_predict(data, kind, tmp_path):
     again = Estimator.load(est.save(tmp_path / "e.pkl"))
     np.testing.assert_allclose(again.predict(data.X), est.predict(data.X))
     assert est.predict(data.X).shape == data.y.shape
-    report = evaluate(est, data, interval=8)
+    report = evaluate(est, data)
     assert report["samples"] > 0
     for name in ("estimator", "previous_interval"):
         assert set(report[name]) == {"kbps", "c_ms"}
@@ -42,7 +43,7 @@ def test_estimators_fit_save_and_predict(data, kind, tmp_path):
 
 
 def test_previous_interval_looks_one_interval_back(data):
-    prev = previous_interval(data, 8)
+    prev = previous_interval(data)
     has = ~np.isnan(prev[:, 0])
     assert has.any() and not has.all()
     i = int(np.flatnonzero(has)[0])

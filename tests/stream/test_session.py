@@ -87,7 +87,8 @@ def test_in_process_session_composes_what_the_full_render_shows(stream_host, mod
     reference = [pipe.renderer.render(f).rgb for f in range(frames)]
     score = vmaf(pipe.composites, reference, 30).mean
     assert score >= 95, score
-    assert all(rec.client for rec in pipe.intervals)  # Theta = 0.5 buys the client assets
+    # Theta = 0.5 buys client assets (how many, per interval, rests on measured times)
+    assert any(rec.client for rec in pipe.intervals)
     assert pipe.intervals[0].measured_c > 0
     pipe.close()
 

@@ -33,21 +33,23 @@ class Dataset:
     clips: np.ndarray  # (S,) clip name of each sample
     assets: np.ndarray  # (S,) asset id
     frames: np.ndarray  # (S,) t
+    interval: int  # frames per interval (the targets' window)
 
     def save(self, path: str | Path) -> Path:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with path.open("wb") as fh:  # a file object: numpy adds no suffix
-            np.savez(
-                fh, X=self.X, y=self.y, clips=self.clips, assets=self.assets, frames=self.frames
-            )
+            arrays = {"X": self.X, "y": self.y, "clips": self.clips, "assets": self.assets}
+            np.savez(fh, **arrays, frames=self.frames, interval=np.int64(self.interval))
         return path
 
     @classmethod
     def load(cls, path: str | Path) -> Dataset:
         try:
             with np.load(Path(path), allow_pickle=False) as z:
-                data = cls(*(z[k] for k in ("X", "y", "clips", "assets", "frames")))
+                data = cls(
+                    *(z[k] for k in ("X", "y", "clips", "assets", "frames")), int(z["interval"])
+                )
         except (OSError, KeyError, ValueError) as err:
             raise ValueError(f"{path}: not an estimator dataset ({err})") from None
         if data.y.ndim != 2 or data.y.shape[1] != 2 or len(data.X) != len(data.y):
@@ -55,16 +57,12 @@ class Dataset:
         return data
 
     def concat(self, other: Dataset) -> Dataset:
-        return Dataset(
-            *(
-                np.concatenate([a, b])
-                for a, b in zip(
-                    (self.X, self.y, self.clips, self.assets, self.frames),
-                    (other.X, other.y, other.clips, other.assets, other.frames),
-                    strict=True,
-                )
-            )
-        )
+        if other.interval != self.interval:
+            raise ValueError(f"intervals differ: {self.interval} and {other.interval}")
+        mine = (self.X, self.y, self.clips, self.assets, self.frames)
+        theirs = (other.X, other.y, other.clips, other.assets, other.frames)
+        joined = [np.concatenate([a, b]) for a, b in zip(mine, theirs, strict=True)]
+        return Dataset(*joined, self.interval)
 
 
 def camera_variant(rng: np.random.Generator, target, extent: float) -> CameraPath:
@@ -136,9 +134,8 @@ def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
     X = windowed(per_frame, t - 1)  # the past WINDOW frames, up to t - 1
     kbps = np.array([sizes[s : s + interval].sum() * 8 / 1000 / (interval / fps) for s in t])
     c_ms = np.array([ms[s : s + interval].mean() for s in t])
-    return Dataset(
-        X, np.stack([kbps, c_ms], axis=1), np.full(len(t), name), np.full(len(t), asset_id), t
-    )
+    y = np.stack([kbps, c_ms], axis=1)
+    return Dataset(X, y, np.full(len(t), name), np.full(len(t), asset_id), t, interval)
 
 
 def build_dataset(

@@ -21,10 +21,11 @@ def scores(pred: np.ndarray, truth: np.ndarray) -> dict[str, dict[str, float]]:
     return out
 
 
-def previous_interval(data: Dataset, interval: int) -> np.ndarray:
+def previous_interval(data: Dataset) -> np.ndarray:
     """Each sample's targets as measured one interval earlier in the same clip (the
     sample itself where the clip has no earlier interval yet: no information, no error
     claimed, so those samples are dropped by `evaluate`)."""
+    interval = data.interval
     index = {(c, int(f)): i for i, (c, f) in enumerate(zip(data.clips, data.frames, strict=True))}
     prev = np.full(data.y.shape, np.nan)
     for i, (c, f) in enumerate(zip(data.clips, data.frames, strict=True)):
@@ -34,10 +35,10 @@ def previous_interval(data: Dataset, interval: int) -> np.ndarray:
     return prev
 
 
-def evaluate(estimator, data: Dataset, interval: int) -> dict:
+def evaluate(estimator, data: Dataset) -> dict:
     """Scores of the estimator and of the previous-interval baseline, on the samples that
     have an earlier interval (both are scored on the same samples)."""
-    prev = previous_interval(data, interval)
+    prev = previous_interval(data)
     keep = ~np.isnan(prev[:, 0])
     if not keep.any():
         raise ValueError("no sample has an interval before it: clips are too short")
