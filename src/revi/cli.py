@@ -551,13 +551,21 @@ def serve(
     target_vmaf: float = 95.0,
     refresh: Annotated[int, typer.Option(help="Intervals per manifest.")] = 1,
     request_timeout: Annotated[float, typer.Option(help="Seconds to wait for a request.")] = 30.0,
+    estimator: Annotated[
+        Path | None, typer.Option(help="b_vid and c from this estimator (REVI w/ RF).")
+    ] = None,
 ) -> None:
     """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
     from revi.stream.server import ServerConfig
     from revi.stream.server import serve as run
     from revi.stream.session import StreamOptions
 
-    options = StreamOptions(target_vmaf=target_vmaf, crf=crf, refresh=refresh)
+    options = StreamOptions(
+        target_vmaf=target_vmaf,
+        crf=crf,
+        refresh=refresh,
+        estimator=str(estimator) if estimator else None,
+    )
     run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
 
 

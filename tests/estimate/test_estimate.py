@@ -56,3 +56,19 @@ def test_a_file_that_is_not_a_dataset_is_refused(tmp_path):
     bad.write_bytes(b"nope")
     with pytest.raises(ValueError, match="not an estimator dataset"):
         Dataset.load(bad)
+
+
+def test_the_server_takes_its_estimates_from_a_trained_estimator(data, tmp_path):
+    from revi.stream.session import SceneHost, ServerSession, StreamOptions
+
+    path = Estimator("rf").fit(data.X, data.y).save(tmp_path / "rf.pkl")
+    scene = write_stream_scene(tmp_path / "scene")
+    session = ServerSession(
+        SceneHost.load(scene), "t", "client-foreground", StreamOptions(crf=30, estimator=str(path))
+    )
+    try:
+        m = session.make_manifest(1)
+    finally:
+        session.close()
+    assert m.estimator == "rf" and session._probe.c_ms == {}  # no alone renders
+    assert all(a.c > 0 and a.b_vid > 0 for a in m.assets)

@@ -48,7 +48,9 @@ def probe(
     frames: Sequence[int],
     recipe: Recipe,
     fps: int,
+    alone: bool = True,
 ) -> Probe:
+    """alone=False measures the whole scene only (a trained estimator gives the rest)."""
     w, h = session.size
 
     def measure(visible: list[str], background) -> tuple[float, float, list[np.ndarray]]:
@@ -62,7 +64,7 @@ def probe(
         return ms, steady_kbps(units, fps, recipe.gop), rgb
 
     c_ms, b_vid = {}, {}
-    for a in assets:
+    for a in assets if alone else ():
         c_ms[a], b_vid[a], _ = measure([a], NEUTRAL)
     full_ms, full_kbps, full = measure(list(assets), "scene")
     return Probe(c_ms, b_vid, full_ms, full_kbps, tuple(full))

@@ -64,6 +64,7 @@ class StreamOptions:
     preset: str = "ultrafast"
     refresh: int = 1  # intervals per manifest
     mask_crf: int = MASK_CRF
+    estimator: str | None = None  # a `revi estimate train` file: its b_vid and c
 
 
 @dataclass
@@ -116,7 +117,12 @@ class ServerSession:
             target = options.target_vmaf + options.vmaf_margin
             crf = visually_lossless(self._probe.full_frames, self.fps, target, recipe).crf
         self.recipe = recipe.with_crf(crf)
-        self._probe = probe(self.renderer, host.ids, first, self.recipe, self.fps)
+        self.estimator = None
+        if options.estimator:
+            from revi.estimate.models import Estimator
+
+            self.estimator = Estimator.load(options.estimator)
+        self._probe = self._measure(first)
         self.video = HevcEncoder(self.width, self.height, self.fps, self.recipe)
         self.mask = HevcEncoder(
             self.width, self.height, self.fps, mask_recipe(self.recipe, options.mask_crf)
@@ -164,15 +170,31 @@ class ServerSession:
         """The manifest of interval `index`, from the previous interval's probe."""
         start, end = self.host.intervals()[index]
         if index > 0:
-            prev = self.host.intervals()[index - 1]
-            self._probe = probe(
-                self.renderer, self.host.ids, probe_frames(*prev), self.recipe, self.fps
-            )
+            self._probe = self._measure(probe_frames(*self.host.intervals()[index - 1]))
         self.manifest = self._manifest(index, start, end, self._probe)
         return self.manifest
 
+    def _measure(self, frames: list[int]) -> Probe:
+        """The probe: whole scene always, assets alone unless an estimator predicts them."""
+        alone = self.estimator is None
+        return probe(self.renderer, self.host.ids, frames, self.recipe, self.fps, alone)
+
+    def _estimates(self, start: int, p: Probe) -> tuple[dict, dict]:
+        """(c_ms, b_vid) per asset: the probe's, or the estimator's from the features of
+        the frames before the interval (the paper's REVI w/ RF)."""
+        if self.estimator is None:
+            return p.c_ms, p.b_vid
+        from revi.estimate.features import features_at
+
+        X = np.stack([features_at(self.host, a, start) for a in self.host.ids])
+        pred = self.estimator.predict(X)
+        return dict(zip(self.host.ids, pred[:, 1], strict=True)), dict(
+            zip(self.host.ids, pred[:, 0], strict=True)
+        )
+
     def _manifest(self, index: int, start: int, end: int, p: Probe) -> Manifest:
         frames = np.arange(start, end)
+        c_ms, b_vid = self._estimates(start, p)
         rank = sorted(self.host.ids, key=lambda a: (self._distance(a, frames), a))
         offers = []
         for a in self.host.ids:
@@ -185,10 +207,10 @@ class ServerSession:
                     kind=track.kind,
                     distance=self._distance(a, frames),
                     order=rank.index(a),
-                    b_vid=p.b_vid[a],
+                    b_vid=float(b_vid[a]),
                     b_enc=self._weights_kbps(a, frames) if cb else 0.0,
-                    c=p.c_ms[a] / p.full_ms,
-                    c_ms=p.c_ms[a],
+                    c=float(c_ms[a]) / p.full_ms,
+                    c_ms=float(c_ms[a]),
                     box=(
                         float(boxes[:, 0].min()),
                         float(boxes[:, 1].min()),
@@ -219,7 +241,7 @@ class ServerSession:
             assets=offers,
             full_cloud_kbps=p.full_kbps,
             full_render_ms=p.full_ms,
-            estimator="previous-interval",
+            estimator=self.estimator.kind if self.estimator else "previous-interval",
             refresh=self.options.refresh,
         )
 
