@@ -618,14 +618,15 @@ def _headline(s: dict) -> str:
 def profile(
     path: Annotated[Path, typer.Argument(help="A scene folder, or a suite of them.")],
     out: Annotated[Path, typer.Option(help="The trace folder (resumes what is there).")],
-    executor: Annotated[str, typer.Option(help="local (a process pool)")] = "local",
+    executor: Annotated[str, typer.Option(help="local (processes) | ray")] = "local",
     workers: int = 1,
+    address: Annotated[str | None, typer.Option(help="Ray cluster: auto | HOST:PORT")] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print counts as JSON.")] = False,
 ) -> None:
     """Measured outcomes of every split of every interval: the trace tables."""
     from revi.profile.run import profile as run
 
-    counts = run(path, out, executor, workers, progress=not json_out)
+    counts = run(path, out, executor, workers, progress=not json_out, address=address)
     if json_out:
         _print_json(counts)
     else:

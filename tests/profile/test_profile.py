@@ -54,3 +54,28 @@ def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp
 def test_profile_refuses_a_folder_without_scenes(tmp_path):
     with pytest.raises(ValueError, match="neither a scene folder"):
         profile(tmp_path, tmp_path / "out", progress=False)
+
+
+def test_ray_and_local_give_the_same_trace(tiny_dir, tmp_path):
+    """Everything but the measured render times agrees (Ray on 2 local CPUs)."""
+    local = profile(tiny_dir, tmp_path / "local", progress=False)
+    ray_run = profile(tiny_dir, tmp_path / "ray", executor="ray", workers=2, progress=False)
+    assert local["complete"] and ray_run["complete"]
+    a, b = Trace.load(tmp_path / "local"), Trace.load(tmp_path / "ray")
+    key = lambda r: (r.order, r.k)  # noqa: E731
+    for x, y in zip(sorted(a.splits, key=key), sorted(b.splits, key=key), strict=True):
+        assert (x.order, x.k, x.server_kbps, x.weights_kbps, x.full_cloud_kbps) == (
+            y.order,
+            y.k,
+            y.server_kbps,
+            y.weights_kbps,
+            y.full_cloud_kbps,
+        )
+        assert x.composite_vmaf == pytest.approx(y.composite_vmaf, abs=1e-6)
+    for x, y in zip(a.assets, b.assets, strict=True):
+        assert (x.asset, x.kbps_alone, x.kbps_weights, x.distance) == (
+            y.asset,
+            y.kbps_alone,
+            y.kbps_weights,
+            y.distance,
+        )

@@ -64,6 +64,7 @@ def profile(
     workers: int = 1,
     limit: int | None = None,
     progress: bool = True,
+    address: str | None = None,
 ) -> dict:
     """Measure the shards not yet on disk (at most `limit` of them), then write
     out/assets.csv and out/splits.csv from every finished shard. Returns counts."""
@@ -72,11 +73,16 @@ def profile(
     todo = [s for s in shards if not shard_path(out, s).exists()]
     skipped = len(shards) - len(todo)
     todo = todo[:limit] if limit is not None else todo
-    if executor != "local":  # Ray is issue 9's next step
-        raise ValueError(f"executor must be local (Ray is not there yet), got {executor!r}")
-    from revi.exec.local import run_local
+    if executor == "local":
+        from revi.exec.local import run_local
 
-    results = run_local(measure, todo, workers)
+        results = run_local(measure, todo, workers)
+    elif executor == "ray":
+        from revi.exec.ray import run_ray
+
+        results = run_ray(measure, todo, workers, address)
+    else:
+        raise ValueError(f"executor must be local or ray, got {executor!r}")
     done = 0
     with _progress(progress, len(todo)) as advance:
         for shard, result in results:
