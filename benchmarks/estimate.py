@@ -1,6 +1,6 @@
 """Estimator inference for 100 assets in view (the server runs it in its interval loop;
 target <= 1 ms), for each regressor, trained on synthetic features of the real shape
-(5 frames x 29 features). Baseline in the same run: a linear model's prediction. Prints
+(5 frames x 26 features). Baseline in the same run: a linear model's prediction. Prints
 JSON."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ sys.path.insert(0, str(Path(__file__).parent))
 import numpy as np  # noqa: E402
 from _timing import median_seconds, print_figures  # noqa: E402
 
-from revi.estimate.features import WINDOW  # noqa: E402
+from revi.estimate.features import PER_FRAME, WINDOW  # noqa: E402
 from revi.estimate.models import ESTIMATORS, Estimator  # noqa: E402
 
-FEATURES = WINDOW * 29
+FEATURES = WINDOW * PER_FRAME
 
 
 def main() -> None:

@@ -621,12 +621,17 @@ def profile(
     executor: Annotated[str, typer.Option(help="local (processes) | ray")] = "local",
     workers: int = 1,
     address: Annotated[str | None, typer.Option(help="Ray cluster: auto | HOST:PORT")] = None,
+    estimator: Annotated[
+        Path | None, typer.Option(help="Fill c_pred, kbps_pred from this estimator.")
+    ] = None,
     json_out: Annotated[bool, typer.Option("--json", help="Print counts as JSON.")] = False,
 ) -> None:
     """Measured outcomes of every split of every interval: the trace tables."""
     from revi.profile.run import profile as run
 
-    counts = run(path, out, executor, workers, progress=not json_out, address=address)
+    counts = run(
+        path, out, executor, workers, progress=not json_out, address=address, estimator=estimator
+    )
     if json_out:
         _print_json(counts)
     else:

@@ -3,7 +3,7 @@ import pytest
 
 from revi.estimate.dataset import Dataset, build_dataset
 from revi.estimate.evaluate import evaluate, previous_interval
-from revi.estimate.features import WINDOW
+from revi.estimate.features import PER_FRAME, WINDOW
 from revi.estimate.models import Estimator
 
 from ..stream.conftest import write_stream_scene
@@ -18,8 +18,7 @@ def data(tmp_path_factory):
 def test_dataset_has_real_targets_and_windowed_features(data, tmp_path):
     assert len(np.unique(data.clips)) == 4 * 2  # every asset, every variant
     assert np.all(data.y > 0)  # measured kbps and render ms
-    per_frame = data.X.shape[1] // WINDOW
-    assert data.X.shape[1] == WINDOW * per_frame
+    assert data.X.shape[1] == WINDOW * PER_FRAME
     back = Dataset.load(data.save(tmp_path / "d.npz"))
     np.testing.assert_array_equal(back.X, data.X)
     assert back.interval == data.interval == 8

@@ -1,9 +1,12 @@
 import json
 
+import numpy as np
 import pytest
 
 from revi.control.simulate import simulate
 from revi.control.trace import Trace
+from revi.estimate.features import PER_FRAME, WINDOW
+from revi.estimate.models import Estimator
 from revi.profile.run import plan, profile, shard_path
 from revi.scene.scenarios import write_scene
 
@@ -45,6 +48,15 @@ def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp
     background = next(r for r in trace.assets if r.kind == "background")
     assert background.kbps_weights == 0 and background.c_alone > 0
     # The simulator runs on the measured trace.
+    # An estimator's predictions fill c_pred and kbps_pred (no shard is measured again).
+    rng = np.random.default_rng(0)
+    X = rng.normal(size=(40, WINDOW * PER_FRAME))
+    est = Estimator("rf").fit(X, np.exp(rng.normal(size=(40, 2))))
+    again = profile(tiny_dir, tmp_path, progress=False, estimator=est.save(tmp_path / "e.pkl"))
+    assert again["measured"] == 0
+    trace = Trace.load(tmp_path)
+    assert all(r.c_pred > 0 and r.kbps_pred > 0 for r in trace.assets)
+    assert simulate(trace, "revi-rf", 0.5).steps
     oracle = simulate(trace, "oracle", 0.5)
     assert len(oracle.steps) == 1 and oracle.mean_client_c <= 0.5  # meets it per interval
     for policy in ("revi-norf", "fixed-k"):

@@ -11,6 +11,8 @@ from revi.scene.transforms import matrix_to_quaternion
 
 WINDOW = 5
 LATENTS = 8  # leading PCA latents of the control weights (zeros for static assets)
+# box 4, location 3, rotation 4, latents, camera location 3 and rotation 4
+PER_FRAME = 4 + 3 + 4 + LATENTS + 3 + 4
 
 
 def frame_features(

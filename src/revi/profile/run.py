@@ -65,9 +65,11 @@ def profile(
     limit: int | None = None,
     progress: bool = True,
     address: str | None = None,
+    estimator: str | Path | None = None,
 ) -> dict:
     """Measure the shards not yet on disk (at most `limit` of them), then write
-    out/assets.csv and out/splits.csv from every finished shard. Returns counts."""
+    out/assets.csv and out/splits.csv from every finished shard, with an estimator's
+    predictions (c_pred, kbps_pred) when one is given. Returns counts."""
     out = Path(out)
     shards = plan(path)
     todo = [s for s in shards if not shard_path(out, s).exists()]
@@ -91,7 +93,10 @@ def profile(
             advance()
     complete = all(shard_path(out, s).exists() for s in shards)
     if complete:
-        gather(out, shards).save(out)
+        trace = gather(out, shards)
+        if estimator is not None:
+            trace = with_predictions(trace, shards, estimator)
+        trace.save(out)
     return {"shards": len(shards), "measured": done, "skipped": skipped, "complete": complete}
 
 
@@ -104,6 +109,33 @@ def gather(out: Path, shards: list[Shard]) -> Trace:
         else:
             splits += [SplitRow(**r) for r in rows]
     return Trace(assets, splits)
+
+
+def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -> Trace:
+    """The trace with each asset row's c_pred and kbps_pred from `estimator`, fed the
+    features of the frames before its interval (what the server knows)."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from revi.estimate.features import features_at
+    from revi.estimate.models import Estimator
+    from revi.stream.session import SceneHost
+
+    est = Estimator.load(estimator)
+    folders = {s.clip: s.scene_dir for s in shards}
+    full_ms = {(r.clip, r.interval): r.full_scene_ms for r in trace.splits}
+    hosts: dict = {}
+    rows = []
+    for r in trace.assets:
+        if r.clip not in hosts:
+            hosts[r.clip] = SceneHost.load(folders[r.clip])
+        host = hosts[r.clip]
+        start = host.intervals()[r.interval][0]
+        kbps, ms = est.predict(features_at(host, r.asset, start)[None])[0]
+        c_pred = float(ms) / full_ms[(r.clip, r.interval)]
+        rows.append(replace(r, c_pred=c_pred, kbps_pred=float(np.float64(kbps))))
+    return Trace(rows, trace.splits)
 
 
 class _progress:
