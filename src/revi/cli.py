@@ -383,7 +383,8 @@ def simulate(
                 )
         return
     if target == "sweep":
-        rows = sweep(data, [round(0.1 * i, 1) for i in range(1, 10)], order, k)
+        # The paper's sweep of client time targets, 0.05 to 0.85 (Figs. 5 and 7).
+        rows = sweep(data, [round(0.05 + 0.1 * i, 2) for i in range(9)], order, k)
         if as_json:
             _print_json(rows)
             return

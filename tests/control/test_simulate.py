@@ -66,5 +66,5 @@ def test_cli_simulate_sweep_json():
     )
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)
-    assert [r["target"] for r in rows] == [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9]
+    assert [r["target"] for r in rows] == [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85]
     assert set(rows[0]) == {"target", *POLICIES}
