@@ -93,8 +93,7 @@ class SceneHost:
         return cls(folder, scene, state, codebooks, scene_hash(folder), ids)
 
     def intervals(self) -> list[tuple[int, int]]:
-        step = self.scene.spec.interval
-        return [(s, min(s + step, self.scene.frames)) for s in range(0, self.scene.frames, step)]
+        return [(r.start, r.stop) for r in self.scene.intervals()]
 
     def background(self) -> set[str]:
         return {a.id for a in self.scene.spec.assets if a.kind == "background"}
@@ -111,11 +110,11 @@ class ServerSession:
         self.width, self.height = self.renderer.size
         first = probe_frames(0, host.intervals()[0][1])
         recipe = Recipe(preset=options.preset, gop=scene.spec.interval)
-        self._probe = probe(self.renderer, host.ids, first, recipe, self.fps)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
+            full = probe(self.renderer, host.ids, first, recipe, self.fps, alone=False)
             target = options.target_vmaf + options.vmaf_margin
-            crf = visually_lossless(self._probe.full_frames, self.fps, target, recipe).crf
+            crf = visually_lossless(full.full_frames, self.fps, target, recipe).crf
         self.recipe = recipe.with_crf(crf)
         self.estimator = None
         if options.estimator:
