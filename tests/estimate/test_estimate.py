@@ -71,3 +71,11 @@ def test_the_server_takes_its_estimates_from_a_trained_estimator(data, tmp_path)
         session.close()
     assert m.estimator == "rf" and session._probe.c_ms == {}  # no alone renders
     assert all(a.c > 0 and a.b_vid > 0 for a in m.assets)
+
+
+def test_the_compiled_forest_predicts_what_scikit_learn_does(data):
+    est = Estimator("rf").fit(data.X, data.y)
+    rng = np.random.default_rng(1)
+    X = np.concatenate([data.X, data.X + rng.normal(0, 0.3, data.X.shape)])
+    sklearn = np.stack([np.exp(m.predict(X)) for m in est.models_], axis=1)
+    np.testing.assert_allclose(est.predict(X), sklearn, rtol=1e-12)
