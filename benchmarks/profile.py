@@ -4,7 +4,6 @@ clip (3 characters on the stage, 96x54, one interval of 16 frames: 11 shards). T
 
 from __future__ import annotations
 
-import json
 import sys
 import tempfile
 import time
@@ -28,6 +27,7 @@ CLIP = ClipSpec(
     width=96,
     height=54,
     seed=3,
+    interval=16,
 )
 
 
@@ -36,10 +36,6 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         scene = Path(tmp) / "clip"
         write_scene(CLIP, scene, glb=False)
-        spec = scene / "scene.json"
-        data = json.loads(spec.read_text())
-        data["interval"] = 16
-        spec.write_text(json.dumps(data))
         for workers in (1, 2):
             t0 = time.perf_counter()
             counts = profile(scene, Path(tmp) / f"w{workers}", workers=workers, progress=False)

@@ -9,7 +9,7 @@ from .stream.conftest import STREAM_CLIP
 
 
 def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
-    plan = DemoPlan(STREAM_CLIP, interval=8, runs=RUNS)
+    plan = DemoPlan(STREAM_CLIP, runs=RUNS)
     result = run_demo(tmp_path, plan=plan)
     strip = np.asarray(Image.open(tmp_path / "preview.png"))
     assert strip.shape == (54, 3 * 96, 3) and strip.std() > 5  # a picture, not a blank

@@ -27,7 +27,6 @@ from revi.scene.state import SceneState, compute_state
 @dataclass(frozen=True)
 class DemoPlan:
     clip: ClipSpec
-    interval: int  # frames per interval
     runs: tuple[tuple[str, str, float], ...]  # (name, mode, Theta)
 
 
@@ -45,14 +44,13 @@ DEMO = DemoPlan(
         width=320,
         height=180,
         seed=7,
+        interval=60,
     ),
-    interval=60,
     runs=RUNS,
 )
 # QUICK=1: the same scene, 4 s in 4 intervals of 1 s, 160x90.
 QUICK = DemoPlan(
-    DEMO.clip.model_copy(update={"seconds": 4.0, "width": 160, "height": 90}),
-    interval=30,
+    DEMO.clip.model_copy(update={"seconds": 4.0, "width": 160, "height": 90, "interval": 30}),
     runs=RUNS,
 )
 
@@ -114,7 +112,6 @@ def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
 
     out.mkdir(parents=True, exist_ok=True)
     scene = make_scene(plan.clip)
-    scene.spec = scene.spec.model_copy(update={"interval": plan.interval})
     scene.save(out / "scene")
     scene.export_glb(out / "scene.glb")
     state = compute_state(scene)
@@ -157,7 +154,7 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     print(
         f"scene: {scene_dir} ({clip.characters} characters and the {clip.background}, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, "
-        f"intervals of {plan.interval} frames)",
+        f"intervals of {clip.interval} frames)",
         flush=True,
     )
     server, url = start_server(scene_dir)
@@ -193,7 +190,7 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     note = (
         f"Scene: the kit's {clip.background} with {clip.characters} characters, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
-        f"of {plan.interval} frames; server and client on one machine (127.0.0.1), "
+        f"of {clip.interval} frames; server and client on one machine (127.0.0.1), "
         "virtual time."
     )
     write_html(out / "report.html", folders, note)

@@ -1,5 +1,3 @@
-import json
-
 import numpy as np
 import pytest
 
@@ -16,11 +14,8 @@ from ..conftest import TINY_CLIP
 @pytest.fixture(scope="module")
 def tiny_dir(tmp_path_factory):
     folder = tmp_path_factory.mktemp("profile") / "tiny"
-    write_scene(TINY_CLIP, folder, glb=False)
-    spec = folder / "scene.json"
-    data = json.loads(spec.read_text())
-    data["interval"] = 8  # one interval of the clip's 8 frames
-    spec.write_text(json.dumps(data))
+    # One interval of the clip's 8 frames.
+    write_scene(TINY_CLIP.model_copy(update={"interval": 8}), folder, glb=False)
     return folder
 
 

@@ -3,7 +3,6 @@ pipeline (the same code the network carries, minus the sockets)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import pytest
@@ -26,15 +25,12 @@ STREAM_CLIP = ClipSpec(
     width=96,
     height=54,
     seed=3,
+    interval=8,
 )
 
 
-def write_stream_scene(folder: Path, interval: int = 8) -> Path:
+def write_stream_scene(folder: Path) -> Path:
     write_scene(STREAM_CLIP, folder, glb=False)
-    spec = folder / "scene.json"
-    data = json.loads(spec.read_text())
-    data["interval"] = interval
-    spec.write_text(json.dumps(data, indent=2))
     return folder
 
 

@@ -53,6 +53,7 @@ class ClipSpec(BaseModel):
     fps: int = Field(60, gt=0)
     width: int = Field(640, gt=0)
     height: int = Field(360, gt=0)
+    interval: int = Field(120, gt=0)  # frames per REVI decision interval
 
 
 @dataclass
@@ -125,6 +126,7 @@ def plan_clip(clip: ClipSpec, asset_folder: str = "assets") -> ClipPlan:
         camera=camera,
         lights=_lights(clip),
         seed=clip.seed,
+        interval=clip.interval,
     )
     return plan
 
