@@ -42,9 +42,9 @@ def _unscaled(m: np.ndarray) -> np.ndarray:
     return m / np.maximum(np.linalg.norm(m, axis=0, keepdims=True), 1e-12)
 
 
-def features_at(host, asset_id: str, frame: int) -> np.ndarray:
-    """The estimator's input for an asset of a streamed scene at the start of an interval:
-    the windowed features of the frames before `frame` (a `revi.stream.SceneHost`)."""
+def scene_features(host, asset_id: str) -> np.ndarray:
+    """Per-frame features (F, PER_FRAME) of an asset of a streamed scene (a
+    `revi.stream.SceneHost`), for the whole clip: computed once, windowed per interval."""
     track = host.state.assets[asset_id]
     cb = host.codebooks.get(asset_id)
     asset = host.scene.assets[asset_id]
@@ -52,5 +52,10 @@ def features_at(host, asset_id: str, frame: int) -> np.ndarray:
         latents = np.zeros((len(track.distance), 0))
     else:
         latents = cb.latents(asset, track.weights, min(LATENTS, cb.d_max))
-    per_frame = frame_features(track, host.state.camera, latents, host.scene.size)
+    return frame_features(track, host.state.camera, latents, host.scene.size)
+
+
+def features_at(per_frame: np.ndarray, frame: int) -> np.ndarray:
+    """The estimator's input at the start of an interval: the windowed features of the
+    frames before `frame`."""
     return windowed(per_frame, np.array([max(frame - 1, 0)]))[0]

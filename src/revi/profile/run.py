@@ -118,7 +118,7 @@ def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -
 
     import numpy as np
 
-    from revi.estimate.features import features_at
+    from revi.estimate.features import features_at, scene_features
     from revi.estimate.models import Estimator
     from revi.stream.session import SceneHost
 
@@ -126,13 +126,16 @@ def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -
     folders = {s.clip: s.scene_dir for s in shards}
     full_ms = {(r.clip, r.interval): r.full_scene_ms for r in trace.splits}
     hosts: dict = {}
+    features: dict = {}  # (clip, asset) -> per-frame features of the whole clip
     rows = []
     for r in trace.assets:
         if r.clip not in hosts:
             hosts[r.clip] = SceneHost.load(folders[r.clip])
         host = hosts[r.clip]
+        if (r.clip, r.asset) not in features:
+            features[(r.clip, r.asset)] = scene_features(host, r.asset)
         start = host.intervals()[r.interval][0]
-        kbps, ms = est.predict(features_at(host, r.asset, start)[None])[0]
+        kbps, ms = est.predict(features_at(features[(r.clip, r.asset)], start)[None])[0]
         c_pred = float(ms) / full_ms[(r.clip, r.interval)]
         rows.append(replace(r, c_pred=c_pred, kbps_pred=float(np.float64(kbps))))
     return Trace(rows, trace.splits)

@@ -117,6 +117,7 @@ class ServerSession:
             crf = visually_lossless(full.full_frames, self.fps, target, recipe).crf
         self.recipe = recipe.with_crf(crf)
         self.estimator = None
+        self._features: dict[str, np.ndarray] = {}
         if options.estimator:
             from revi.estimate.models import Estimator
 
@@ -183,9 +184,11 @@ class ServerSession:
         the frames before the interval (the paper's REVI w/ RF)."""
         if self.estimator is None:
             return p.c_ms, p.b_vid
-        from revi.estimate.features import features_at
+        from revi.estimate.features import features_at, scene_features
 
-        X = np.stack([features_at(self.host, a, start) for a in self.host.ids])
+        if not self._features:  # per-frame features of the whole clip, once per session
+            self._features = {a: scene_features(self.host, a) for a in self.host.ids}
+        X = np.stack([features_at(self._features[a], start) for a in self.host.ids])
         pred = self.estimator.predict(X)
         return dict(zip(self.host.ids, pred[:, 1], strict=True)), dict(
             zip(self.host.ids, pred[:, 0], strict=True)
