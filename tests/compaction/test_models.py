@@ -45,6 +45,18 @@ def test_composable_ae_decodes_any_d_and_beats_the_standard_ae_below_d_max(data)
     assert c[16] <= c[4] <= c[2] * 1.05  # more dimensions, less error
 
 
+def test_our_composable_ae_keeps_the_first_d_pca_coefficients_and_beats_pca(data):
+    pca = PCA(d_max=12).fit(data.train)
+    ours = ComposableAutoencoder(d_max=12, hidden=64, epochs=60, batch=64).fit(data.train)
+    for d in (1, 4, 12):  # the correction stays out of the span of the first d components
+        y = ours.encode(data.test, d)
+        np.testing.assert_allclose(y, pca.encode(data.test, d), atol=1e-4)
+        np.testing.assert_allclose(ours.encode(ours.decode(y), d), y, atol=1e-4)
+    ds = range(1, 13)
+    mine, theirs = mse_curve(ours, data.train, ds), mse_curve(pca, data.train, ds)
+    assert all(mine[d] < theirs[d] for d in ds)
+
+
 def test_training_is_reproducible_and_models_save_and_load(data, tmp_path):
     a = make_model("composable", d_max=8, hidden=32, epochs=3, batch=64, seed=3).fit(data.train)
     b = make_model("composable", d_max=8, hidden=32, epochs=3, batch=64, seed=3).fit(data.train)

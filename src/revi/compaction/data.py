@@ -33,13 +33,17 @@ def canonical_weights(asset: Asset, w: np.ndarray) -> np.ndarray:
 
 
 def rig_weights(
-    seconds: float = 10.0, fps: int = 30, character: int = 9, motions: list | None = None
+    seconds: float = 10.0,
+    fps: int = 30,
+    character: int = 9,
+    motions: list | None = None,
+    in_place: bool = True,
 ) -> WeightSet:
-    """The motion library sampled at `fps` on one kit character."""
+    """The motion library sampled at `fps` on one kit character, in place by default."""
     spec = character_catalog()[character]
     doc = build_humanoid(spec.seed, spec.vertices, spec.name)
     library = motions or motion_library()
-    doc.animations += [build_motion(doc, m, seconds) for m in library]
+    doc.animations += [build_motion(doc, m, seconds, in_place) for m in library]
     asset = Asset(spec.name, "character", doc)
     t = np.arange(int(seconds * fps)) / fps
     train, test, train_names, test_names = [], [], [], []

@@ -5,8 +5,9 @@ autoencoder (the paper's Section 4). One interface: `fit(W)`, `encode(W, d) -> Y
 The composable AE is the paper's: an MLP encoder and decoder with one ReLU hidden layer
 each, an L2 loss, a bottleneck of d_max, and in every training step the latent multiplied
 by m_d = [1..1, 0..0] with d drawn at random, so information piles into the first
-dimensions and any d <= d_max decodes. Our default adds linear skip paths initialised to
-PCA (`pca_skip`); `ComposableAutoencoder.paper_exact()` is the paper's plain variant.
+dimensions and any d <= d_max decodes. Our default keeps PCA's projection as the encoder
+and learns a non-linear correction in the decoder (`pca_encoder`);
+`ComposableAutoencoder.paper_exact()` is the paper's plain variant.
 All models see centred data; `standardise=True` also scales each number (off by default:
 on rig data it hurt).
 """
@@ -137,38 +138,39 @@ class Autoencoder(_Model):
     seed: int = 0
     standardise: bool = False
     composable: bool = False
-    # Ours: linear skip paths initialised to PCA (encoder x -> P x, decoder y -> P^T y),
-    # the MLPs learning only the non-linear rest; training starts from PCA's composable
-    # solution instead of from scratch. The paper's variant has no skip.
-    pca_skip: bool = False
+    # Ours: the encoder is PCA's projection, fixed, and the decoder adds to PCA's
+    # reconstruction from the first d coefficients an MLP's correction restricted to the
+    # directions those d leave out. The d coefficients already fix the reconstruction
+    # within their span; a correction there can only add error. With the correction
+    # silent the model is PCA, so training starts from PCA's composable solution and
+    # improves on it at every d. The paper's variant learns both halves from scratch.
+    pca_encoder: bool = False
+    # Ours: the learning rate decays to zero along a cosine, which lowers the noise floor
+    # of the last epochs (the error at large d).
+    cosine_lr: bool = False
     kind = "ae"
     state_: dict | None = field(default=None, repr=False)
     scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
     n_: int = 0
 
-    def _network(self, n: int, pca: np.ndarray | None = None):
+    def _network(self, n: int, basis: np.ndarray | None = None):
         import torch
 
         torch.manual_seed(self.seed)
         nn = torch.nn
-        enc = nn.Sequential(
-            nn.Linear(n, self.hidden), nn.ReLU(), nn.Linear(self.hidden, self.d_max)
-        )
         dec = nn.Sequential(
             nn.Linear(self.d_max, self.hidden), nn.ReLU(), nn.Linear(self.hidden, n)
         )
-        if not self.pca_skip:
-            return enc, dec
-        enc, dec = _Skip(enc, n, self.d_max), _Skip(dec, self.d_max, n)
-        if pca is not None:
-            p = torch.as_tensor(pca, dtype=torch.float32)
-            with torch.no_grad():
-                enc.linear.weight.copy_(p)
-                dec.linear.weight.copy_(p.T)
-                for half in (enc.mlp, dec.mlp):  # the non-linear part starts silent
-                    half[-1].weight.mul_(0.0)
-                    half[-1].bias.mul_(0.0)
-        return enc, dec
+        if not self.pca_encoder:
+            enc = nn.Sequential(
+                nn.Linear(n, self.hidden), nn.ReLU(), nn.Linear(self.hidden, self.d_max)
+            )
+            return _encoder(enc, None), _decoder(dec, None)
+        basis = torch.zeros(self.d_max, n) if basis is None else torch.as_tensor(basis)
+        with torch.no_grad():  # the correction starts silent: the model starts as PCA
+            dec[-1].weight.zero_()
+            dec[-1].bias.zero_()
+        return _encoder(None, basis.float()), _decoder(dec, basis.float())
 
     def fit(self, W: np.ndarray) -> Autoencoder:
         import torch
@@ -176,27 +178,31 @@ class Autoencoder(_Model):
         torch.set_num_threads(2)
         Z = torch.as_tensor(self.scaler_.fit(W, self.standardise).forward(W), dtype=torch.float32)
         self.n_ = Z.shape[1]
-        pca = None
-        if self.pca_skip:
-            pca = PCA(d_max=self.d_max).fit(Z.numpy()).components_
-            pca = np.pad(pca, ((0, self.d_max - len(pca)), (0, 0)))
-        enc, dec = self._network(self.n_, pca)
+        basis = None
+        if self.pca_encoder:
+            basis = PCA(d_max=self.d_max).fit(Z.numpy()).components_
+            basis = np.pad(basis, ((0, self.d_max - len(basis)), (0, 0)))
+        enc, dec = self._network(self.n_, basis)
         params = list(enc.parameters()) + list(dec.parameters())
         opt = torch.optim.Adam(params, lr=self.lr)
         gen = torch.Generator().manual_seed(self.seed)
         steps_per_epoch = max(1, len(Z) // self.batch)
-        for _ in range(self.epochs):
-            order = torch.randperm(len(Z), generator=gen)
-            for s in range(steps_per_epoch):
-                x = Z[order[s * self.batch : (s + 1) * self.batch]]
-                y = enc(x)
-                if self.composable:  # m_d: one d per step, drawn uniformly in 1..d_max
-                    d = int(torch.randint(1, self.d_max + 1, (1,), generator=gen))
-                    y = y * (torch.arange(self.d_max) < d).float()
-                loss = torch.mean((dec(y) - x) ** 2)
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
+        total = self.epochs * steps_per_epoch
+        for step in range(total):
+            if step % steps_per_epoch == 0:
+                order = torch.randperm(len(Z), generator=gen)
+            s = step % steps_per_epoch
+            x = Z[order[s * self.batch : (s + 1) * self.batch]]
+            d = self.d_max
+            if self.composable:  # m_d: one d per step, drawn uniformly in 1..d_max
+                d = int(torch.randint(1, self.d_max + 1, (1,), generator=gen))
+            if self.cosine_lr:
+                for group in opt.param_groups:
+                    group["lr"] = self.lr * 0.5 * (1 + np.cos(np.pi * step / total))
+            loss = torch.mean((dec(enc(x), d) - x) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
         self.state_ = {"enc": enc.state_dict(), "dec": dec.state_dict()}
         return self
 
@@ -224,43 +230,67 @@ class Autoencoder(_Model):
         import torch
 
         _, dec = self._nets()
-        padded = np.zeros((len(Y), self.d_max), np.float32)  # zero padding past d
-        padded[:, : Y.shape[1]] = Y
+        d = self._check_d(Y.shape[1])
+        padded = np.zeros((len(Y), self.d_max), np.float32)
+        padded[:, :d] = Y
         with torch.no_grad():
-            out = dec(torch.as_tensor(padded)).numpy().astype(np.float64)
+            out = dec(torch.as_tensor(padded), d).numpy().astype(np.float64)
         return self.scaler_.inverse(out)
 
 
-class _Skip:
-    """y = linear(x) + mlp(x): a torch module built lazily (torch imports on use)."""
+def _encoder(mlp, basis):
+    """x -> y: the MLP, or (ours) the fixed projection onto `basis` (d_max, n)."""
+    import torch
 
-    def __new__(cls, mlp, n_in: int, n_out: int):
-        import torch
+    class Encoder(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.mlp = mlp
+            if basis is not None:
+                self.register_buffer("basis", basis)
 
-        class Skip(torch.nn.Module):
-            def __init__(self):
-                super().__init__()
-                self.mlp = mlp
-                self.linear = torch.nn.Linear(n_in, n_out, bias=False)
+        def forward(self, x):
+            return self.mlp(x) if self.mlp is not None else x @ self.basis.T
 
-            def forward(self, x):
-                return self.linear(x) + self.mlp(x)
+    return Encoder()
 
-        return Skip()
+
+def _decoder(mlp, basis):
+    """(y, d) -> w: zero past d (m_d), then the MLP; or (ours) the first d coefficients
+    through `basis` plus the MLP's output less its part within their span."""
+    import torch
+
+    class Decoder(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.mlp = mlp
+            if basis is not None:
+                self.register_buffer("basis", basis)
+
+        def forward(self, y, d: int):
+            y = y * (torch.arange(y.shape[1]) < d).float()
+            correction = self.mlp(y)
+            if basis is None:
+                return correction
+            kept = self.basis[:d]
+            return y @ self.basis + correction - (correction @ kept.T) @ kept
+
+    return Decoder()
 
 
 class ComposableAutoencoder(Autoencoder):
-    """Our default variant: PCA-initialised skip paths (see `pca_skip`)."""
+    """Our default variant: a PCA encoder and a correcting decoder (see `pca_encoder`)."""
 
     kind = "composable"
 
     def __init__(self, **kwargs):
-        super().__init__(**{"composable": True, "pca_skip": True, **kwargs})
+        defaults = {"composable": True, "pca_encoder": True, "cosine_lr": True}
+        super().__init__(**{**defaults, **kwargs})
 
     @classmethod
     def paper_exact(cls, **kwargs) -> ComposableAutoencoder:
-        """The paper's variant: plain MLPs, trained from scratch."""
-        return cls(**{"pca_skip": False, **kwargs})
+        """The paper's variant: plain MLPs, trained from scratch at a constant rate."""
+        return cls(**{"pca_encoder": False, "cosine_lr": False, **kwargs})
 
 
 def make_model(kind: str, d_max: int = 80, **kwargs):

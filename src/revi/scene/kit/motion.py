@@ -2,6 +2,10 @@
 
 Seven kinds (idle, walk, run, wave, talk, dance, sit), each shaped by style parameters
 (speed, amplitude, asymmetry) and smooth per-joint noise, so no two sequences are alike.
+Like motion capture, every joint with a child moves on all three axes: on top of the
+kind's main movement, each joint-axis follows harmonics of the kind's rhythm (shared by
+the kind, so sequences of a kind move alike), the fingers of a hand curl together (one
+grip per hand), and a little individual noise stays unique to the sequence.
 Locomotion follows a path on the ground (root motion: the hips translate and turn). Every
 joint angle is clamped to a joint limit, and the hips height is solved per frame so that
 the lowest foot joint stays on the floor: feet never sink through it.
@@ -44,6 +48,10 @@ LIMITS = {
     "finger": ((-0.2, 0.2), (-0.3, 0.3), (-1.6, 0.15)),
 }
 DEFAULT_LIMIT = ((-0.5, 0.5), (-0.5, 0.5), (-0.5, 0.5))
+# Secondary motion, as fractions of a joint's range of motion (capped at 1 rad): the
+# rhythm's harmonics (first, second, third) and the sequence's own noise.
+HARMONICS = (0.06, 0.03, 0.015)
+INDIVIDUAL = 0.02
 
 
 @dataclass(frozen=True)
@@ -203,6 +211,43 @@ def _kind_terms(pose: _Pose, spec: MotionSpec, rng: np.random.Generator) -> tupl
     return f, ground
 
 
+def _secondary_terms(pose: _Pose, spec: MotionSpec, frequency: float, rng) -> None:
+    """Every joint with a child sways with the kind's rhythm on all three axes, plus a
+    little noise of its own: the many small, correlated movements of captured motion."""
+    kind_rng = np.random.default_rng(7000 + MOTION_KINDS.index(spec.kind))
+    phi = 2 * np.pi * frequency * pose.t
+    for joint in sorted(pose.angles):
+        if _is_end(joint):
+            continue
+        lim = joint_limit(joint)
+        span = np.minimum(lim[:, 1] - lim[:, 0], 1.0)
+        for axis in range(3):
+            amps = kind_rng.uniform(0.2, 1.0, 3) * HARMONICS
+            phases = kind_rng.uniform(0, 2 * np.pi, 3)
+            order = np.arange(1, 4)[:, None]
+            sway = (amps[:, None] * np.sin(order * phi + phases[:, None])).sum(axis=0)
+            noise = INDIVIDUAL * smooth_noise(rng, pose.t, 1.0)
+            pose.add(joint, axis, span[axis] * (spec.amplitude * sway + noise))
+
+
+def _grip_terms(pose: _Pose, spec: MotionSpec, frequency: float, rng) -> None:
+    """One grip per hand curls all its fingers together, more at the tips; it follows the
+    rhythm and drifts a little."""
+    phi = 2 * np.pi * frequency * pose.t
+    for s, side in enumerate(("Left", "Right")):
+        grip = 0.5 + 0.3 * np.sin(phi + np.pi * s) + 0.2 * smooth_noise(rng, pose.t, 0.5)
+        for f, finger in enumerate(FINGERS):
+            for k in range(1, 4):
+                pose.add(f"{side}Hand{finger}{k}", 2, -(0.25 + 0.2 * k) * grip)
+                if k == 1:  # fingers spread when the hand opens
+                    pose.add(f"{side}Hand{finger}{k}", 1, 0.08 * (f - 2) * (1 - grip))
+
+
+def _is_end(joint: str) -> bool:
+    """End joints (head top, toe ends, finger tips) carry no motion, as in Mixamo rigs."""
+    return joint.endswith("_End") or (joint[:-1].endswith(FINGERS) and joint[-1] == "4")
+
+
 def _euler_quaternions(angles: np.ndarray) -> np.ndarray:
     """(K, 3) Euler angles applied X, then Y, then Z, to (K, 4) quaternions."""
     qx = axis_angle_quaternion(np.broadcast_to([1.0, 0, 0], angles.shape), angles[:, 0])
@@ -225,8 +270,11 @@ def _path(spec: MotionSpec, t: np.ndarray, ground: float, rng: np.random.Generat
     return xz, heading
 
 
-def build_motion(doc: Document, spec: MotionSpec | str, seconds: float | None = None) -> Animation:
-    """The animation of `spec` (a MotionSpec or a library name) for a kit humanoid."""
+def build_motion(
+    doc: Document, spec: MotionSpec | str, seconds: float | None = None, in_place: bool = False
+) -> Animation:
+    """The animation of `spec` (a MotionSpec or a library name) for a kit humanoid.
+    `in_place` drops the path (ground travel and turning), like Mixamo's "In Place"."""
     spec = motion_spec(spec) if isinstance(spec, str) else spec
     rng = np.random.default_rng(spec.seed)
     duration = seconds if seconds is not None else spec.seconds
@@ -241,7 +289,9 @@ def build_motion(doc: Document, spec: MotionSpec | str, seconds: float | None = 
         for finger in FINGERS:
             for k in range(1, 4):
                 pose.add(f"{side}Hand{finger}{k}", 2, -0.25 - 0.15 * smooth_noise(rng, t, 0.3))
-    _frequency, ground = _kind_terms(pose, spec, rng)
+    frequency, ground = _kind_terms(pose, spec, rng)
+    _secondary_terms(pose, spec, frequency, rng)
+    _grip_terms(pose, spec, frequency, rng)
     for joint in (
         "Spine",
         "Spine1",
@@ -255,6 +305,8 @@ def build_motion(doc: Document, spec: MotionSpec | str, seconds: float | None = 
         for axis in range(3):
             pose.add(joint, axis, 0.04 * spec.amplitude * smooth_noise(rng, t, 0.6))
     xz, heading = _path(spec, t, ground, rng)
+    if in_place:
+        xz, heading = np.zeros_like(xz), np.zeros_like(heading)
     channels = []
     for joint, angles in pose.angles.items():
         if joint != "Hips" and not np.any(angles):
