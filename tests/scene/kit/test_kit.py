@@ -123,6 +123,30 @@ def test_locomotion_follows_a_path_on_the_ground(dancer):
         assert (travel > 1.0) == (m.path != "none"), m.name
 
 
+def test_every_joint_with_a_child_moves_on_three_axes_like_captured_motion(dancer):
+    t = np.linspace(0.0, 4.0, 61)
+    quats, _, _ = dancer.layout.split(dancer.weights_at("talk-1", t))
+    for k, name in enumerate(dancer.layout.node_names):
+        bare = name.split(":")[-1]
+        if bare.endswith("_End") or bare[-1] == "4":  # end joints carry no motion
+            continue
+        spread = canonical_quaternions(quats[:, k])[:, :3].std(axis=0)
+        assert np.all(spread > 1e-4), (name, spread)
+
+
+def test_in_place_keeps_the_body_motion_and_drops_the_path():
+    doc = build_humanoid(seed=4, vertices=600)
+    doc.animations += [build_motion(doc, "walk-2", 3.0), build_motion(doc, "walk-2", 3.0, True)]
+    asset = Asset("walker", "character", doc)
+    t = np.linspace(0.0, 3.0, 31)
+    free, fixed = (asset.weights_at(i, t) for i in (0, 1))
+    quats, trans, _ = asset.layout.split(fixed)
+    assert np.ptp(trans[:, 0, [0, 2]], axis=0).max() == 0  # no travel
+    assert np.ptp(trans[:, 0, 1]) > 0.005  # the hips still bob
+    arms = asset.layout.node_names.index("mixamorig:LeftArm")
+    np.testing.assert_allclose(asset.layout.split(free)[0][:, arms], quats[:, arms])
+
+
 @pytest.fixture(scope="module")
 def head() -> Asset:
     spec = avatar_catalog()[0]
