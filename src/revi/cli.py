@@ -426,7 +426,7 @@ def weights_train(
         "composable"
     ),
     dmax: int = 80,
-    epochs: int = 150,
+    epochs: int = 200,
     seed: int = 0,
 ) -> None:
     """Train a compaction model on the training sequences."""

@@ -57,6 +57,17 @@ def test_our_composable_ae_keeps_the_first_d_pca_coefficients_and_beats_pca(data
     assert all(mine[d] < theirs[d] for d in ds)
 
 
+def test_our_composable_ae_is_as_good_on_data_that_moves_micrometres(data):
+    """Whitened coefficients: scaling the data by 1e-5 scales every error by 1e-10."""
+    kwargs = dict(d_max=12, hidden=64, epochs=30, batch=64)
+    ds = [1, 4, 12]
+    big = mse_curve(ComposableAutoencoder(**kwargs).fit(data.train), data.train, ds)
+    tiny = data.train * 1e-5
+    small = mse_curve(ComposableAutoencoder(**kwargs).fit(tiny), tiny, ds)
+    for d in ds:
+        assert small[d] == pytest.approx(big[d] * 1e-10, rel=0.05)
+
+
 def test_training_is_reproducible_and_models_save_and_load(data, tmp_path):
     a = make_model("composable", d_max=8, hidden=32, epochs=3, batch=64, seed=3).fit(data.train)
     b = make_model("composable", d_max=8, hidden=32, epochs=3, batch=64, seed=3).fit(data.train)

@@ -138,13 +138,17 @@ class Autoencoder(_Model):
     seed: int = 0
     standardise: bool = False
     composable: bool = False
-    # Ours: the encoder is PCA's projection, fixed, and the decoder adds to PCA's
-    # reconstruction from the first d coefficients an MLP's correction restricted to the
-    # directions those d leave out. The d coefficients already fix the reconstruction
-    # within their span; a correction there can only add error. With the correction
-    # silent the model is PCA, so training starts from PCA's composable solution and
-    # improves on it at every d. The paper's variant learns both halves from scratch.
+    # Ours: the encoder is PCA's projection, fixed, and the decoder is PCA's basis applied
+    # to the d coefficients it gets plus an MLP's prediction of the coefficients it does
+    # not (d+1 up to the data's rank). The d sent coefficients are exact, so nothing is
+    # added to them; with the MLP silent the model is PCA, so training starts from PCA's
+    # composable solution. The MLP works on whitened coefficients (each divided by its
+    # spread), so a coefficient that moves micrometres is predicted as well as one that
+    # moves metres. The paper's variant learns both halves from scratch.
     pca_encoder: bool = False
+    # How d is drawn per step: "uniform" in 1..d_max (the paper's), or "log" (uniform in
+    # log d: the small d, where the error is large and changes fast, get more steps).
+    d_sampling: str = "uniform"
     # Ours: the learning rate decays to zero along a cosine, which lowers the noise floor
     # of the last epochs (the error at large d).
     cosine_lr: bool = False
@@ -152,25 +156,29 @@ class Autoencoder(_Model):
     state_: dict | None = field(default=None, repr=False)
     scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
     n_: int = 0
+    k_: int = 0  # ours: PCA's directions in the decoder's basis
 
-    def _network(self, n: int, basis: np.ndarray | None = None):
+    def _network(self, n: int, basis: tuple | None = None):
         import torch
 
         torch.manual_seed(self.seed)
         nn = torch.nn
+        out = self.k_ if self.pca_encoder else n
         dec = nn.Sequential(
-            nn.Linear(self.d_max, self.hidden), nn.ReLU(), nn.Linear(self.hidden, n)
+            nn.Linear(self.d_max, self.hidden), nn.ReLU(), nn.Linear(self.hidden, out)
         )
         if not self.pca_encoder:
             enc = nn.Sequential(
                 nn.Linear(n, self.hidden), nn.ReLU(), nn.Linear(self.hidden, self.d_max)
             )
-            return _encoder(enc, None), _decoder(dec, None)
-        basis = torch.zeros(self.d_max, n) if basis is None else torch.as_tensor(basis)
-        with torch.no_grad():  # the correction starts silent: the model starts as PCA
+            return _encoder(enc, None), _decoder(dec, None, None)
+        if basis is None:  # loading: the buffers come from the saved state
+            basis = (np.zeros((self.k_, n)), np.ones(self.k_))
+        directions, spread = (torch.as_tensor(a, dtype=torch.float32) for a in basis)
+        with torch.no_grad():  # the prediction starts silent: the model starts as PCA
             dec[-1].weight.zero_()
             dec[-1].bias.zero_()
-        return _encoder(None, basis.float()), _decoder(dec, basis.float())
+        return _encoder(None, directions[: self.d_max]), _decoder(dec, directions, spread)
 
     def fit(self, W: np.ndarray) -> Autoencoder:
         import torch
@@ -178,33 +186,43 @@ class Autoencoder(_Model):
         torch.set_num_threads(2)
         Z = torch.as_tensor(self.scaler_.fit(W, self.standardise).forward(W), dtype=torch.float32)
         self.n_ = Z.shape[1]
-        basis = None
-        if self.pca_encoder:
-            basis = PCA(d_max=self.d_max).fit(Z.numpy()).components_
-            basis = np.pad(basis, ((0, self.d_max - len(basis)), (0, 0)))
+        basis = _pca_basis(Z.numpy(), self.d_max) if self.pca_encoder else None
+        self.k_ = len(basis[0]) if basis else 0
         enc, dec = self._network(self.n_, basis)
         params = list(enc.parameters()) + list(dec.parameters())
         opt = torch.optim.Adam(params, lr=self.lr)
         gen = torch.Generator().manual_seed(self.seed)
         steps_per_epoch = max(1, len(Z) // self.batch)
         total = self.epochs * steps_per_epoch
+        # The L2 loss relative to the data's variance: the same minimiser, and the same
+        # Adam steps whether the data moves metres or micrometres (Adam's epsilon would
+        # otherwise stall training on tiny gradients).
+        variance = max(float(torch.mean(Z**2)), 1e-30)
         for step in range(total):
             if step % steps_per_epoch == 0:
                 order = torch.randperm(len(Z), generator=gen)
             s = step % steps_per_epoch
             x = Z[order[s * self.batch : (s + 1) * self.batch]]
             d = self.d_max
-            if self.composable:  # m_d: one d per step, drawn uniformly in 1..d_max
-                d = int(torch.randint(1, self.d_max + 1, (1,), generator=gen))
+            if self.composable:  # m_d, with one d drawn per step
+                d = self._draw_d(gen)
             if self.cosine_lr:
                 for group in opt.param_groups:
                     group["lr"] = self.lr * 0.5 * (1 + np.cos(np.pi * step / total))
-            loss = torch.mean((dec(enc(x), d) - x) ** 2)
+            loss = torch.mean((dec(enc(x), d) - x) ** 2) / variance
             opt.zero_grad()
             loss.backward()
             opt.step()
         self.state_ = {"enc": enc.state_dict(), "dec": dec.state_dict()}
         return self
+
+    def _draw_d(self, gen) -> int:
+        import torch
+
+        if self.d_sampling == "log":
+            u = float(torch.rand((), generator=gen))
+            return min(self.d_max, int(np.exp(u * np.log(self.d_max + 1))))
+        return int(torch.randint(1, self.d_max + 1, (1,), generator=gen))
 
     def _nets(self):
         if getattr(self, "_cache", None) is None:
@@ -238,59 +256,81 @@ class Autoencoder(_Model):
         return self.scaler_.inverse(out)
 
 
-def _encoder(mlp, basis):
-    """x -> y: the MLP, or (ours) the fixed projection onto `basis` (d_max, n)."""
+def _pca_basis(Z: np.ndarray, d_max: int) -> tuple[np.ndarray, np.ndarray]:
+    """PCA's directions of centred data, as many as have variance above 1e-10 of the total
+    (at least d_max, zero rows past the rank), and the spread of each coefficient."""
+    from sklearn.decomposition import PCA as SkPCA
+
+    pca = SkPCA(svd_solver="full").fit(Z)
+    var = pca.explained_variance_
+    floor = 1e-10 * max(float(var.sum()), 1e-30)
+    k = max(d_max, int(np.sum(var > floor)))
+    directions = np.zeros((k, Z.shape[1]))
+    spread = np.full(k, np.sqrt(floor))
+    m = min(k, len(var))
+    directions[:m] = pca.components_[:m]
+    spread[:m] = np.sqrt(np.maximum(var[:m], floor))
+    return directions, spread
+
+
+def _encoder(mlp, directions):
+    """x -> y: the MLP, or (ours) the fixed projection onto PCA's first d_max directions."""
     import torch
 
     class Encoder(torch.nn.Module):
         def __init__(self):
             super().__init__()
             self.mlp = mlp
-            if basis is not None:
-                self.register_buffer("basis", basis)
+            if directions is not None:
+                self.register_buffer("directions", directions)
 
         def forward(self, x):
-            return self.mlp(x) if self.mlp is not None else x @ self.basis.T
+            return self.mlp(x) if self.mlp is not None else x @ self.directions.T
 
     return Encoder()
 
 
-def _decoder(mlp, basis):
-    """(y, d) -> w: zero past d (m_d), then the MLP; or (ours) the first d coefficients
-    through `basis` plus the MLP's output less its part within their span."""
+def _decoder(mlp, directions, spread):
+    """(y, d) -> w: zero past d (m_d), then the MLP; or (ours) PCA's directions applied to
+    the d coefficients and the MLP's prediction of the others, from whitened inputs."""
     import torch
 
     class Decoder(torch.nn.Module):
         def __init__(self):
             super().__init__()
             self.mlp = mlp
-            if basis is not None:
-                self.register_buffer("basis", basis)
+            if directions is not None:
+                self.register_buffer("directions", directions)
+                self.register_buffer("spread", spread)
 
         def forward(self, y, d: int):
             y = y * (torch.arange(y.shape[1]) < d).float()
-            correction = self.mlp(y)
-            if basis is None:
-                return correction
-            kept = self.basis[:d]
-            return y @ self.basis + correction - (correction @ kept.T) @ kept
+            if directions is None:
+                return self.mlp(y)
+            k = len(self.spread)
+            predicted = self.mlp(y / self.spread[: y.shape[1]]) * self.spread
+            predicted = predicted * (torch.arange(k) >= d).float()  # the sent ones are exact
+            coefficients = torch.nn.functional.pad(y, (0, k - y.shape[1])) + predicted
+            return coefficients @ self.directions
 
     return Decoder()
 
 
 class ComposableAutoencoder(Autoencoder):
-    """Our default variant: a PCA encoder and a correcting decoder (see `pca_encoder`)."""
+    """Our default variant: a PCA encoder, a decoder that predicts the coefficients not
+    sent (see `pca_encoder`), log-uniform d and a cosine learning rate."""
 
     kind = "composable"
 
     def __init__(self, **kwargs):
-        defaults = {"composable": True, "pca_encoder": True, "cosine_lr": True}
+        defaults = dict(composable=True, pca_encoder=True, cosine_lr=True, d_sampling="log")
         super().__init__(**{**defaults, **kwargs})
 
     @classmethod
     def paper_exact(cls, **kwargs) -> ComposableAutoencoder:
         """The paper's variant: plain MLPs, trained from scratch at a constant rate."""
-        return cls(**{"pca_encoder": False, "cosine_lr": False, **kwargs})
+        plain = dict(pca_encoder=False, cosine_lr=False, d_sampling="uniform")
+        return cls(**{**plain, **kwargs})
 
 
 def make_model(kind: str, d_max: int = 80, **kwargs):
