@@ -80,3 +80,5 @@ def test_training_is_reproducible_and_models_save_and_load(data, tmp_path):
         a.encode(data.test, 9)
     with pytest.raises(ValueError, match="model must be"):
         make_model("vae")
+    with pytest.raises(ValueError, match="d_sampling must be one of"):
+        make_model("composable", d_max=8, d_sampling="cubic").fit(data.train)

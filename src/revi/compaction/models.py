@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 MODEL_KINDS = ("pca", "ae", "composable")
+D_SAMPLINGS = ("uniform", "log")
 
 
 @dataclass
@@ -183,6 +184,8 @@ class Autoencoder(_Model):
     def fit(self, W: np.ndarray) -> Autoencoder:
         import torch
 
+        if self.d_sampling not in D_SAMPLINGS:
+            raise ValueError(f"d_sampling must be one of {D_SAMPLINGS}, got {self.d_sampling!r}")
         torch.set_num_threads(2)
         Z = torch.as_tensor(self.scaler_.fit(W, self.standardise).forward(W), dtype=torch.float32)
         self.n_ = Z.shape[1]
