@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import pytest
+from hypothesis import settings
 
 from revi.scene import Asset
 from revi.scene.kit.humanoid import build_humanoid
 from revi.scene.kit.motion import build_motion
 from revi.scene.scenarios import ClipSpec, make_scene
 from revi.scene.scene import Scene
+
+# Property tests draw the same examples on every run and every clone: a red CI run can be
+# rerun and reproduced, and a green one is not luck.
+settings.register_profile("revi", derandomize=True, database=None)
+settings.load_profile("revi")
 
 TINY_CLIP = ClipSpec(
     name="tiny",

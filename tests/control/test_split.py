@@ -69,7 +69,9 @@ def test_dual_never_exceeds_a_feasible_budget(es, budget, order):
             <= min(p.predicted_c for p in prefixes if p.predicted_kbps <= budget) + 1e-9
         )
     else:
-        assert split.predicted_kbps == min(p.predicted_kbps for p in prefixes)
+        # cumulative sums and per-prefix sums may differ in the last bit
+        cheapest = min(p.predicted_kbps for p in prefixes)
+        assert split.predicted_kbps == pytest.approx(cheapest, rel=1e-12, abs=1e-9)
 
 
 def test_orders_and_fixed_k_on_a_worked_example():
