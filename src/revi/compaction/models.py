@@ -276,21 +276,31 @@ def _pca_basis(Z: np.ndarray, d_max: int) -> tuple[np.ndarray, np.ndarray]:
     return directions, spread
 
 
-def _encoder(mlp, directions):
-    """x -> y: the MLP, or (ours) the fixed projection onto PCA's first d_max directions."""
+def _module(forward, **parts):
+    """A torch module from its forward function and parts: sub-modules, and tensors kept
+    as buffers (saved with the state, never trained). Built on use: torch imports late."""
     import torch
 
-    class Encoder(torch.nn.Module):
+    class Module(torch.nn.Module):
         def __init__(self):
             super().__init__()
-            self.mlp = mlp
-            if directions is not None:
-                self.register_buffer("directions", directions)
+            for name, part in parts.items():
+                if isinstance(part, torch.nn.Module):
+                    self.add_module(name, part)
+                elif part is not None:
+                    self.register_buffer(name, part)
 
-        def forward(self, x):
-            return self.mlp(x) if self.mlp is not None else x @ self.directions.T
+        def forward(self, *args):
+            return forward(self, *args)
 
-    return Encoder()
+    return Module()
+
+
+def _encoder(mlp, directions):
+    """x -> y: the MLP, or (ours) the fixed projection onto PCA's first d_max directions."""
+    if directions is None:
+        return _module(lambda self, x: self.mlp(x), mlp=mlp)
+    return _module(lambda self, x: x @ self.directions.T, directions=directions)
 
 
 def _decoder(mlp, directions, spread):
@@ -298,25 +308,23 @@ def _decoder(mlp, directions, spread):
     the d coefficients and the MLP's prediction of the others, from whitened inputs."""
     import torch
 
-    class Decoder(torch.nn.Module):
-        def __init__(self):
-            super().__init__()
-            self.mlp = mlp
-            if directions is not None:
-                self.register_buffer("directions", directions)
-                self.register_buffer("spread", spread)
+    def masked(y, d):
+        return y * (torch.arange(y.shape[1]) < d).float()
 
-        def forward(self, y, d: int):
-            y = y * (torch.arange(y.shape[1]) < d).float()
-            if directions is None:
-                return self.mlp(y)
-            k = len(self.spread)
-            predicted = self.mlp(y / self.spread[: y.shape[1]]) * self.spread
-            predicted = predicted * (torch.arange(k) >= d).float()  # the sent ones are exact
-            coefficients = torch.nn.functional.pad(y, (0, k - y.shape[1])) + predicted
-            return coefficients @ self.directions
+    def plain(self, y, d: int):
+        return self.mlp(masked(y, d))
 
-    return Decoder()
+    def ours(self, y, d: int):
+        y = masked(y, d)
+        k = len(self.spread)
+        predicted = self.mlp(y / self.spread[: y.shape[1]]) * self.spread
+        predicted = predicted * (torch.arange(k) >= d).float()  # the sent ones are exact
+        coefficients = torch.nn.functional.pad(y, (0, k - y.shape[1])) + predicted
+        return coefficients @ self.directions
+
+    if directions is None:
+        return _module(plain, mlp=mlp)
+    return _module(ours, mlp=mlp, directions=directions, spread=spread)
 
 
 class ComposableAutoencoder(Autoencoder):

@@ -216,6 +216,7 @@ def _secondary_terms(pose: _Pose, spec: MotionSpec, frequency: float, rng) -> No
     little noise of its own: the many small, correlated movements of captured motion."""
     kind_rng = np.random.default_rng(7000 + MOTION_KINDS.index(spec.kind))
     phi = 2 * np.pi * frequency * pose.t
+    order = np.arange(1, 4)[:, None]  # first, second and third harmonics
     for joint in sorted(pose.angles):
         if _is_end(joint):
             continue
@@ -224,7 +225,6 @@ def _secondary_terms(pose: _Pose, spec: MotionSpec, frequency: float, rng) -> No
         for axis in range(3):
             amps = kind_rng.uniform(0.2, 1.0, 3) * HARMONICS
             phases = kind_rng.uniform(0, 2 * np.pi, 3)
-            order = np.arange(1, 4)[:, None]
             sway = (amps[:, None] * np.sin(order * phi + phases[:, None])).sum(axis=0)
             noise = INDIVIDUAL * smooth_noise(rng, pose.t, 1.0)
             pose.add(joint, axis, span[axis] * (spec.amplitude * sway + noise))
