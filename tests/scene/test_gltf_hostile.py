@@ -90,7 +90,19 @@ def test_hostile_file_raises_gltf_error(
 
 @pytest.mark.parametrize("base_id", BASE_IDS)
 def test_uncorrupted_base_loads(scene: ModuleType, bases: dict[str, Path], base_id: str) -> None:
-    scene.load_asset(bases[base_id])
+    """Loads as the tiny skinned triangle it is, whichever container carries the buffer:
+    its bytes arrive intact (the rest pose is the written positions), skin and animation
+    pose it."""
+    asset = scene.load_asset(bases[base_id])
+    assert asset.layout.node_names == ("root", "mid", "tip")
+    assert (asset.vertex_count, asset.triangle_count) == (3, 1)
+    assert [a.name for a in asset.animations] == ["Bend"]
+    ((_, rest, _),) = asset.pose(asset.rest_weights)
+    np.testing.assert_allclose(rest, [[0, 0, 0], [1, 1, 0], [0, 2, 0]], atol=1e-6)
+    # "Bend" ends with "mid" (at y = 1) turned 0.5 rad about +Z; vertex 2 rides on "tip",
+    # 1 m above "mid".
+    ((_, bent, _),) = asset.pose(asset.weights_at("Bend", [1.0])[0])
+    np.testing.assert_allclose(bent[2], [-np.sin(0.5), 1 + np.cos(0.5), 0], atol=1e-6)
 
 
 # --- the fixtures themselves, read with pygltflib ---------------------------------
