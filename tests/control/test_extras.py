@@ -2,7 +2,7 @@ import numpy as np
 
 from revi.control import AssetEstimate
 from revi.control.extras import Dither, occlusion_aware_split
-from revi.control.simulate import simulate, synthetic_trace
+from revi.experiments.simulate import simulate, synthetic_trace
 
 
 def _row(n=6):

@@ -58,12 +58,17 @@ def test_a_file_that_is_not_a_dataset_is_refused(tmp_path):
 
 
 def test_the_server_takes_its_estimates_from_a_trained_estimator(data, tmp_path):
-    from revi.stream.session import SceneHost, ServerSession, StreamOptions
+    from revi.compaction.codebook import fit_codebook
+    from revi.scene.host import SceneHost
+    from revi.stream.session import ServerSession, StreamOptions
 
     path = Estimator("rf").fit(data.X, data.y).save(tmp_path / "rf.pkl")
     scene = write_stream_scene(tmp_path / "scene")
     session = ServerSession(
-        SceneHost.load(scene), "t", "client-foreground", StreamOptions(crf=30, estimator=str(path))
+        SceneHost.load(scene, fit_codebook),
+        "t",
+        "client-foreground",
+        StreamOptions(crf=30, estimator=str(path)),
     )
     try:
         m = session.make_manifest(1)

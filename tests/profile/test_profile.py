@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from revi.control.simulate import simulate
-from revi.control.trace import Trace
 from revi.estimate.features import PER_FRAME, WINDOW
 from revi.estimate.models import Estimator
+from revi.experiments.simulate import simulate
 from revi.profile.run import plan, profile, shard_path
+from revi.profile.trace import Trace
 from revi.scene.scenarios import write_scene
 
 from ..conftest import TINY_CLIP

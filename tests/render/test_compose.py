@@ -5,13 +5,8 @@ import pytest
 
 from revi import render
 from revi.codec.quality import psnr, vmaf
-from revi.render.compose import (
-    MODES,
-    client_background,
-    compose,
-    mask_alpha,
-    split_by_distance,
-)
+from revi.control.split import MODES, mode_split
+from revi.render.compose import client_background, compose, mask_alpha
 from revi.scene.state import compute_state
 
 FRAMES = (0, 3, 6)
@@ -26,14 +21,14 @@ def _splits(scene, frame, mode):
     state = compute_state(scene, [frame])
     order = state.by_distance(0)
     background = [a.id for a in scene.spec.assets if a.kind == "background"]
-    return [split_by_distance(order, background, k, mode) for k in range(len(order))]
+    return [mode_split(order, background, k, mode) for k in range(len(order))]
 
 
 def test_shadows_cross_the_split(session, _tiny_scene):
     """The client's characters shade the server's floor: the server draws their shadows."""
-    split = _splits(_tiny_scene, 3, "client-foreground")[2]
-    with_shadows = session.render(3, visible=split.server).rgb.astype(int)
-    without = session.render(3, visible=split.server, shadow_casters=split.server).rgb
+    _, server = _splits(_tiny_scene, 3, "client-foreground")[2]
+    with_shadows = session.render(3, visible=server).rgb.astype(int)
+    without = session.render(3, visible=server, shadow_casters=server).rgb
     assert (np.abs(with_shadows - without).sum(axis=2) > 30).sum() >= 5
 
 
@@ -42,8 +37,8 @@ def test_composites_match_the_reference(session, _tiny_scene, mode):
     for k in range(3):
         made, refs = [], []
         for f in FRAMES:
-            split = _splits(_tiny_scene, f, mode)[k]
-            made.append(compose(session, f, split).frame)
+            client, server = _splits(_tiny_scene, f, mode)[k]
+            made.append(compose(session, f, client, server, mode).frame)
             refs.append(session.render(f).rgb)
         assert psnr(made, refs).min >= 40, (mode, k)
         assert vmaf(made, refs).mean >= 98, (mode, k)  # pooled, as VMAF is reported
@@ -51,17 +46,19 @@ def test_composites_match_the_reference(session, _tiny_scene, mode):
 
 def test_split_puts_the_nearest_on_the_right_side():
     order = ["a", "b", "stage", "c"]
-    fg = split_by_distance(order, ["stage"], 2, "client-foreground")
-    assert fg.client == ("a", "b") and set(fg.server) == {"c", "stage"}
-    bg = split_by_distance(order, ["stage"], 1, "client-background")
-    assert bg.server == ("a",) and set(bg.client) == {"b", "c", "stage"}
+    client, server = mode_split(order, ["stage"], 2, "client-foreground")
+    assert client == ("a", "b") and set(server) == {"c", "stage"}
+    client, server = mode_split(order, ["stage"], 1, "client-background")
+    assert server == ("a",) and set(client) == {"b", "c", "stage"}
     with pytest.raises(ValueError, match="outside"):
-        split_by_distance(order, ["stage"], 4, "client-foreground")
+        mode_split(order, ["stage"], 4, "client-foreground")
 
 
 def test_lossy_mask_snaps_noise_and_softens_edges(session, _tiny_scene):
-    (split,) = [s for s in _splits(_tiny_scene, 3, "client-background") if len(s.server) == 1]
-    comp = compose(session, 3, split)
+    ((client, server),) = [
+        s for s in _splits(_tiny_scene, 3, "client-background") if len(s[1]) == 1
+    ]
+    comp = compose(session, 3, client, server, "client-background")
     clean = comp.frame
     mask = comp.server.mask.astype(np.float64) * 255
     rng = np.random.default_rng(0)

@@ -7,9 +7,11 @@ from pathlib import Path
 
 import pytest
 
+from revi.compaction.codebook import fit_codebook
+from revi.scene.host import SceneHost
 from revi.scene.scenarios import ClipSpec, write_scene
 from revi.stream.client import ClientPipeline, PlayOptions
-from revi.stream.session import SceneHost, ServerSession, StreamOptions
+from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import unpack
 
 # Three characters on the stage, an orbiting camera, 96x54 pixels, 16 frames in two
@@ -41,7 +43,7 @@ def stream_scene(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def stream_host(stream_scene) -> SceneHost:
-    return SceneHost.load(stream_scene)
+    return SceneHost.load(stream_scene, fit_codebook)
 
 
 def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:

@@ -1,14 +1,17 @@
-"""Reading frame sequences from disk: a folder of PNG frames, or any video file."""
+"""Frame sequences on disk: a folder of PNG frames, or a video file, read and written."""
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from revi.codec.errors import CodecError
+from revi.codec.fpu import clear_mmx_state
 from revi.codec.video import decode_file
+from revi.render.layer import RenderSession
 
 
 def read_frames(path: str | Path) -> list[np.ndarray]:
@@ -33,3 +36,46 @@ def read_frames(path: str | Path) -> list[np.ndarray]:
                 f"frame's {frames[0].shape[1::-1]}"
             )
     return frames
+
+
+def write_frames(
+    session: RenderSession,
+    frames: Iterable[int],
+    visible: Sequence[str],
+    out: Path,
+    video: bool = False,
+    fps: int = 60,
+) -> Path:
+    """Render `visible` at each frame; PNGs into folder `out`, or an mp4 at path `out`."""
+    frames = list(frames)
+    if not video:
+        out.mkdir(parents=True, exist_ok=True)
+        for f in frames:
+            Image.fromarray(session.render(f, visible=visible).rgb).save(out / f"frame_{f:05d}.png")
+        return out
+    return write_mp4((session.render(f, visible=visible).rgb for f in frames), out, fps)
+
+
+def write_mp4(frames: Iterable[np.ndarray], out: Path, fps: int = 60) -> Path:
+    """RGB frames to an H.264 mp4 (CRF 18), which every browser and player shows."""
+    import av
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with av.open(str(out), mode="w", format="mp4") as container:
+        stream = None
+        for rgb in frames:
+            if stream is None:
+                h, w = rgb.shape[:2]
+                stream = container.add_stream("libx264", rate=fps)
+                stream.width, stream.height = w - w % 2, h - h % 2  # yuv420p: even sizes
+                stream.pix_fmt = "yuv420p"
+                stream.options = {"crf": "18", "preset": "veryfast"}
+            rgb = np.ascontiguousarray(rgb[: stream.height, : stream.width])
+            for packet in stream.encode(av.VideoFrame.from_ndarray(rgb, format="rgb24")):
+                container.mux(packet)
+            clear_mmx_state()  # as after x265: see revi.codec.fpu
+        if stream is not None:
+            for packet in stream.encode(None):
+                container.mux(packet)
+    return out

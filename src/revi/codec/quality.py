@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 
 
@@ -167,8 +168,8 @@ def encoded_quality(frames: Sequence[np.ndarray], fps: int, recipe) -> tuple[flo
         decoded = HevcDecoder().decode_all(units)
         if any(d is None for d in decoded):
             raise CodecError("the encoder produced units its own decoder rejects")
-        kbps = sum(u.size for u in units) * 8 / 1000 / (len(frames) / fps)
-        _SEARCH_CACHE[key] = (vmaf(decoded, list(frames), fps).mean, kbps)
+        rate = kbps(sum(u.size for u in units), len(frames), fps)
+        _SEARCH_CACHE[key] = (vmaf(decoded, list(frames), fps).mean, rate)
     return _SEARCH_CACHE[key]
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 from revi.codec.fpu import clear_mmx_state
 
@@ -218,6 +219,6 @@ def kbps_per_interval(units: Sequence[AccessUnit], fps: int, interval: int = 120
     """Bitrate (kbit/s) of each interval of `interval` frames at `fps`."""
     sizes = np.array([u.size for u in units], dtype=np.float64)
     return [
-        float(sizes[s : s + interval].sum() * 8 / 1000 / (len(sizes[s : s + interval]) / fps))
+        float(kbps(sizes[s : s + interval].sum(), len(sizes[s : s + interval]), fps))
         for s in range(0, len(sizes), interval)
     ]

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 
 MAGIC = b"RW"
@@ -163,15 +164,31 @@ def choose_step(Y: np.ndarray, bits: int = 10) -> float:
     return max(spread, 1e-9) / (1 << (bits - 1))
 
 
+def wire_step(step: float) -> float:
+    """The step as a packet's header stores it (float32), so both sides use the same."""
+    return float(np.float32(step))
+
+
+def quantise(Y: np.ndarray, step: float) -> np.ndarray:
+    """Latents as integer multiples of `step`: what a packet carries."""
+    return np.round(np.asarray(Y, dtype=np.float64) / step).astype(np.int64)
+
+
+def round_trip(Y: np.ndarray, step: float) -> np.ndarray:
+    """Y as the decoder gives it back: quantised at the header's step."""
+    step = wire_step(step)
+    return quantise(Y, step) * step
+
+
 class WeightEncoder:
     def __init__(self, step: float):
         if not step > 0:
             raise CodecError(f"the quantisation step must be positive, got {step}")
-        self.step = float(np.float32(step))  # as the header stores it: both sides agree
+        self.step = wire_step(step)
         self._previous: np.ndarray | None = None
 
     def encode(self, y: np.ndarray, frame: int) -> WeightPacket:
-        q = np.round(np.asarray(y, dtype=np.float64) / self.step).astype(np.int64)
+        q = quantise(y, self.step)
         prev = self._previous
         mode, values = INTRA, q
         if prev is not None and prev.shape == q.shape:
@@ -212,5 +229,5 @@ class WeightDecoder:
         return values * step, frame
 
 
-def kbps(packets: Sequence[WeightPacket], fps: int) -> float:
-    return sum(p.size for p in packets) * 8 / 1000 / (len(packets) / fps) if packets else 0.0
+def packets_kbps(packets: Sequence[WeightPacket], fps: int) -> float:
+    return kbps(sum(p.size for p in packets), len(packets), fps)

@@ -14,8 +14,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.codec.quality import vmaf
-from revi.codec.weights import WeightDecoder, WeightEncoder, choose_step, kbps
-from revi.render.preview import alone_scene
+from revi.codec.weights import (
+    WeightDecoder,
+    WeightEncoder,
+    choose_step,
+    packets_kbps,
+    round_trip,
+)
+from revi.scene.alone import alone_scene
 from revi.scene.asset import Asset
 
 
@@ -57,7 +63,8 @@ def rate_search(
 
     def score(d: int) -> float:
         if d not in scores:  # through the bitstream's quantisation, as the client sees it
-            W_hat = model.decode(quantised(model.encode(W, d), bits))
+            Y = model.encode(W, d)
+            W_hat = model.decode(round_trip(Y, choose_step(Y, bits)))
             frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
             scores[d] = vmaf(frames, reference, fps).mean
         return scores[d]
@@ -86,12 +93,6 @@ def smallest_d(d_max: int, passes) -> tuple[int, bool]:
     return hi_d, False
 
 
-def quantised(Y: np.ndarray, bits: int) -> np.ndarray:
-    """Y as the bitstream carries it: rounded to the per-asset step."""
-    step = float(np.float32(choose_step(Y, bits)))
-    return np.round(Y / step) * step
-
-
 def _result(asset, model, W, d, scores, fps, bits, hit_limit) -> RateResult:
     Y = model.encode(W, d)
     enc, dec = WeightEncoder(choose_step(Y, bits)), WeightDecoder()
@@ -99,5 +100,5 @@ def _result(asset, model, W, d, scores, fps, bits, hit_limit) -> RateResult:
     for p in packets:  # the stream must decode: this is what the client would receive
         dec.decode(p.data)
     return RateResult(
-        d, W.shape[1], scores[d], kbps(packets, fps), tuple(scores.items()), hit_limit
+        d, W.shape[1], scores[d], packets_kbps(packets, fps), tuple(scores.items()), hit_limit
     )

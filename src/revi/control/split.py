@@ -10,12 +10,20 @@ does.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 ORDERS = ("nearest-first", "farthest-first")
+MODES = ("client-foreground", "client-background")
+# The order in which each mode's client takes assets (the paper's occlusion rule): the
+# nearest first when the client draws over the server's frame, the farthest (the
+# background) first when the server's foreground is laid over the client's frame.
+MODE_ORDER: dict[str, str] = {
+    "client-foreground": "nearest-first",
+    "client-background": "farthest-first",
+}
 
 
 @dataclass(frozen=True)
@@ -47,12 +55,34 @@ class BestSplit:
     violations: tuple[str, ...]  # assets with b_enc >= b_vid
 
 
-def ordered(estimates: Sequence[AssetEstimate], order: str) -> list[AssetEstimate]:
-    """Estimates in the order the client takes them (ties broken by id: deterministic)."""
+def order_ids(distances: Mapping[str, float], order: str) -> list[str]:
+    """Asset ids in the order the client takes them, by distance (ties broken by id:
+    deterministic). Every stage that orders assets calls this."""
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
     sign = 1.0 if order == "nearest-first" else -1.0
-    return sorted(estimates, key=lambda e: (sign * e.distance, e.id))
+    return sorted(distances, key=lambda a: (sign * distances[a], a))
+
+
+def ordered(estimates: Sequence[AssetEstimate], order: str) -> list[AssetEstimate]:
+    """Estimates in the order the client takes them."""
+    by_id = {e.id: e for e in estimates}
+    return [by_id[a] for a in order_ids({e.id: e.distance for e in estimates}, order)]
+
+
+def mode_split(
+    nearest_first: Sequence[str], background: Sequence[str], k: int, mode: str
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(client, server) ids when the k nearest non-background assets go to the client
+    (client-foreground) or to the server (client-background); everything else, the
+    background included, goes to the other side."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    movable = [a for a in nearest_first if a not in background]
+    if not 0 <= k <= len(movable):
+        raise ValueError(f"k={k} outside 0..{len(movable)}")
+    near, far = tuple(movable[:k]), tuple(movable[k:]) + tuple(background)
+    return (near, far) if mode == "client-foreground" else (far, near)
 
 
 def prefix_split(sequence: Sequence[AssetEstimate], k: int, order: str) -> Split:

@@ -42,3 +42,15 @@ class Kalman:
         self.value += gain * (measurement - self.value)
         self.variance *= 1 - gain
         return self.value
+
+
+TRACKERS = ("moving-average", "kalman")
+
+
+def make_tracker(name: str) -> MovingAverage | Kalman:
+    """A tracker by its name; an unknown name is an error, never a silent default."""
+    if name == "moving-average":
+        return MovingAverage(window=4)
+    if name == "kalman":
+        return Kalman()
+    raise ValueError(f"tracker must be one of {TRACKERS}, got {name!r}")

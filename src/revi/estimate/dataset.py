@@ -15,13 +15,16 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.codec.bitrate import kbps
 from revi.codec.quality import VMAF_TARGET, visually_lossless
 from revi.codec.video import HevcEncoder, Recipe
+from revi.compaction.codebook import fit_codebook
 from revi.estimate.features import LATENTS, WINDOW, frame_features, windowed
+from revi.scene.alone import alone_scene
+from revi.scene.host import scene_dirs
 from revi.scene.scene import Scene
-from revi.scene.spec import CameraPath, Environment, SceneAsset, SceneSpec
+from revi.scene.spec import FRAMING_CAMERAS, CameraPath
 from revi.scene.state import compute_state
-from revi.stream.codebook import fit_codebook
 
 TARGETS = ("kbps", "c_ms")
 
@@ -68,7 +71,7 @@ class Dataset:
 def camera_variant(rng: np.random.Generator, target, extent: float) -> CameraPath:
     """A random path (still, orbit, orbit-zoom), distance, height, start and sweep."""
     return CameraPath(
-        kind=str(rng.choice(["still", "orbit", "orbit-zoom"])),
+        kind=str(rng.choice(FRAMING_CAMERAS)),
         target=tuple(float(v) for v in target),
         radius=float(rng.uniform(1.2, 4.0) * extent + 0.3),
         height=float(rng.uniform(-0.1, 0.6) * extent),
@@ -84,25 +87,17 @@ def alone_clip(scene: Scene, asset_id: str, frames: int, variant: int, seed: int
     asset = scene.assets[asset_id]
     lo, hi = asset.rest_bounds()
     anims = [a.name for a in asset.animations]
-    entry = SceneAsset(
-        id=asset_id,
-        kind=asset.kind,
-        source=f"assets/{asset_id}.glb",
-        animation=anims[variant % len(anims)] if anims else None,
-    )
-    spec = SceneSpec(
-        name=f"{asset_id}-alone-{variant}",
+    return alone_scene(
+        asset,
+        scene.size,
+        camera_variant(rng, (lo + hi) / 2, float(np.max(hi - lo))),
         fps=scene.spec.fps,
         frames=frames,
-        width=scene.spec.width,
-        height=scene.spec.height,
         interval=scene.spec.interval,
-        assets=[entry],
-        camera=camera_variant(rng, (lo + hi) / 2, float(np.max(hi - lo))),
-        environment=Environment(sky_color=(0.5, 0.5, 0.5)),
+        animation=anims[variant % len(anims)] if anims else None,
         lights=scene.spec.lights,
+        name=f"{asset_id}-alone-{variant}",
     )
-    return Scene(spec, {asset_id: asset})
 
 
 def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
@@ -132,9 +127,9 @@ def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
     per_frame = frame_features(track, state.camera, latents, clip.size)
     t = np.arange(WINDOW, clip.frames - interval + 1, stride)
     X = windowed(per_frame, t - 1)  # the past WINDOW frames, up to t - 1
-    kbps = np.array([sizes[s : s + interval].sum() * 8 / 1000 / (interval / fps) for s in t])
+    rate = np.array([kbps(sizes[s : s + interval].sum(), interval, fps) for s in t])
     c_ms = np.array([ms[s : s + interval].mean() for s in t])
-    y = np.stack([kbps, c_ms], axis=1)
+    y = np.stack([rate, c_ms], axis=1)
     return Dataset(X, y, np.full(len(t), name), np.full(len(t), asset_id), t, interval)
 
 
@@ -149,8 +144,6 @@ def build_dataset(
     """Every asset of the scene(s) alone in `variants` clips of `intervals` + 1 intervals,
     `samples` per interval (a stride that divides the interval, so each sample has one
     exactly an interval earlier for the previous-interval baseline)."""
-    from revi.profile.run import scene_dirs
-
     data = None
     for folder in scene_dirs(scene_dir):
         scene = Scene.load(folder)

@@ -15,15 +15,14 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
-
-from revi.codec.mask import mask_stream
-from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
-from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
-from revi.control.trace import AssetRow, SplitRow
-from revi.render.compose import client_background, client_foreground
-from revi.stream.probe import NEUTRAL
-from revi.stream.session import SceneHost
+from revi.codec.quality import VMAF_TARGET, visually_lossless
+from revi.codec.video import Recipe
+from revi.compaction.codebook import fit_codebook
+from revi.control.split import order_ids
+from revi.measure.layers import render_alone, render_frames
+from revi.measure.split import measure_split, weights_kbps
+from revi.profile.trace import AssetRow, SplitRow
+from revi.scene.host import SceneHost
 
 
 @dataclass(frozen=True)
@@ -46,35 +45,21 @@ def _context(scene_dir: str):
     """Per process: the scene (state, codebooks) and one renderer of it."""
     from revi import render
 
-    host = SceneHost.load(scene_dir)
+    host = SceneHost.load(scene_dir, fit_codebook)
     return host, render.open(host.scene)
 
 
 @lru_cache(maxsize=16)
-def _full(scene_dir: str, interval: int) -> tuple[tuple[np.ndarray, ...], float, float]:
+def _full(scene_dir: str, interval: int) -> tuple[tuple, float, float]:
     """The whole scene over the interval: (frames, median ms, visually-lossless kbps)."""
     host, renderer = _context(scene_dir)
-    layers = [renderer.render(f) for f in _frames(host, interval)]
-    rgb = tuple(layer.rgb for layer in layers)
-    ms = 1000 * float(np.median([layer.seconds for layer in layers]))
-    return rgb, ms, visually_lossless(rgb, host.scene.spec.fps, VMAF_TARGET, _recipe(host)).kbps
-
-
-def _frames(host: SceneHost, interval: int) -> range:
-    start, end = host.intervals()[interval]
-    return range(start, end)
+    full = render_frames(renderer, host.interval_frames(interval))
+    kbps = visually_lossless(full.rgb, host.scene.fps, VMAF_TARGET, _recipe(host)).kbps
+    return full.rgb, full.ms, kbps
 
 
 def _recipe(host: SceneHost) -> Recipe:
     return Recipe(gop=host.scene.spec.interval)
-
-
-def sequence(host: SceneHost, interval: int, order: str) -> list[str]:
-    """Asset ids in the order the client takes them (mean distance over the interval)."""
-    frames = np.asarray(_frames(host, interval))
-    dist = {a: float(np.mean(host.state.assets[a].distance[frames])) for a in host.ids}
-    sign = 1.0 if order == "nearest-first" else -1.0
-    return sorted(host.ids, key=lambda a: (sign * dist[a], a))
 
 
 def measure(shard: Shard) -> list[AssetRow] | SplitRow:
@@ -83,86 +68,52 @@ def measure(shard: Shard) -> list[AssetRow] | SplitRow:
 
 def _split(shard: Shard) -> SplitRow:
     host, renderer = _context(shard.scene_dir)
-    fps, frames = host.scene.spec.fps, _frames(host, shard.interval)
+    frames = host.interval_frames(shard.interval)
     full, full_ms, full_kbps = _full(shard.scene_dir, shard.interval)
-    seq = sequence(host, shard.interval, shard.order)
+    seq = order_ids(host.distances(frames), shard.order)
     client, server = seq[: shard.k], seq[shard.k :]
     bg_client = bool(host.background() & set(client))
-    server_kbps, decoded, masks = 0.0, [None] * len(frames), [None] * len(frames)
-    if server:
-        layers = [
-            renderer.render(f, visible=server, background=None if bg_client else "scene")
-            for f in frames
-        ]
-        rgb = [layer.rgb for layer in layers]
-        search = visually_lossless(rgb, fps, VMAF_TARGET, _recipe(host))
-        units = HevcEncoder(*renderer.size, fps, _recipe(host).with_crf(search.crf)).encode_all(rgb)
-        decoded = HevcDecoder().decode_all(units)
-        server_kbps = search.kbps
-        if bg_client:
-            report = mask_stream([layer.mask for layer in layers], fps)
-            server_kbps += report.kbps
-            masks = list(report.decoded)
-    client_ms, shown = [], []
-    for i, f in enumerate(frames):
-        if not client:
-            shown.append(decoded[i])
-            continue
-        layer = renderer.render(f, visible=client, background="scene" if bg_client else None)
-        client_ms.append(1000 * layer.seconds)
-        if not server:
-            shown.append(layer.rgb)
-        elif bg_client:
-            shown.append(client_background(layer.rgb, decoded[i], masks[i]))
-        else:
-            shown.append(client_foreground(decoded[i], layer))
-    weights_kbps = sum(
-        host.codebooks[a].kbps(host.scene.assets[a], host.state.assets[a].weights[frames], fps)
-        for a in client
-        if a in host.codebooks
+    outcome = measure_split(
+        renderer, frames, client, server, bg_client, full, host.scene.fps, _recipe(host)
     )
     return SplitRow(
         clip=shard.clip,
         interval=shard.interval,
         order=shard.order,
         k=shard.k,
-        server_kbps=server_kbps,
-        weights_kbps=weights_kbps,
-        client_c=float(np.mean(client_ms)) / full_ms if client_ms else 0.0,
+        server_kbps=outcome.server_kbps,
+        weights_kbps=weights_kbps(host, client, frames),
+        client_c=outcome.client_ms / full_ms,
         full_cloud_kbps=full_kbps,
         full_scene_ms=full_ms,
-        composite_vmaf=vmaf(shown, list(full), fps).mean,
+        composite_vmaf=outcome.composite_vmaf,
     )
 
 
 def _assets(shard: Shard) -> list[AssetRow]:
     host, renderer = _context(shard.scene_dir)
-    fps, frames = host.scene.spec.fps, _frames(host, shard.interval)
+    fps, frames = host.scene.fps, host.interval_frames(shard.interval)
     _, full_ms, _ = _full(shard.scene_dir, shard.interval)
-    idx = np.asarray(frames)
     rows = []
     for a in host.ids:
-        layers = [
-            renderer.render(f, visible=[a], shadow_casters=[a], background=NEUTRAL) for f in frames
-        ]
-        search = visually_lossless([x.rgb for x in layers], fps, VMAF_TARGET, _recipe(host))
+        alone = render_alone(renderer, a, frames)
+        search = visually_lossless(alone.rgb, fps, VMAF_TARGET, _recipe(host))
         track = host.state.assets[a]
-        boxes = track.screen_box[idx]
-        cb = host.codebooks.get(a)
+        x0, y0, x1, y1 = track.box_over(frames)
         rows.append(
             AssetRow(
                 clip=shard.clip,
                 interval=shard.interval,
                 asset=a,
                 kind=track.kind,
-                distance=float(np.mean(track.distance[idx])),
-                c_alone=1000 * float(np.median([x.seconds for x in layers])) / full_ms,
+                distance=track.mean_distance(frames),
+                c_alone=alone.ms / full_ms,
                 kbps_alone=search.kbps,
-                kbps_weights=cb.kbps(host.scene.assets[a], track.weights[idx], fps) if cb else 0.0,
-                box_x0=float(boxes[:, 0].min()),
-                box_y0=float(boxes[:, 1].min()),
-                box_x1=float(boxes[:, 2].max()),
-                box_y1=float(boxes[:, 3].max()),
+                kbps_weights=weights_kbps(host, [a], frames) if a in host.codebooks else 0.0,
+                box_x0=x0,
+                box_y0=y0,
+                box_x1=x1,
+                box_y1=y1,
             )
         )
     return rows

@@ -1,5 +1,5 @@
 """`revi profile`: plan the shards of every clip, measure the missing ones, and gather
-them into the trace tables (revi.control.trace).
+them into the trace tables (revi.profile.trace).
 
 Each finished shard is written at once as TRACES/shards/CLIP/NAME.json (to a temporary
 name, then renamed), so an interrupted run loses at most the shards in flight, and a
@@ -9,28 +9,22 @@ rerun measures only what is missing.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
+import numpy as np
+
+from revi.compaction.codebook import fit_codebook
 from revi.control.split import ORDERS
-from revi.control.trace import AssetRow, SplitRow, Trace
+from revi.estimate.features import features_at, scene_features
+from revi.estimate.models import Estimator
 from revi.profile.measure import Shard, clip_name, measure
-
-
-def scene_dirs(path: str | Path) -> list[Path]:
-    """A scene folder, or a suite folder of scene folders."""
-    path = Path(path)
-    if (path / "scene.json").exists():
-        return [path]
-    found = sorted(p.parent for p in path.glob("*/scene.json"))
-    if not found:
-        raise ValueError(f"{path}: neither a scene folder nor a folder of scenes")
-    return found
+from revi.profile.trace import AssetRow, SplitRow, Trace
+from revi.scene.host import SceneHost, scene_dirs
+from revi.scene.scene import Scene
 
 
 def plan(path: str | Path) -> list[Shard]:
-    from revi.scene.scene import Scene
-
     shards = []
     for folder in scene_dirs(path):
         scene = Scene.load(folder)
@@ -114,14 +108,6 @@ def gather(out: Path, shards: list[Shard]) -> Trace:
 def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -> Trace:
     """The trace with each asset row's c_pred and kbps_pred from `estimator`, fed the
     features of the frames before its interval (what the server knows)."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    from revi.estimate.features import features_at, scene_features
-    from revi.estimate.models import Estimator
-    from revi.stream.session import SceneHost
-
     est = Estimator.load(estimator)
     folders = {s.clip: s.scene_dir for s in shards}
     full_ms = {(r.clip, r.interval): r.full_scene_ms for r in trace.splits}
@@ -130,7 +116,7 @@ def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -
     rows = []
     for r in trace.assets:
         if r.clip not in hosts:
-            hosts[r.clip] = SceneHost.load(folders[r.clip])
+            hosts[r.clip] = SceneHost.load(folders[r.clip], fit_codebook)
         host = hosts[r.clip]
         if (r.clip, r.asset) not in features:
             features[(r.clip, r.asset)] = scene_features(host, r.asset)

@@ -15,15 +15,13 @@ import json
 import os
 import subprocess
 import tempfile
-from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 from PIL import Image as PILImage
 
-from revi.render.layer import SCENE_BACKGROUND, Layer, over_background, resolve_request
+from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.scene import Scene, placement_matrix
-from revi.scene.state import camera_and_lights
 
 WORKER = Path(__file__).with_name("blender_worker.py")
 REPLY = "REVI> "
@@ -36,7 +34,7 @@ def blender_python() -> Path | None:
     return next((p for p in candidates if p.exists()), None)
 
 
-class BlenderSession:
+class BlenderSession(RenderSession):
     def __init__(
         self,
         scene: Scene,
@@ -50,8 +48,7 @@ class BlenderSession:
                 "the Blender backend needs bpy in its own environment: run `make blender` "
                 "(or set REVI_BLENDER_PYTHON to a Python with bpy installed)"
             )
-        self.scene, self.size = scene, size or scene.size
-        self.view = camera_and_lights(scene, np.arange(scene.frames))
+        super().__init__(scene, size)
         self._dir = tempfile.TemporaryDirectory(prefix="revi-blender-")
         self.folder = Path(self._dir.name)
         self._proc = subprocess.Popen(
@@ -135,24 +132,14 @@ class BlenderSession:
                 return reply
         raise RuntimeError("the Blender worker closed its output")
 
-    def render(
-        self,
-        frame: int,
-        visible: Iterable[str] | None = None,
-        shadow_casters: Iterable[str] | None = None,
-        background: tuple | str | None = SCENE_BACKGROUND,
-        weights: dict[str, np.ndarray] | None = None,
-    ) -> Layer:
-        ids = [a.id for a in self.scene.spec.assets]
-        visible, casters = resolve_request(
-            ids, self.scene.frames, frame, visible, shadow_casters, weights
-        )
+    def _draw(self, r: DrawRequest) -> Layer:
+        frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
         poses = {}
         for entry in self.scene.spec.assets:
             asset = self.scene.assets[entry.id]
             if entry.id not in visible | casters or asset.layout.dims == 0:
                 continue
-            w = (weights or {}).get(entry.id)
+            w = weights.get(entry.id)
             w = self.scene.weights(entry.id, np.array([frame]))[0] if w is None else w
             place = placement_matrix(entry.placement)
             poses[entry.id] = [
@@ -166,15 +153,15 @@ class BlenderSession:
                 "visible": sorted(visible),
                 "casters": sorted(casters),
                 "poses": poses,
-                "camera": self.view.camera[frame].tolist(),
-                "lights": {k: v[frame].tolist() for k, v in self.view.lights.items()},
+                "camera": r.view.camera.tolist(),
+                "lights": {k: v.tolist() for k, v in r.view.lights.items()},
                 "transparent": True,
                 "out": str(out),
             }
         )
         rgba = np.asarray(PILImage.open(out).convert("RGBA")).copy()
         mask = rgba[..., 3] > 0
-        rgba = over_background(rgba, background, (*self.scene.spec.environment.sky_color, 1.0))
+        rgba = over_background(rgba, r.background, (*self.scene.spec.environment.sky_color, 1.0))
         return Layer(rgba, mask, float(reply["seconds"]))
 
     def close(self) -> None:

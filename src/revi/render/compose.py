@@ -1,4 +1,5 @@
-"""Compositing the server's and the client's layers, split by distance (the paper's rule).
+"""Compositing the server's and the client's layers (the split itself, by distance, is
+revi.control.split.mode_split).
 
 client-foreground: the server renders the background and the farther assets as an opaque
 frame; the client renders the nearest assets with alpha and draws them over the decoded
@@ -9,39 +10,12 @@ foreground over them through the decoded mask.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
+from revi.control.split import MODES
 from revi.render.layer import Layer, RenderSession
-
-Mode = Literal["client-foreground", "client-background"]
-MODES: tuple[Mode, ...] = ("client-foreground", "client-background")
-
-
-@dataclass(frozen=True)
-class Split:
-    client: tuple[str, ...]
-    server: tuple[str, ...]
-    mode: Mode
-
-
-def split_by_distance(
-    nearest_first: Sequence[str], background: Sequence[str], k: int, mode: Mode
-) -> Split:
-    """The k nearest non-background assets go to the client (client-foreground) or to the
-    server (client-background); everything else, the background included, to the other."""
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    movable = [a for a in nearest_first if a not in background]
-    if not 0 <= k <= len(movable):
-        raise ValueError(f"k={k} outside 0..{len(movable)}")
-    near, far = tuple(movable[:k]), tuple(movable[k:]) + tuple(background)
-    if mode == "client-foreground":
-        return Split(client=near, server=far, mode=mode)
-    return Split(client=far, server=near, mode=mode)
 
 
 def mask_alpha(mask: np.ndarray, low: int = 64, high: int = 192) -> np.ndarray:
@@ -71,6 +45,21 @@ def client_background(
     return over(server_rgb, mask_alpha(server_mask), client_rgb)
 
 
+def composite(
+    server_rgb: np.ndarray | None, client: Layer | None, server_mask: np.ndarray | None = None
+) -> np.ndarray:
+    """What the viewer sees: one side's frame when the other has nothing, else the client's
+    background under the server's foreground through its mask (client-background), or the
+    client's assets over the server's opaque frame (client-foreground, no mask)."""
+    if client is None:
+        return server_rgb.copy()
+    if server_rgb is None:
+        return client.rgb.copy()
+    if server_mask is not None:
+        return client_background(client.rgb, server_rgb, server_mask)
+    return client_foreground(server_rgb, client)
+
+
 @dataclass
 class Composite:
     frame: np.ndarray  # (H, W, 3) what the client shows
@@ -78,16 +67,20 @@ class Composite:
     client: Layer
 
 
-def compose(session: RenderSession, frame: int, split: Split) -> Composite:
-    """Render both sides of `split` (uncompressed) and compose them.
+def compose(
+    session: RenderSession,
+    frame: int,
+    client: tuple[str, ...],
+    server: tuple[str, ...],
+    mode: str,
+) -> Composite:
+    """Render both sides of a split (uncompressed) and compose them as `mode` does.
 
     Geometry is on both sides: every asset casts its shadows on each side's render."""
-    if split.mode == "client-foreground":
-        server = session.render(frame, visible=split.server)
-        client = session.render(frame, visible=split.client, background=None)
-        out = client_foreground(server.rgb, client)
-    else:
-        server = session.render(frame, visible=split.server, background=None)
-        client = session.render(frame, visible=split.client)
-        out = client_background(client.rgb, server.rgb, server.mask.astype(np.uint8) * 255)
-    return Composite(out, server, client)
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
+    background = mode == "client-foreground"  # which side draws the scene's background
+    server_layer = session.render(frame, visible=server, background="scene" if background else None)
+    client_layer = session.render(frame, visible=client, background=None if background else "scene")
+    mask = None if background else server_layer.mask.astype(np.uint8) * 255
+    return Composite(composite(server_layer.rgb, client_layer, mask), server_layer, client_layer)

@@ -1,12 +1,15 @@
-"""What a renderer returns, and the protocol every backend follows."""
+"""What a renderer returns, and the base every backend derives from."""
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
+
+from revi.scene.scene import Scene
+from revi.scene.state import camera_and_lights
 
 # `background=` takes this to mean "the scene's own sky colour" (the default).
 SCENE_BACKGROUND = "scene"
@@ -25,10 +28,34 @@ class Layer:
         return self.rgba[..., :3]
 
 
-class RenderSession(Protocol):
-    """A renderer bound to one scene at one size (pygfx, Blender, ...)."""
+@dataclass(frozen=True)
+class FrameView:
+    """The camera and lights of one frame."""
 
-    size: tuple[int, int]
+    camera: np.ndarray  # (4, 4) camera-to-world
+    lights: dict[str, np.ndarray]  # per light id (4,): position x, y, z and intensity
+
+
+@dataclass(frozen=True)
+class DrawRequest:
+    """One render call, checked: what the backend draws."""
+
+    frame: int
+    visible: frozenset[str]
+    casters: frozenset[str]
+    background: tuple | str | None
+    weights: dict[str, np.ndarray]
+    view: FrameView
+
+
+class RenderSession(ABC):
+    """A renderer bound to one scene at one size (pygfx, Blender, ...). `render` checks a
+    call and fills in the defaults; a backend implements `_draw`."""
+
+    def __init__(self, scene: Scene, size: tuple[int, int] | None = None):
+        self.scene = scene
+        self.size = size or scene.size
+        self._view = camera_and_lights(scene, np.arange(scene.frames))
 
     def render(
         self,
@@ -37,6 +64,8 @@ class RenderSession(Protocol):
         shadow_casters: Iterable[str] | None = None,
         background: tuple | str | None = SCENE_BACKGROUND,
         weights: dict[str, np.ndarray] | None = None,
+        camera: np.ndarray | None = None,
+        lights: dict[str, np.ndarray] | None = None,
     ) -> Layer:
         """Draw `visible` assets (default: all) at `frame`.
 
@@ -45,30 +74,34 @@ class RenderSession(Protocol):
         sky ("scene"), or None for a transparent layer. weights: vectors to pose assets
         with instead of the scene's own (e.g. decoded, lossy ones), in either layout:
         control weights (n = layout.dims) or per-vertex positions (n = 3 x vertices).
+        camera (4x4 camera-to-world) and lights ({id: (x, y, z, intensity)}): the frame's
+        view as received (a client's decoded state), default the scene's own.
         """
-        ...
+        ids = {a.id for a in self.scene.spec.assets}
+        drawn = ids if visible is None else set(visible)
+        casters = ids if shadow_casters is None else set(shadow_casters)
+        unknown = (drawn | casters | set(weights or {})) - ids
+        if unknown:
+            raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
+        if not 0 <= frame < self.scene.frames:
+            raise ValueError(f"frame {frame} outside the clip (0..{self.scene.frames - 1})")
+        own = {k: v[frame] for k, v in self._view.lights.items()}
+        if lights is not None and set(lights) != set(own):
+            raise ValueError(f"lights must be given for {sorted(own)}, got {sorted(lights)}")
+        view = FrameView(
+            self._view.camera[frame] if camera is None else np.asarray(camera),
+            own if lights is None else {k: np.asarray(v) for k, v in lights.items()},
+        )
+        request = DrawRequest(
+            frame, frozenset(drawn), frozenset(casters), background, weights or {}, view
+        )
+        return self._draw(request)
 
+    @abstractmethod
+    def _draw(self, request: DrawRequest) -> Layer: ...
+
+    @abstractmethod
     def close(self) -> None: ...
-
-
-def resolve_request(
-    ids: Iterable[str],
-    frames: int,
-    frame: int,
-    visible: Iterable[str] | None,
-    shadow_casters: Iterable[str] | None,
-    weights: dict | None,
-) -> tuple[set[str], set[str]]:
-    """The drawn and shadow-casting sets of a render call (default: all), checked."""
-    ids = set(ids)
-    drawn = ids if visible is None else set(visible)
-    casters = ids if shadow_casters is None else set(shadow_casters)
-    unknown = (drawn | casters | set(weights or {})) - ids
-    if unknown:
-        raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
-    if not 0 <= frame < frames:
-        raise ValueError(f"frame {frame} outside the clip (0..{frames - 1})")
-    return drawn, casters
 
 
 def over_background(rgba: np.ndarray, background: tuple | str | None, sky: tuple) -> np.ndarray:

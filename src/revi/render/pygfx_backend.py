@@ -17,17 +17,15 @@ from __future__ import annotations
 import io
 import os
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 from PIL import Image as PILImage
 
-from revi.render.layer import SCENE_BACKGROUND, Layer, over_background, resolve_request
+from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.asset import Asset
 from revi.scene.model import Material, Primitive
 from revi.scene.scene import Scene, placement_matrix
-from revi.scene.state import camera_and_lights
 
 # wgpu's Vulkan loader complains on stderr when this is unset on a headless machine.
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
@@ -104,20 +102,18 @@ def _geometry(prim: Primitive, positions: np.ndarray, normals: np.ndarray | None
     )
 
 
-class PygfxSession:
+class PygfxSession(RenderSession):
     """An offscreen renderer for one scene at one size."""
 
     def __init__(self, scene: Scene, size: tuple[int, int] | None = None):
         import pygfx as gfx
         from rendercanvas.offscreen import RenderCanvas
 
-        self.scene = scene
-        self.size = size or scene.size
+        super().__init__(scene, size)
         self.canvas = RenderCanvas(size=self.size, pixel_ratio=1)
         self.renderer = gfx.WgpuRenderer(
             self.canvas, pixel_scale=1, pixel_filter="nearest", ppaa="none"
         )
-        self.view = camera_and_lights(scene, np.arange(scene.frames))
         self.root = gfx.Scene()
         env = scene.spec.environment
         self.sky = (*env.sky_color, 1.0)
@@ -214,22 +210,12 @@ class PygfxSession:
                 part.geometry.normals.update_full()
         self._posed[asset_id] = -2 if caller_pose else frame  # -2: a caller's pose
 
-    def render(
-        self,
-        frame: int,
-        visible: Iterable[str] | None = None,
-        shadow_casters: Iterable[str] | None = None,
-        background: tuple | str | None = SCENE_BACKGROUND,
-        weights: dict[str, np.ndarray] | None = None,
-    ) -> Layer:
-        visible, casters = resolve_request(
-            self.parts, self.scene.frames, frame, visible, shadow_casters, weights
-        )
-        weights = weights or {}
+    def _draw(self, r: DrawRequest) -> Layer:
+        frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
         start = time.perf_counter()
         if not visible:  # nothing to draw (pygfx would leave the last frame in place)
             w, h = self.size
-            rgba = over_background(np.zeros((h, w, 4), np.uint8), background, self.sky)
+            rgba = over_background(np.zeros((h, w, 4), np.uint8), r.background, self.sky)
             return Layer(rgba, np.zeros((h, w), bool), time.perf_counter() - start)
         for asset_id, parts in self.parts.items():
             drawn, casts = asset_id in visible, asset_id in casters
@@ -240,14 +226,14 @@ class PygfxSession:
                 part.mesh.cast_shadow = casts
                 part.shadow.visible = casts and not drawn
         for light_id, obj in self.lights.items():
-            x, y, z, intensity = self.view.lights[light_id][frame]
+            x, y, z, intensity = r.view.lights[light_id]
             obj.local.position = (x, y, z)
             obj.intensity = intensity
-        self.camera.local.matrix = self.view.camera[frame]
+        self.camera.local.matrix = r.view.camera
         self.canvas.request_draw(lambda: self.renderer.render(self.root, self.camera))
         rgba = np.asarray(self.canvas.draw()).copy()  # synchronises with the device
         mask = rgba[..., 3] > 0
-        rgba = over_background(rgba, background, self.sky)
+        rgba = over_background(rgba, r.background, self.sky)
         return Layer(rgba, mask, time.perf_counter() - start)
 
     def close(self) -> None:

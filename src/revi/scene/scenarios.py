@@ -23,10 +23,17 @@ from revi.scene.kit.background import build_background
 from revi.scene.kit.humanoid import build_humanoid, character_catalog
 from revi.scene.kit.motion import build_motion, motion_library
 from revi.scene.scene import SCENE_FILE, Scene, write_spec
-from revi.scene.spec import CameraPath, Light, Placement, SceneAsset, SceneSpec
+from revi.scene.spec import (
+    FRAMING_CAMERAS,
+    CameraKind,
+    CameraPath,
+    Light,
+    Placement,
+    SceneAsset,
+    SceneSpec,
+)
 
 Scenario = Literal["tpv", "fpv", "vr"]
-CameraKind = Literal["still", "orbit", "orbit-zoom", "head"]
 # TPV motions: everything but straight-line locomotion, which would leave the view, and
 # sitting, which needs a seat the scenes do not place.
 TPV_MOTIONS = tuple(m.name for m in motion_library() if m.path != "line" and m.kind != "sit")
@@ -260,7 +267,7 @@ def suite_clips(scale: str = "full") -> list[ClipSpec]:
         raise ValueError(f"unknown scale {scale!r}; choose from {sorted(SCALES)}")
     clips: list[dict] = []
     for b, bg in enumerate(("room", "street", "arena")):
-        for c, cam in enumerate(("still", "orbit", "orbit-zoom")):
+        for c, cam in enumerate(FRAMING_CAMERAS):
             clips.append(
                 dict(
                     name=f"tpv-{bg}-{cam}",

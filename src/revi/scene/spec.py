@@ -13,7 +13,10 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 
 Vec3 = tuple[float, float, float]
 AssetKind = Literal["background", "character", "avatar", "prop"]
-CameraKind = Literal["still", "orbit", "orbit-zoom", "head"]
+# Camera paths that frame a set from outside, and the first-person one riding a head.
+FRAMING_CAMERAS = ("still", "orbit", "orbit-zoom")
+CAMERA_KINDS = (*FRAMING_CAMERAS, "head")
+CameraKind = Literal[CAMERA_KINDS]  # type: ignore[valid-type]
 SCENE_FORMAT = 1
 
 

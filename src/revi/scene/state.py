@@ -31,6 +31,21 @@ class AssetTrack:
     in_view: np.ndarray  # (F,) bool
     screen_box: np.ndarray  # (F, 4) x0, y0, x1, y1 in pixels (zeros when out of view)
 
+    def mean_distance(self, frames: np.ndarray) -> float:
+        """Mean distance to the camera over `frames`: what orders the assets of an
+        interval."""
+        return float(np.mean(self.distance[frames]))
+
+    def box_over(self, frames: np.ndarray) -> tuple[float, float, float, float]:
+        """The union of the screen boxes over `frames` (x0, y0, x1, y1, pixels)."""
+        b = self.screen_box[frames]
+        return (
+            float(b[:, 0].min()),
+            float(b[:, 1].min()),
+            float(b[:, 2].max()),
+            float(b[:, 3].max()),
+        )
+
 
 @dataclass
 class SceneState:

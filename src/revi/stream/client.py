@@ -1,6 +1,7 @@
-"""The client's side of a session: the decision loop (tracker, AIMD, resource adapter,
-water-filling) on each manifest, and per frame: decode the video, mask and weights, render
-the client set with its own renderer, compose, and time the rendering.
+"""The client's side of a session: the decision loop (revi.control.Controller: tracker,
+AIMD, resource adapter, water-filling) on each manifest, and per frame: decode the
+video, mask and weights, render the client set with its own renderer, compose, and time
+the rendering.
 
 `ClientPipeline` does the work on messages; `play` runs it over a WebSocket.
 """
@@ -12,17 +13,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 from revi.codec.video import AccessUnit, HevcDecoder
 from revi.codec.weights import WeightDecoder
-from revi.control.adapter import ResourceAdapter
-from revi.control.aimd import Aimd, AimdBitrate
-from revi.control.split import AssetEstimate, dual_split, waterfill
-from revi.control.trackers import Kalman, MovingAverage
-from revi.render.compose import client_background, client_foreground
+from revi.compaction.codebook import Codebook
+from revi.control.controller import Controller
+from revi.control.split import MODE_ORDER, AssetEstimate
+from revi.render.compose import composite
 from revi.scene.scene import Scene
-from revi.stream.codebook import Codebook
-from revi.stream.manifest import MODE_ORDER, Accepted, Manifest, Request, Welcome
+from revi.stream.manifest import Accepted, Manifest, Request, Welcome
 from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
 
 
@@ -83,10 +83,13 @@ class ClientPipeline:
         self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
         self.weight_decoders = {a: WeightDecoder() for a in self.ids}
         self.state_decoder = WeightDecoder()
-        target = options.target_time if options.target_kbps is None else 1.0
-        self.aimd = (AimdBitrate if options.target_kbps is not None else Aimd)(theta0=target)
-        self.tracker = Kalman() if options.tracker == "kalman" else MovingAverage(window=4)
-        self.adapter = ResourceAdapter()
+        by_time = options.target_kbps is None
+        self.control = Controller(
+            MODE_ORDER[options.mode],
+            options.target_time if by_time else 1.0,
+            budget="time" if by_time else "kbps",
+            tracker=options.tracker,
+        )
         self.manifest: Manifest | None = None
         self.request: Request | None = None
         self.active: Accepted | None = None  # the split the server confirmed
@@ -110,19 +113,13 @@ class ClientPipeline:
     # ---- per interval: the decision ----
     def on_manifest(self, m: Manifest) -> Request:
         self.manifest = m
-        order = MODE_ORDER[self.options.mode]
-        estimates = self.adapter.correct(
-            [AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc) for a in m.assets]
-        )
-        if self.options.target_kbps is None:
-            split = waterfill(estimates, self.aimd.theta, order)
-        else:
-            split = dual_split(estimates, self.aimd.theta * m.full_cloud_kbps, order)
+        estimates = [AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc) for a in m.assets]
+        split = self.control.decide(estimates, m.full_cloud_kbps)
         raw_c = sum(a.c for a in m.assets if a.id in split.client_ids)
         self.intervals.append(
             IntervalRecord(
                 m.interval,
-                self.aimd.theta,
+                self.control.theta,
                 split.client_ids,
                 split.server_ids,
                 raw_c,
@@ -136,7 +133,7 @@ class ClientPipeline:
             interval=m.interval,
             client=list(split.client_ids),
             server=list(split.server_ids),
-            order=order,
+            order=split.order,
             d={a.id: a.d for a in m.assets if a.id in split.client_ids and a.d},
         )
         return self.request
@@ -150,7 +147,7 @@ class ClientPipeline:
             m = self.manifest
             rec = IntervalRecord(
                 accepted.interval,
-                self.aimd.theta,
+                self.control.theta,
                 (),
                 (),
                 0.0,
@@ -165,26 +162,23 @@ class ClientPipeline:
             rec.predicted_c = sum(c.get(a, 0.0) for a in rec.client)
 
     def on_interval_end(self) -> None:
-        """Feed the interval's measurements back: tracker, AIMD, resource adapter."""
+        """Feed the interval's measurements back to the controller."""
         rec = self.intervals[-1]
         frames = [f for f in self.frames if f.interval == rec.interval]
         if not frames:
             return
-        seconds = len(frames) / self.welcome.fps
+        n, fps = len(frames), self.welcome.fps
         rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
-        rec.measured_kbps = sum(sum(f.bytes.values()) for f in frames) * 8 / 1000 / seconds
+        rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
         rec.b_enc_measured = {
-            a: sum(f.bytes.get(f"weights:{a}", 0) for f in frames) * 8 / 1000 / seconds
-            for a in rec.client
+            a: kbps(sum(f.bytes.get(f"weights:{a}", 0) for f in frames), n, fps) for a in rec.client
         }
         if self.options.target_kbps is None:
-            tracked = self.tracker.update(rec.measured_c)
-            self.aimd.update(tracked, self.options.target_time)
+            measured, target = rec.measured_c, self.options.target_time
         else:
-            tracked = self.tracker.update(rec.measured_kbps / rec.full_cloud_kbps)
-            self.aimd.update(tracked, self.options.target_kbps / rec.full_cloud_kbps)
-        if rec.client:
-            self.adapter.update(rec.predicted_c, rec.measured_c)
+            measured = rec.measured_kbps / rec.full_cloud_kbps
+            target = self.options.target_kbps / rec.full_cloud_kbps
+        self.control.observe(measured, target, rec.predicted_c, rec.measured_c)
 
     # ---- per frame ----
     def on_chunk(
@@ -241,16 +235,14 @@ class ClientPipeline:
         else:
             out, ms = self._show(frame, state, weights)
             self.composites.append(out)
-        record = FrameRecord(frame, self.active.interval, sizes, ms, self.aimd.theta, client, late)
+        record = FrameRecord(
+            frame, self.active.interval, sizes, ms, self.control.theta, client, late
+        )
         self.frames.append(record)
         return record
 
     def _show(self, frame: int, state, weights: dict) -> tuple[np.ndarray, float]:
         camera, lights = state
-        view = self.renderer.view
-        view.camera[frame] = camera
-        for light_id, value in zip(self.welcome.lights, lights, strict=True):
-            view.lights[light_id][frame] = value
         client, server = list(self.active.client), list(self.active.server)
         bg_here = bool(self.background & set(client))
         if server and self._last_server_rgb is None:
@@ -264,16 +256,14 @@ class ClientPipeline:
             visible=client,
             shadow_casters=casters,
             background="scene" if bg_here else None,
-            weights={a: w for a, w in weights.items()},
+            weights=weights,
+            camera=camera,
+            lights=dict(zip(self.welcome.lights, lights, strict=True)),
         )
-        if not server:
-            out = layer.rgb.copy()
-        elif bg_here:
-            if self._last_mask is None:
-                raise ProtocolError(f"frame {frame}: client-background needs the mask stream")
-            out = client_background(layer.rgb, self._last_server_rgb, self._last_mask)
-        else:
-            out = client_foreground(self._last_server_rgb, layer)
+        if server and bg_here and self._last_mask is None:
+            raise ProtocolError(f"frame {frame}: client-background needs the mask stream")
+        mask = self._last_mask if bg_here else None
+        out = composite(self._last_server_rgb if server else None, layer, mask)
         return out, layer.seconds * 1000
 
     def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:

@@ -15,9 +15,10 @@ from pathlib import Path
 import numpy as np
 from PIL import Image
 
+from revi.codec.bitrate import kbps
+from revi.codec.frames import write_mp4
 from revi.codec.quality import vmaf
 from revi.codec.video import HevcEncoder, Recipe
-from revi.render.output import write_mp4
 from revi.stream.client import ClientPipeline
 
 
@@ -32,7 +33,6 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
     ref_rgb = [layer.rgb for layer in reference]
     recipe = Recipe(preset=m.video.preset, crf=m.video.crf, gop=m.video.gop)
     units = HevcEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(ref_rgb)
-    duration = len(frames) / fps
     full_bytes = sum(u.size for u in units)
     revi_bytes = sum(sum(f.bytes.values()) for f in pipe.frames)
     scores = vmaf(pipe.composites, ref_rgb, fps)
@@ -43,7 +43,7 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
     for rec in pipe.intervals:
         n = sum(1 for f in frames if f // interval == rec.interval)
         if n:
-            rec.full_cloud_kbps_measured = per_interval_full[rec.interval] * 8 / 1000 / (n / fps)
+            rec.full_cloud_kbps_measured = kbps(per_interval_full[rec.interval], n, fps)
     full_ms = 1000 * float(np.median([layer.seconds for layer in reference]))
     shown = [f for f in pipe.frames if not f.late]
     rel = [
@@ -61,10 +61,10 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
         "frames": len(frames),
         "late_frames": len(frames) - len(shown),
         "intervals": len(pipe.intervals),
-        "mean_kbps": revi_bytes * 8 / 1000 / duration,
-        "full_cloud_kbps": full_bytes * 8 / 1000 / duration,
+        "mean_kbps": kbps(revi_bytes, len(frames), fps),
+        "full_cloud_kbps": kbps(full_bytes, len(frames), fps),
         "bitrate_saving": 1 - revi_bytes / full_bytes,
-        "kbps_by_stream": _kbps_by_stream(pipe, duration),
+        "kbps_by_stream": _kbps_by_stream(pipe, len(frames), fps),
         "mean_client_time": float(np.mean(rel)) if rel else 0.0,
         "mean_client_ms": float(np.mean([f.client_ms for f in shown])) if shown else 0.0,
         "client_full_render_ms": full_ms,
@@ -78,13 +78,13 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
     }, ref_rgb
 
 
-def _kbps_by_stream(pipe: ClientPipeline, duration: float) -> dict[str, float]:
+def _kbps_by_stream(pipe: ClientPipeline, frames: int, fps: int) -> dict[str, float]:
     totals: dict[str, int] = {}
     for f in pipe.frames:
         for name, size in f.bytes.items():
             kind = name.split(":")[0]
             totals[kind] = totals.get(kind, 0) + size
-    return {k: v * 8 / 1000 / duration for k, v in sorted(totals.items())}
+    return {k: kbps(v, frames, fps) for k, v in sorted(totals.items())}
 
 
 def write_outputs(pipe: ClientPipeline, summary: dict, reference: list, out: Path) -> Path:

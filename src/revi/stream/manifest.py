@@ -15,16 +15,13 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
+from revi.control.split import MODES, ORDERS
 from revi.stream.wire import ProtocolError
 
 PROTOCOL_VERSION = 1
-Mode = Literal["client-foreground", "client-background"]
-Order = Literal["nearest-first", "farthest-first"]
-# The order in which each mode's client takes assets (the paper's occlusion rule).
-MODE_ORDER: dict[str, str] = {
-    "client-foreground": "nearest-first",
-    "client-background": "farthest-first",
-}
+# The names are revi.control's (one declaration); Literal makes them part of the schema.
+Mode = Literal[MODES]  # type: ignore[valid-type]
+Order = Literal[ORDERS]  # type: ignore[valid-type]
 
 
 class _Message(BaseModel):

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import aiohttp
 
+from revi.scene.host import scene_hash
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions, clock
 from revi.stream.evaluate import evaluate, write_outputs
@@ -22,7 +23,6 @@ from revi.stream.manifest import (
     Welcome,
     parse_control,
 )
-from revi.stream.session import scene_hash
 from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
 
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages

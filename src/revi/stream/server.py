@@ -3,7 +3,9 @@
 One route, GET /session (a WebSocket). The handshake must carry
 `Authorization: Bearer TOKEN` when the server has a token; otherwise it answers HTTP 401
 and never upgrades. Each connection is a session with its own renderer, encoders and
-split; sessions interleave on one event loop (each yields between frames).
+split. A session's blocking work (its setup: renderer, CRF search, probe; its manifests
+and frames) runs on a thread of its own, so the event loop stays free: a client that
+connects while another session is being set up is answered at once.
 """
 
 from __future__ import annotations
@@ -14,13 +16,16 @@ import itertools
 import json
 import logging
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from aiohttp import WSMsgType, web
 
+from revi.compaction.codebook import fit_codebook
+from revi.scene.host import SceneHost
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
-from revi.stream.session import RequestError, SceneHost, ServerSession, StreamOptions
+from revi.stream.session import RequestError, ServerSession, StreamOptions
 from revi.stream.wire import ProtocolError
 
 REQUEST_TIMEOUT = 30.0
@@ -42,10 +47,23 @@ class _Closed(Exception):
     """The client went away; the session ends quietly."""
 
 
+class _Worker:
+    """A session's own thread for its blocking calls, awaited from the event loop."""
+
+    def __init__(self) -> None:
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="revi-session")
+
+    async def run(self, fn, *args):
+        return await asyncio.get_running_loop().run_in_executor(self.pool, fn, *args)
+
+    def close(self) -> None:
+        self.pool.shutdown(wait=False)
+
+
 class Server:
     def __init__(self, config: ServerConfig):
         self.config = config
-        self.host = SceneHost.load(config.scene_dir)
+        self.host = SceneHost.load(config.scene_dir, fit_codebook)
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
 
@@ -67,12 +85,16 @@ class Server:
         await ws.prepare(request)
         session = None
         reason = "end of clip"
+        # One thread per session: its renderer is made and used on that thread only.
+        worker = _Worker()
         try:
             hello = await self._receive(ws, Hello, timeout=SILENCE_TIMEOUT)
             session_id = f"s{next(self._ids)}"
-            session = ServerSession(self.host, session_id, hello.mode, self.config.options)
+            session = await worker.run(
+                ServerSession, self.host, session_id, hello.mode, self.config.options
+            )
             self.sessions[session_id] = session
-            await self._run(ws, session, hello)
+            await self._run(ws, session, hello, worker)
         except _Closed:
             reason = "client closed the connection"
         except TimeoutError:
@@ -84,11 +106,12 @@ class Server:
             log.info("session %s ended: %s", session.id if session else "-", reason)
             if session is not None:
                 self.sessions.pop(session.id, None)
-                session.close()
+                await worker.run(session.close)
+            worker.close()
             await ws.close()
         return ws
 
-    async def _run(self, ws, session: ServerSession, hello: Hello) -> None:
+    async def _run(self, ws, session: ServerSession, hello: Hello, worker: _Worker) -> None:
         await self._send(ws, session.welcome())
         for chunk in session.model_chunks():
             await ws.send_bytes(chunk.pack())
@@ -96,7 +119,7 @@ class Server:
         start = loop.time()
         for index, (first, end) in enumerate(self.host.intervals()):
             if index % session.options.refresh == 0:
-                await self._send(ws, session.make_manifest(index))
+                await self._send(ws, await worker.run(session.make_manifest, index))
                 await self._take_request(ws, session)
             await self._send(ws, session.accepted(index))
             sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
@@ -104,7 +127,7 @@ class Server:
             for frame in range(first, end):
                 if hello.realtime:  # pace at fps; a slow frame is never made up for
                     await asyncio.sleep(max(0.0, start + frame / session.fps - loop.time()))
-                for chunk in session.frame_chunks(frame):
+                for chunk in await worker.run(session.frame_chunks, frame):
                     name = chunk.type.name.lower()
                     if name in sent:
                         sent[name] += len(chunk.payload)

@@ -1,56 +1,42 @@
-"""The server's side of one streaming session, apart from the network: the manifest of
-each interval, the client's request checked against it, and each frame's media chunks.
+"""One streaming session on the server, apart from the network: its setup (renderer, CRF
+search, estimator, first probe, encoders), the manifest of each interval, the client's
+request checked against it, and each frame's media chunks.
 
-A `SceneHost` holds what all sessions share (the scene, its per-frame state, the weight
-codebooks); a `ServerSession` owns its renderer, encoders and split.
+The scene itself (state, codebooks, hash) is a `revi.scene.host.SceneHost` that all
+sessions share. The pure parts are `revi.stream.negotiation` (manifests, requests) and
+the rendering and encoding of frames is `revi.stream.producer`.
 """
 
 from __future__ import annotations
 
-import hashlib
-from dataclasses import dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 
-from revi.codec.mask import MASK_CRF, mask_recipe, to_luma
+from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
-from revi.codec.video import HevcEncoder, Recipe
-from revi.codec.weights import WeightEncoder
-from revi.scene.scene import Scene
-from revi.scene.state import SceneState, compute_state
-from revi.stream.codebook import Codebook, fit_codebook
+from revi.codec.video import Recipe
+from revi.scene.host import SceneHost
 from revi.stream.manifest import (
     Accepted,
     AssetInfo,
-    AssetOffer,
     Manifest,
     Request,
     VideoRepresentation,
     Welcome,
 )
+from revi.stream.negotiation import (
+    Estimates,
+    RequestedSplit,
+    RequestError,
+    build_manifest,
+    validate_request,
+)
 from revi.stream.probe import Probe, probe, probe_frames
-from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
+from revi.stream.producer import FrameProducer
+from revi.stream.wire import Chunk, ChunkType
 
-
-class RequestError(ValueError):
-    """A request that does not fit its manifest; `code` names the kind of mistake."""
-
-    def __init__(self, code: str, message: str):
-        super().__init__(message)
-        self.code = code
-
-
-def scene_hash(folder: str | Path) -> str:
-    """SHA-256 over scene.json and every file it names, so a client can check that its
-    offline copy is the server's scene."""
-    folder = Path(folder)
-    scene = Scene.load(folder)
-    digest = hashlib.sha256((folder / "scene.json").read_bytes())
-    for entry in scene.spec.assets:
-        digest.update(entry.source.encode())
-        digest.update((folder / entry.source).read_bytes())
-    return digest.hexdigest()
+__all__ = ["RequestError", "ServerSession", "StreamOptions"]
 
 
 @dataclass
@@ -67,49 +53,18 @@ class StreamOptions:
     estimator: str | None = None  # a `revi estimate train` file: its b_vid and c
 
 
-@dataclass
-class SceneHost:
-    folder: Path
-    scene: Scene
-    state: SceneState
-    codebooks: dict[str, Codebook]
-    hash: str
-    ids: list[str] = field(default_factory=list)
-
-    @classmethod
-    def load(cls, folder: str | Path) -> SceneHost:
-        folder = Path(folder)
-        scene = Scene.load(folder)
-        frames = np.arange(scene.frames)
-        state = compute_state(scene, frames)
-        codebooks = {}
-        for entry in scene.spec.assets:
-            asset = scene.assets[entry.id]
-            if asset.layout.dims:
-                codebooks[entry.id] = fit_codebook(
-                    asset, state.assets[entry.id].weights, scene.spec.fps
-                )
-        ids = [a.id for a in scene.spec.assets]
-        return cls(folder, scene, state, codebooks, scene_hash(folder), ids)
-
-    def intervals(self) -> list[tuple[int, int]]:
-        return [(r.start, r.stop) for r in self.scene.intervals()]
-
-    def background(self) -> set[str]:
-        return {a.id for a in self.scene.spec.assets if a.kind == "background"}
-
-
 class ServerSession:
     def __init__(self, host: SceneHost, session_id: str, mode: str, options: StreamOptions):
+        """The session's setup: seconds of rendering and encoding (run it off the event
+        loop: revi.stream.server does)."""
         from revi import render
 
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
-        scene = host.scene
-        self.fps = scene.spec.fps
-        self.renderer = render.open(scene)
+        self.fps = host.scene.fps
+        self.renderer = render.open(host.scene)
         self.width, self.height = self.renderer.size
-        first = probe_frames(0, host.intervals()[0][1])
-        recipe = Recipe(preset=options.preset, gop=scene.spec.interval)
+        first = probe_frames(*host.intervals()[0])
+        recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
             full = probe(self.renderer, host.ids, first, recipe, self.fps, alone=False)
@@ -123,19 +78,23 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self._probe = self._measure(first)
-        self.video = HevcEncoder(self.width, self.height, self.fps, self.recipe)
-        self.mask = HevcEncoder(
-            self.width, self.height, self.fps, mask_recipe(self.recipe, options.mask_crf)
-        )
-        self.weights = {a: WeightEncoder(cb.step) for a, cb in host.codebooks.items()}
-        self.state = WeightEncoder(STATE_STEP)
+        self.producer = FrameProducer(host, self.renderer, self.recipe, options.mask_crf)
         # Until the first request: the server renders everything (full cloud).
-        self.client: tuple[str, ...] = ()
-        self.server: tuple[str, ...] = tuple(host.ids)
-        self.d: dict[str, int] = {}
+        self.split = RequestedSplit((), tuple(host.ids), {})
         self._requested = -1
         self.manifest: Manifest | None = None
-        self.render_seconds: list[float] = []
+
+    @property
+    def client(self) -> tuple[str, ...]:
+        return self.split.client
+
+    @property
+    def server(self) -> tuple[str, ...]:
+        return self.split.server
+
+    @property
+    def render_seconds(self) -> list[float]:
+        return self.producer.render_seconds
 
     def welcome(self) -> Welcome:
         spec = self.host.scene.spec
@@ -168,63 +127,10 @@ class ServerSession:
 
     def make_manifest(self, index: int) -> Manifest:
         """The manifest of interval `index`, from the previous interval's probe."""
-        start, end = self.host.intervals()[index]
         if index > 0:
             self._probe = self._measure(probe_frames(*self.host.intervals()[index - 1]))
-        self.manifest = self._manifest(index, start, end, self._probe)
-        return self.manifest
-
-    def _measure(self, frames: list[int]) -> Probe:
-        """The probe: whole scene always, assets alone unless an estimator predicts them."""
-        alone = self.estimator is None
-        return probe(self.renderer, self.host.ids, frames, self.recipe, self.fps, alone)
-
-    def _estimates(self, start: int, p: Probe) -> tuple[dict, dict]:
-        """(c_ms, b_vid) per asset: the probe's, or the estimator's from the features of
-        the frames before the interval (the paper's REVI w/ RF)."""
-        if self.estimator is None:
-            return p.c_ms, p.b_vid
-        from revi.estimate.features import features_at, scene_features
-
-        if not self._features:  # per-frame features of the whole clip, once per session
-            self._features = {a: scene_features(self.host, a) for a in self.host.ids}
-        X = np.stack([features_at(self._features[a], start) for a in self.host.ids])
-        pred = self.estimator.predict(X)
-        return dict(zip(self.host.ids, pred[:, 1], strict=True)), dict(
-            zip(self.host.ids, pred[:, 0], strict=True)
-        )
-
-    def _manifest(self, index: int, start: int, end: int, p: Probe) -> Manifest:
-        frames = np.arange(start, end)
-        c_ms, b_vid = self._estimates(start, p)
-        rank = sorted(self.host.ids, key=lambda a: (self._distance(a, frames), a))
-        offers = []
-        for a in self.host.ids:
-            track = self.host.state.assets[a]
-            cb = self.host.codebooks.get(a)
-            boxes = track.screen_box[frames]
-            offers.append(
-                AssetOffer(
-                    id=a,
-                    kind=track.kind,
-                    distance=self._distance(a, frames),
-                    order=rank.index(a),
-                    b_vid=float(b_vid[a]),
-                    b_enc=self._weights_kbps(a, frames) if cb else 0.0,
-                    c=float(c_ms[a]) / p.full_ms,
-                    c_ms=float(c_ms[a]),
-                    box=(
-                        float(boxes[:, 0].min()),
-                        float(boxes[:, 1].min()),
-                        float(boxes[:, 2].max()),
-                        float(boxes[:, 3].max()),
-                    ),
-                    d=cb.d if cb else 0,
-                    d_max=cb.d_max if cb else 0,
-                )
-            )
         video = VideoRepresentation(
-            codec=self.video.recipe.codec,
+            codec=self.producer.video.recipe.codec,
             width=self.width,
             height=self.height,
             fps=self.fps,
@@ -233,113 +139,55 @@ class ServerSession:
             gop=self.recipe.gop,
             target_vmaf=self.options.target_vmaf,
         )
-        return Manifest(
-            session=self.id,
-            interval=index,
-            frame_start=start,
-            frame_end=end,
-            fps=self.fps,
-            video=video,
-            assets=offers,
-            full_cloud_kbps=p.full_kbps,
-            full_render_ms=p.full_ms,
-            estimator=self.estimator.kind if self.estimator else "previous-interval",
-            refresh=self.options.refresh,
+        estimates = self._estimates(index, self._probe)
+        self.manifest = build_manifest(
+            self.id, index, self.host, estimates, video, self.options.refresh
         )
+        return self.manifest
 
-    def _distance(self, asset_id: str, frames: np.ndarray) -> float:
-        track = self.host.state.assets[asset_id]
-        return float(np.mean(track.distance[frames]))
+    def _measure(self, frames: list[int]) -> Probe:
+        """The probe: whole scene always, assets alone unless an estimator predicts them."""
+        alone = self.estimator is None
+        return probe(self.renderer, self.host.ids, frames, self.recipe, self.fps, alone)
 
-    def _weights_kbps(self, asset_id: str, frames: np.ndarray) -> float:
-        """The interval's weights at the offered d (exact: the server knows the state)."""
-        W = self.host.state.assets[asset_id].weights[frames]
-        return self.host.codebooks[asset_id].kbps(self.host.scene.assets[asset_id], W, self.fps)
+    def _estimates(self, index: int, p: Probe) -> Estimates:
+        """The probe's prices, or the estimator's from the features of the frames before
+        the interval (the paper's REVI w/ RF)."""
+        if self.estimator is None:
+            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, "previous-interval")
+        from revi.estimate.features import features_at, scene_features
+
+        if not self._features:  # per-frame features of the whole clip, once per session
+            self._features = {a: scene_features(self.host, a) for a in self.host.ids}
+        start = self.host.intervals()[index][0]
+        X = np.stack([features_at(self._features[a], start) for a in self.host.ids])
+        pred = self.estimator.predict(X)
+        return Estimates(
+            dict(zip(self.host.ids, pred[:, 1], strict=True)),
+            dict(zip(self.host.ids, pred[:, 0], strict=True)),
+            p.full_ms,
+            p.full_kbps,
+            self.estimator.kind,
+        )
 
     def apply(self, request: Request) -> None:
         """Take the client's split; RequestError (and the split unchanged) if it does not
         fit the current manifest."""
-        m = self.manifest
-        if m is None or request.interval != m.interval:
-            raise RequestError(
-                "wrong-interval",
-                f"request for interval {request.interval}, "
-                f"the current manifest is {None if m is None else m.interval}",
-            )
-        offered = {a.id: a for a in m.assets}
-        named = list(request.client) + list(request.server)
-        unknown = sorted(set(named) - set(offered))
-        if unknown:
-            raise RequestError("unknown-asset", f"assets not in the manifest: {unknown}")
-        twice = sorted({a for a in named if named.count(a) > 1})
-        missing = sorted(set(offered) - set(named))
-        if twice or missing:
-            raise RequestError(
-                "bad-split", f"every asset once: repeated {twice}, missing {missing}"
-            )
-        d = {}
-        for a in request.client:
-            offer = offered[a]
-            want = request.d.get(a, offer.d)
-            if offer.d_max and not 1 <= want <= offer.d_max:
-                raise RequestError("bad-d", f"{a}: d must be within 1..{offer.d_max}, got {want}")
-            if offer.d_max:
-                d[a] = want
-        if set(request.d) - set(request.client):
-            raise RequestError(
-                "bad-d",
-                "d given for assets the client does not render: "
-                f"{sorted(set(request.d) - set(request.client))}",
-            )
-        self.client, self.server, self.d = tuple(request.client), tuple(request.server), d
+        self.split = validate_request(self.manifest, request)
         self._requested = request.interval
 
     def accepted(self, index: int) -> Accepted:
         """The split the frames of interval `index` follow."""
         return Accepted(
             interval=index,
-            client=list(self.client),
-            server=list(self.server),
-            d=dict(self.d),
+            client=list(self.split.client),
+            server=list(self.split.server),
+            d=dict(self.split.d),
             kept=self._requested != index,
         )
 
-    def background_on_client(self) -> bool:
-        return bool(self.host.background() & set(self.client))
-
     def frame_chunks(self, frame: int) -> list[Chunk]:
-        """Everything the client needs to show `frame`, in order, END last."""
-        chunks = [self._state_chunk(frame)]
-        if self.server:
-            transparent = self.background_on_client()
-            layer = self.renderer.render(
-                frame, visible=self.server, background=None if transparent else "scene"
-            )
-            self.render_seconds.append(layer.seconds)
-            chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
-            if transparent:
-                unit = self.mask.encode(to_luma(layer.mask))
-                chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))
-        shadows = self.server if self.background_on_client() else ()
-        for kind, assets in ((ChunkType.WEIGHTS, self.client), (ChunkType.SHADOW, shadows)):
-            for a in assets:
-                if a in self.host.codebooks:
-                    chunks.append(self._weight_chunk(kind, a, frame))
-        chunks.append(Chunk(ChunkType.END, 0, frame, b""))
-        return chunks
-
-    def _weight_chunk(self, kind: ChunkType, asset_id: str, frame: int) -> Chunk:
-        cb = self.host.codebooks[asset_id]
-        d = self.d.get(asset_id, cb.d)
-        w = self.host.state.assets[asset_id].weights[frame]
-        y = cb.latents(self.host.scene.assets[asset_id], w, d)[0]
-        packet = self.weights[asset_id].encode(y, frame)
-        return Chunk(kind, self.host.ids.index(asset_id), frame, packet.data)
-
-    def _state_chunk(self, frame: int) -> Chunk:
-        lights = [self.host.state.lights[light.id][frame] for light in self.host.scene.spec.lights]
-        packet = self.state.encode(state_vector(self.host.state.camera[frame], lights), frame)
-        return Chunk(ChunkType.STATE, 0, frame, packet.data)
+        return self.producer.chunks(frame, self.split)
 
     def close(self) -> None:
         self.renderer.close()

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from revi.codec.weights import WeightEncoder, choose_step
+from revi.codec.bitrate import kbps
+from revi.codec.weights import WeightEncoder, choose_step, round_trip, wire_step
 from revi.compaction.data import animation_weights, canonical_weights
 from revi.compaction.models import PCA
 from revi.compaction.rate import smallest_d
@@ -48,8 +49,7 @@ class Codebook:
         """The bitstream's kbps for the frames W (F, n) at d (default: the offered d)."""
         Y = self.latents(asset, W, d or self.d)
         enc = WeightEncoder(self.step)
-        total = sum(enc.encode(y, i).size for i, y in enumerate(Y))
-        return total * 8 / 1000 / (len(W) / fps)
+        return kbps(sum(enc.encode(y, i).size for i, y in enumerate(Y)), len(W), fps)
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()
@@ -91,7 +91,7 @@ def fit_codebook(
     truth = [_vertices(asset, w) for w in check]
 
     def close_enough(d: int, step: float) -> bool:
-        Y = np.round(model.encode(canonical_weights(asset, check), d) / step) * step
+        Y = round_trip(model.encode(canonical_weights(asset, check), d), step)
         return all(
             np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
             for w, t in zip(model.decode(Y), truth, strict=True)
@@ -100,7 +100,7 @@ def fit_codebook(
     # The finest step needed: quantisation alone must keep within the tolerance at d_max
     # (a root that walks metres needs more levels than a joint that turns a little).
     for bits in range(BITS, MAX_BITS + 1):
-        step = float(np.float32(choose_step(Y_train, bits)))
+        step = wire_step(choose_step(Y_train, bits))
         if close_enough(model.d_max, step):
             break
     d, _ = smallest_d(model.d_max, lambda d: close_enough(d, step))

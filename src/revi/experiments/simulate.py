@@ -1,8 +1,9 @@
 """Replaying control policies on measured (or synthetic) traces.
 
 Each clip is an episode. Every interval the policy picks a split k; the trace says what
-that split really cost (client time, kbps); the tracker and AIMD take the measured client
-time, as the client would. Policies:
+that split really cost (client time, kbps); the controller (tracker, AIMD, resource
+adapter: revi.control.Controller, the live client's own) takes the measured client time,
+as the client would. Policies:
 - `revi-norf`: water-filling on the previous interval's measurements (the paper's REVI
   w/o RF); the first interval uses the assets' alone measurements;
 - `revi-rf`: water-filling on an estimator's predictions (`c_pred`, `kbps_pred`);
@@ -18,11 +19,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from revi.control.aimd import Aimd
-from revi.control.extras import Dither
-from revi.control.split import AssetEstimate, waterfill
-from revi.control.trace import AssetRow, SplitRow, Trace
-from revi.control.trackers import Kalman, MovingAverage
+from revi.control.controller import Controller
+from revi.control.extras import occlusion_aware_split
+from revi.control.split import ORDERS, AssetEstimate, order_ids
+from revi.profile.trace import AssetRow, SplitRow, Trace
 
 POLICIES = ("revi-rf", "revi-norf", "fixed-k", "oracle")
 TARGET_SHAPES = ("step", "triangle", "sine", "sawtooth")
@@ -86,31 +86,32 @@ def simulate(
     k: int = 2,
     tracker: str = "moving-average",
     dither: bool = False,
+    adapt: bool = False,
 ) -> Summary:
+    """adapt: the resource adapter corrects the estimates' client times, as the live
+    client does (off by default: the paper's policies have no adapter)."""
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order!r}")
     assets, splits = trace.index()
     steps: list[Step] = []
     for clip in trace.clips():
         intervals = trace.intervals(clip)
         targets = target_series(target, len(intervals))
-        aimd = Aimd(theta0=float(targets[0]))
-        track = Kalman() if tracker == "kalman" else MovingAverage(window=4)
-        ditherer = Dither() if dither else None
+        control = Controller(order, float(targets[0]), tracker=tracker, adapt=adapt, dither=dither)
         previous: list[AssetRow] | None = None
         for t, interval in enumerate(intervals):
             rows = assets[(clip, interval)]
             options = [splits[(clip, interval, order, j)] for j in range(len(rows) + 1)]
-            chosen = _choose(
-                policy, rows, previous, options, aimd.theta, targets[t], order, k, ditherer
-            )
-            aimd.update(track.update(chosen.client_c), float(targets[t]))
+            chosen, predicted_c = _choose(policy, rows, previous, options, control, targets[t], k)
+            control.observe(chosen.client_c, float(targets[t]), predicted_c, chosen.client_c)
             steps.append(
                 Step(
                     clip,
                     interval,
                     float(targets[t]),
-                    aimd.theta,
+                    control.theta,
                     chosen.k,
                     chosen.client_c,
                     chosen.kbps,
@@ -129,13 +130,20 @@ def simulate(
 
 
 def _choose(
-    policy, rows, previous, options: list[SplitRow], theta, target, order, k, ditherer=None
-) -> SplitRow:
+    policy: str,
+    rows: list[AssetRow],
+    previous: list[AssetRow] | None,
+    options: list[SplitRow],
+    control: Controller,
+    target: float,
+    k: int,
+) -> tuple[SplitRow, float]:
+    """The policy's split and its predicted client time (what the adapter learns from)."""
     if policy == "fixed-k":
-        return options[min(k, len(options) - 1)]
+        return options[min(k, len(options) - 1)], 0.0
     if policy == "oracle":
         fitting = [o for o in options if o.client_c <= target] or options[:1]
-        return min(fitting, key=lambda o: o.kbps)
+        return min(fitting, key=lambda o: o.kbps), 0.0
     if policy == "revi-rf":
         estimates = _estimates(rows, "pred")
     else:  # revi-norf: last interval's measurements of the same assets
@@ -150,9 +158,9 @@ def _choose(
             )
             for r in rows
         ]
-    if ditherer is not None:
-        return options[ditherer.choose(estimates, theta, order).k]
-    return options[waterfill(estimates, theta, order).k]
+    split = control.decide(estimates)
+    c = {e.id: e.c for e in estimates}
+    return options[split.k], sum(c[a] for a in split.client_ids)
 
 
 # ---- a synthetic trace, realistic in shape, so the simulator runs before real traces ----
@@ -219,9 +227,9 @@ def _synthetic_outcomes(clip: str, t: int, rows: list[AssetRow], rng) -> list[Sp
     times carry a fixed per-frame cost, and a client-background mask costs extra bits."""
     full_kbps = 0.9 * sum(r.kbps_alone for r in rows)
     out = []
-    for order in ("nearest-first", "farthest-first"):
-        sign = 1 if order == "nearest-first" else -1
-        seq = sorted(rows, key=lambda r: (sign * r.distance, r.asset))
+    by_id = {r.asset: r for r in rows}
+    for order in ORDERS:
+        seq = [by_id[a] for a in order_ids({r.asset: r.distance for r in rows}, order)]
         for k in range(len(seq) + 1):
             client, server = seq[:k], seq[k:]
             mask = 150.0 if order == "farthest-first" and server and k else 0.0
@@ -265,8 +273,6 @@ def sweep(
 def occlusion_report(trace: Trace, theta: float, order: str = "nearest-first") -> dict:
     """Predicted kbps of occlusion-aware splits against prefix water-filling, on the
     assets' alone measurements (the trace has outcomes for prefixes only)."""
-    from revi.control.extras import occlusion_aware_split
-
     assets, _ = trace.index()
     savings = []
     for rows in assets.values():

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from revi.stream.codebook import Codebook, fit_codebook
+from revi.compaction.codebook import Codebook, fit_codebook
 
 
 def test_codebook_round_trips_and_meets_its_tolerance(stream_host):

@@ -5,8 +5,8 @@ import sys
 import numpy as np
 import pytest
 
-from revi.control.simulate import POLICIES, simulate, sweep, synthetic_trace, target_series
-from revi.control.trace import Trace
+from revi.experiments.simulate import POLICIES, simulate, sweep, synthetic_trace, target_series
+from revi.profile.trace import Trace
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,79 @@
+"""The client's decision loop as one pure object: tracker -> AIMD (or its bitrate twin)
+-> resource adapter -> split.
+
+Time and measurements are passed in, so the live client (revi.stream.client) and the
+simulator (revi.experiments.simulate) run the same decisions: replaying a trace is what a
+client would have done on it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from revi.control.adapter import ResourceAdapter
+from revi.control.aimd import Aimd, AimdBitrate
+from revi.control.extras import Dither
+from revi.control.split import ORDERS, AssetEstimate, Split, dual_split, waterfill
+from revi.control.trackers import Kalman, MovingAverage, make_tracker
+
+BUDGETS = ("time", "kbps")
+
+
+@dataclass
+class Controller:
+    """order: the order the client takes assets in (MODE_ORDER[mode]).
+
+    budget "time": theta bounds the normalised client time, the paper's problem (2);
+    budget "kbps": the dual, theta is a kbps budget as a fraction of the full cloud's.
+    adapt: correct the manifest's client times by the learned device factor.
+    dither: alternate between neighbouring splits to meet theta on average (time only).
+    """
+
+    order: str
+    theta0: float
+    budget: str = "time"
+    tracker: str = "moving-average"
+    adapt: bool = True
+    dither: bool = False
+    aimd: Aimd = field(init=False)
+    track: MovingAverage | Kalman = field(init=False)
+    adapter: ResourceAdapter = field(init=False)
+    ditherer: Dither | None = field(init=False)
+
+    def __post_init__(self) -> None:
+        if self.order not in ORDERS:
+            raise ValueError(f"order must be one of {ORDERS}, got {self.order!r}")
+        if self.budget not in BUDGETS:
+            raise ValueError(f"budget must be one of {BUDGETS}, got {self.budget!r}")
+        if self.dither and self.budget != "time":
+            raise ValueError("dithering is defined for a time budget only")
+        self.aimd = (Aimd if self.budget == "time" else AimdBitrate)(theta0=self.theta0)
+        self.track = make_tracker(self.tracker)
+        self.adapter = ResourceAdapter()
+        self.ditherer = Dither() if self.dither else None
+
+    @property
+    def theta(self) -> float:
+        return self.aimd.theta
+
+    def decide(self, estimates: Sequence[AssetEstimate], full_cloud_kbps: float = 0.0) -> Split:
+        """The split of the coming interval from the server's estimates (the kbps budget
+        needs the full cloud's kbps)."""
+        corrected = self.adapter.correct(estimates) if self.adapt else list(estimates)
+        if self.budget == "kbps":
+            return dual_split(corrected, self.aimd.theta * full_cloud_kbps, self.order)
+        if self.ditherer is not None:
+            return self.ditherer.choose(corrected, self.aimd.theta, self.order)
+        return waterfill(corrected, self.aimd.theta, self.order)
+
+    def observe(
+        self, measured: float, target: float, predicted_c: float = 0.0, measured_c: float = 0.0
+    ) -> float:
+        """Feed back an interval: `measured` and `target` in the budget's unit (normalised
+        client time, or kbps over the full cloud's); `predicted_c` is the manifest's
+        client time of the client set, `measured_c` what it took. Returns theta."""
+        self.aimd.update(self.track.update(measured), target)
+        if self.adapt:
+            self.adapter.update(predicted_c, measured_c)
+        return self.aimd.theta
