@@ -80,6 +80,24 @@ def test_bad_arguments_are_clear(session):
         render.open(None, backend="povray")
 
 
+def test_the_view_is_an_argument_and_defaults_to_the_scenes(session, _tiny_scene):
+    """A client renders with the camera and lights it received: the scene's own give the
+    default pixels, another camera or dimmer lights change them, and lights that are not
+    the scene's are an error."""
+    state = compute_state(_tiny_scene)
+    own = {k: v[3] for k, v in state.lights.items()}
+    plain = session.render(3, background=None).rgba
+    given = session.render(3, background=None, camera=state.camera[3], lights=own).rgba
+    np.testing.assert_array_equal(given, plain)
+    moved = session.render(3, background=None, camera=state.camera[6]).rgba
+    assert np.abs(moved.astype(int) - plain).sum() > 0
+    dim = {k: v * np.array([1, 1, 1, 0.2]) for k, v in own.items()}
+    darker = session.render(3, lights=dim).rgb.astype(int)
+    assert darker.sum() < session.render(3).rgb.astype(int).sum()
+    with pytest.raises(ValueError, match="lights must be given"):
+        session.render(3, lights={"moon": np.zeros(4)})
+
+
 def test_fov_conversion_matches_square_views():
     assert abs(pygfx_fov(50.0, 1.0) - 50.0) < 1e-9
     assert pygfx_fov(50.0, 16 / 9) > 50.0

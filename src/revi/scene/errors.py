@@ -16,3 +16,11 @@ class GltfError(ValueError):
 
 class SceneError(ValueError):
     """A scene folder or scene description that does not validate."""
+
+
+def first_problem(exc, default: str) -> str:
+    """`where: what` of the first error of a pydantic ValidationError, the field path
+    dotted (`default` where the error is about the whole record)."""
+    first = exc.errors()[0]
+    where = ".".join(str(p) for p in first["loc"]) or default
+    return f"{where}: {first['msg']}"

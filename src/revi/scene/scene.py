@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from revi.scene.asset import Asset, load_asset
-from revi.scene.errors import SceneError
+from revi.scene.errors import SceneError, first_problem
 from revi.scene.gltf_write import save_document
 from revi.scene.merge import merge_documents, node_offsets
 from revi.scene.model import Animation, AnimationSampler, Channel
@@ -132,9 +132,7 @@ def read_spec(path: Path) -> SceneSpec:
     try:
         return SceneSpec.model_validate(raw)
     except ValidationError as exc:
-        first = exc.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "scene"
-        raise SceneError(f"{path}: {where}: {first['msg']}") from None
+        raise SceneError(f"{path}: {first_problem(exc, 'scene')}") from None
 
 
 def write_spec(spec: SceneSpec, path: Path) -> None:

@@ -16,6 +16,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from revi.control.split import MODES, ORDERS
+from revi.scene.errors import first_problem
 from revi.stream.wire import ProtocolError
 
 PROTOCOL_VERSION = 1
@@ -44,7 +45,11 @@ class AssetOffer(_Message):
     kind: str
     distance: float = Field(description="metres from the camera (mean over the interval)")
     order: int = Field(ge=0, description="rank by distance, nearest first")
-    b_vid: float = Field(ge=0, description="kbps if the server renders it (alone, estimated)")
+    b_vid: float = Field(
+        ge=0,
+        description="kbps if the server renders it, alone on grey: at this session's CRF "
+        "over the previous interval's probe, or an estimator's prediction",
+    )
     b_enc: float = Field(ge=0, description="kbps of its control weights at d")
     c: float = Field(ge=0, description="client render time, normalised by full_render_ms")
     c_ms: float = Field(ge=0, description="client render time per frame, ms (estimated)")
@@ -158,9 +163,8 @@ def parse_control(text: str | bytes):
     try:
         return _CONTROL.validate_json(text)
     except ValidationError as err:
-        first = err.errors()[0]
-        where = ".".join(str(p) for p in first["loc"]) or "message"
-        raise ProtocolError(f"invalid control message: {where}: {first['msg']}") from None
+        problem = first_problem(err, "message")
+        raise ProtocolError(f"invalid control message: {problem}") from None
 
 
 def manifest_schema() -> dict:

@@ -3,9 +3,11 @@
 One route, GET /session (a WebSocket). The handshake must carry
 `Authorization: Bearer TOKEN` when the server has a token; otherwise it answers HTTP 401
 and never upgrades. Each connection is a session with its own renderer, encoders and
-split. A session's blocking work (its setup: renderer, CRF search, probe; its manifests
-and frames) runs on a thread of its own, so the event loop stays free: a client that
-connects while another session is being set up is answered at once.
+split. The sessions' blocking work (setup: renderer, CRF search, probe; manifests and
+frames) runs on one render thread, so the event loop stays free: a client that connects
+while another session is being set up is answered at once. One thread, not one per
+session: pygfx shares one wgpu device, and two sessions rendering on two threads at once
+corrupted each other's frames (a composite's VMAF fell from 99 to 86).
 """
 
 from __future__ import annotations
@@ -48,10 +50,10 @@ class _Closed(Exception):
 
 
 class _Worker:
-    """A session's own thread for its blocking calls, awaited from the event loop."""
+    """The render thread: blocking calls, awaited from the event loop."""
 
     def __init__(self) -> None:
-        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="revi-session")
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="revi-render")
 
     async def run(self, fn, *args):
         return await asyncio.get_running_loop().run_in_executor(self.pool, fn, *args)
@@ -66,6 +68,7 @@ class Server:
         self.host = SceneHost.load(config.scene_dir, fit_codebook)
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
+        self.worker = _Worker()
 
     def app(self) -> web.Application:
         app = web.Application()
@@ -85,16 +88,14 @@ class Server:
         await ws.prepare(request)
         session = None
         reason = "end of clip"
-        # One thread per session: its renderer is made and used on that thread only.
-        worker = _Worker()
         try:
             hello = await self._receive(ws, Hello, timeout=SILENCE_TIMEOUT)
             session_id = f"s{next(self._ids)}"
-            session = await worker.run(
+            session = await self.worker.run(
                 ServerSession, self.host, session_id, hello.mode, self.config.options
             )
             self.sessions[session_id] = session
-            await self._run(ws, session, hello, worker)
+            await self._run(ws, session, hello)
         except _Closed:
             reason = "client closed the connection"
         except TimeoutError:
@@ -106,12 +107,11 @@ class Server:
             log.info("session %s ended: %s", session.id if session else "-", reason)
             if session is not None:
                 self.sessions.pop(session.id, None)
-                await worker.run(session.close)
-            worker.close()
+                await self.worker.run(session.close)
             await ws.close()
         return ws
 
-    async def _run(self, ws, session: ServerSession, hello: Hello, worker: _Worker) -> None:
+    async def _run(self, ws, session: ServerSession, hello: Hello) -> None:
         await self._send(ws, session.welcome())
         for chunk in session.model_chunks():
             await ws.send_bytes(chunk.pack())
@@ -119,7 +119,7 @@ class Server:
         start = loop.time()
         for index, (first, end) in enumerate(self.host.intervals()):
             if index % session.options.refresh == 0:
-                await self._send(ws, await worker.run(session.make_manifest, index))
+                await self._send(ws, await self.worker.run(session.make_manifest, index))
                 await self._take_request(ws, session)
             await self._send(ws, session.accepted(index))
             sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
@@ -127,7 +127,7 @@ class Server:
             for frame in range(first, end):
                 if hello.realtime:  # pace at fps; a slow frame is never made up for
                     await asyncio.sleep(max(0.0, start + frame / session.fps - loop.time()))
-                for chunk in await worker.run(session.frame_chunks, frame):
+                for chunk in await self.worker.run(session.frame_chunks, frame):
                     name = chunk.type.name.lower()
                     if name in sent:
                         sent[name] += len(chunk.payload)
@@ -218,6 +218,7 @@ def serve(config: ServerConfig) -> None:
             await asyncio.Event().wait()
         finally:
             await runner.cleanup()
+            server.worker.close()
 
     try:
         asyncio.run(main())

@@ -1,0 +1,57 @@
+"""The server in this process, on 127.0.0.1: a session's setup does not block others."""
+
+import asyncio
+import time
+
+import aiohttp
+from aiohttp import web
+
+from revi.stream.manifest import ErrorMessage, Hello, Welcome, parse_control
+from revi.stream.server import Server, ServerConfig
+from revi.stream.session import StreamOptions
+
+
+async def _first_message(ws) -> tuple[object, float]:
+    msg = await ws.receive(timeout=120)
+    return parse_control(msg.data), time.perf_counter()
+
+
+async def _two_clients(scene_dir) -> dict:
+    # No fixed CRF: the setup runs the visually-lossless search (seconds).
+    server = Server(ServerConfig(scene_dir, options=StreamOptions()))
+    runner = web.AppRunner(server.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
+    try:
+        async with aiohttp.ClientSession() as http:
+            first = await http.ws_connect(url)
+            await first.send_str(Hello(mode="client-background").model_dump_json())
+            sent = time.perf_counter()
+            welcome = asyncio.create_task(_first_message(first))
+            await asyncio.sleep(0.3)  # the first session is being set up now
+            second = await http.ws_connect(url)
+            await second.send_str('{"type": "ack", "frame": 0}')  # not a hello
+            error, answered = await _first_message(second)
+            await second.close()
+            hello_back, welcomed = await welcome
+            await first.close()
+    finally:
+        await runner.cleanup()
+        server.worker.close()
+    return {
+        "error": error,
+        "welcome": hello_back,
+        "setup_s": welcomed - sent,
+        "lead_s": welcomed - answered,
+    }
+
+
+def test_a_client_is_answered_while_another_session_is_set_up(stream_scene):
+    r = asyncio.run(_two_clients(stream_scene))
+    assert isinstance(r["welcome"], Welcome)
+    assert isinstance(r["error"], ErrorMessage) and r["error"].code == "protocol"
+    assert r["setup_s"] > 1.0, r  # the setup took long enough to block a loop visibly
+    # The second client's answer came during the first one's setup, not after it.
+    assert r["lead_s"] > 0.5, r
