@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from hypothesis import settings
 
+from revi.compaction.codebook import fit_codebook
 from revi.scene import Asset
+from revi.scene.host import SceneHost
 from revi.scene.kit.humanoid import build_humanoid
 from revi.scene.kit.motion import build_motion
-from revi.scene.scenarios import ClipSpec, make_scene
+from revi.scene.scenarios import ClipSpec, make_scene, write_scene
 from revi.scene.scene import Scene
 
 # Property tests draw the same examples on every run and every clone: a red CI run can be
@@ -50,3 +54,35 @@ def tiny_scene(_tiny_scene) -> Scene:
     Built once; each test gets its own spec (tests replace it), sharing the assets."""
     spec = _tiny_scene.spec.model_copy(update={"interval": 4})
     return Scene(spec, _tiny_scene.assets)
+
+
+# Three characters on the stage, an orbiting camera, 96x54 pixels, 16 frames in two
+# intervals of 8: small, yet big enough that the characters are what the bits pay for.
+STREAM_CLIP = ClipSpec(
+    name="stream",
+    scenario="tpv",
+    background="stage",
+    camera="orbit",
+    characters=3,
+    seconds=16 / 30,
+    fps=30,
+    width=96,
+    height=54,
+    seed=3,
+    interval=8,
+)
+
+
+def write_stream_scene(folder: Path) -> Path:
+    write_scene(STREAM_CLIP, folder, glb=False)
+    return folder
+
+
+@pytest.fixture(scope="session")
+def stream_scene(tmp_path_factory) -> Path:
+    return write_stream_scene(tmp_path_factory.mktemp("stream") / "scene")
+
+
+@pytest.fixture(scope="session")
+def stream_host(stream_scene) -> SceneHost:
+    return SceneHost.load(stream_scene, fit_codebook)

@@ -5,7 +5,7 @@ from PIL import Image
 
 from revi.demo import RUNS, DemoPlan, run_demo
 
-from .stream.conftest import STREAM_CLIP
+from .conftest import STREAM_CLIP
 
 
 def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):

@@ -1,24 +1,39 @@
 import numpy as np
 import pytest
 
-from revi.compaction.codebook import Codebook, fit_codebook
+from revi.codec.weights import WeightDecoder, WeightEncoder
+from revi.compaction.codebook import CHECK_FRAMES, TOLERANCE_M, Codebook, fit_codebook
 
 
 def test_codebook_round_trips_and_meets_its_tolerance(stream_host):
+    """Through the bitstream's own quantisation (encoder and decoder), the offered d
+    poses the asset within the promised 1 mm at the frames the codebook checks, and d - 1
+    does not (d is the smallest that does)."""
     host = stream_host
     for asset_id, cb in host.codebooks.items():
         asset = host.scene.assets[asset_id]
         back = Codebook.from_bytes(cb.to_bytes())
         assert (back.d, back.step, back.d_max) == (cb.d, cb.step, cb.d_max)
         W = host.state.assets[asset_id].weights
-        Y = np.round(cb.latents(asset, W, cb.d) / cb.step) * cb.step
-        W_hat = back.weights(Y)
-        for w, w_hat in zip(W[::3], W_hat[::3], strict=True):
-            truth = np.concatenate([p for _, p, _ in asset.deform(w)])
-            posed = np.concatenate([p for _, p, _ in asset.deform(w_hat)])
-            # 1 mm at the 24 checked frames; frames between them stay close to it
-            assert np.abs(posed - truth).max() <= 1.5e-3
+        picks = np.round(np.linspace(0, len(W) - 1, min(CHECK_FRAMES, len(W)))).astype(int)
+        truth = [_vertices(asset, w) for w in W[picks]]
+
+        def error(d: int) -> float:
+            encoder, decoder = WeightEncoder(cb.step), WeightDecoder()
+            received = [
+                decoder.decode(encoder.encode(y, i).data)[0]
+                for i, y in enumerate(cb.latents(asset, W[picks], d))
+            ]
+            posed = [_vertices(asset, w) for w in back.weights(np.stack(received))]
+            return max(np.abs(p - t).max() for p, t in zip(posed, truth, strict=True))
+
+        assert error(cb.d) <= TOLERANCE_M
+        assert cb.d == 1 or error(cb.d - 1) > TOLERANCE_M
         assert 1 <= cb.d <= cb.d_max <= asset.layout.dims
+
+
+def _vertices(asset, w) -> np.ndarray:
+    return np.concatenate([p for _, p, _ in asset.deform(w)])
 
 
 def test_a_looser_tolerance_offers_fewer_dimensions(stream_host):

@@ -6,7 +6,7 @@ from revi.estimate.evaluate import evaluate, previous_interval
 from revi.estimate.features import PER_FRAME, WINDOW
 from revi.estimate.models import Estimator
 
-from ..stream.conftest import write_stream_scene
+from ..conftest import write_stream_scene
 
 
 @pytest.fixture(scope="module")

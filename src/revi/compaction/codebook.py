@@ -27,6 +27,7 @@ BITS = 10  # quantisation levels (2^bits over the latents' range), raised as nee
 MAX_BITS = 16
 TOLERANCE_M = 1e-3  # 1 mm: under a pixel for a character a few metres away
 CHECK_FRAMES = 24
+TRAIN_RATE = 4
 
 
 @dataclass
@@ -81,7 +82,10 @@ def fit_codebook(
     """The codebook of a dynamic asset; `clip_weights` (F, n) is what it plays in the
     scene, used to check the offered d (and to train when the asset has no animations)."""
     tolerance_m = TOLERANCE_M if tolerance_m is None else tolerance_m
-    train = animation_weights(asset, fps) if asset.animations else []
+    # The animations sampled at TRAIN_RATE x the scene's rate: a scene plays them at any
+    # time offset, between the scene rate's samples, where poses at the bare rate fell
+    # out of PCA's span (a 0.53 s talk sampled at 30 fps: 5.7 mm off at every d).
+    train = animation_weights(asset, TRAIN_RATE * fps) if asset.animations else []
     W = np.concatenate(train) if train else canonical_weights(asset, clip_weights)
     model = PCA(d_max=min(D_MAX, asset.layout.dims)).fit(W)
     model.d_max = len(model.components_)  # the data's rank may be lower
