@@ -211,3 +211,22 @@ def test_weights_train_and_curve_on_a_users_glb(tmp_path):
     curves = json.loads(out.stdout)
     assert set(curves) == {"pca", "composable"} and len(curves["pca"]) == 8
     assert (tmp_path / "curve.png").stat().st_size > 1000
+
+
+def test_every_json_flag_is_the_shared_as_json_option():
+    import typer
+
+    from revi.cli import app
+
+    def commands(group):
+        for c in group.commands.values():
+            yield from commands(c) if hasattr(c, "commands") else [c]
+
+    flags = [
+        (c.name, p.name, p.help)
+        for c in commands(typer.main.get_command(app))
+        for p in c.params
+        if "--json" in p.opts
+    ]
+    assert len(flags) == 12
+    assert {(name, help) for _, name, help in flags} == {("as_json", "Print JSON.")}

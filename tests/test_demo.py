@@ -3,7 +3,7 @@ import json
 import numpy as np
 from PIL import Image
 
-from revi.demo import RUNS, DemoPlan, run_demo
+from revi.experiments.demo import RUNS, DemoPlan, run_demo
 
 from .stream.conftest import STREAM_CLIP
 

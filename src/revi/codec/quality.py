@@ -202,3 +202,46 @@ def visually_lossless(
         return VisuallyLossless(crf_range[0], kbps, score, True, tuple(tried))
     crf, score, kbps = best
     return VisuallyLossless(crf, kbps, score, crf == crf_range[1], tuple(tried))
+
+
+def interval_report(
+    frames: Sequence[np.ndarray],
+    fps: int = 60,
+    target_vmaf: float = VMAF_TARGET,
+    interval: int = 120,
+    preset: str = "ultrafast",
+) -> dict:
+    """`revi encode`: the visually-lossless CRF, kbps and VMAF of each interval of
+    `frames` (cropped to even sizes, as 4:2:0 needs), the total kbps and the speed of one
+    encode of the whole clip at the recipe (frames per second)."""
+    import time
+
+    from revi.codec.video import HevcEncoder, Recipe
+
+    h, w = frames[0].shape[:2]
+    frames = [f[: h - h % 2, : w - w % 2] for f in frames]
+    recipe = Recipe(preset=preset, gop=interval)
+    rows = []
+    for k, start in enumerate(range(0, len(frames), interval)):
+        r = visually_lossless(frames[start : start + interval], fps, target_vmaf, recipe)
+        rows.append(
+            {
+                "interval": k,
+                "crf": r.crf,
+                "kbps": round(r.kbps, 2),
+                "vmaf": round(r.vmaf, 3),
+                "hit_limit": r.hit_limit,
+            }
+        )
+    t0 = time.perf_counter()
+    HevcEncoder(frames[0].shape[1], frames[0].shape[0], fps, recipe).encode_all(frames)
+    speed = len(frames) / (time.perf_counter() - t0)
+    total_kbits = sum(
+        r["kbps"] * min(interval, len(frames) - r["interval"] * interval) / fps for r in rows
+    )
+    return {
+        "intervals": rows,
+        "frames": len(frames),
+        "kbps": round(total_kbits / (len(frames) / fps), 2),
+        "encode_fps": round(speed, 1),
+    }

@@ -32,6 +32,17 @@ class RateResult:
     def compaction(self) -> float:
         return self.n / self.d
 
+    def to_json(self) -> dict:
+        return {
+            "d": self.d,
+            "n": self.n,
+            "compaction": round(self.compaction, 2),
+            "kbps": round(self.kbps, 2),
+            "vmaf": round(self.vmaf, 3),
+            "hit_limit": self.hit_limit,
+            "curve": [[d, round(v, 3)] for d, v in sorted(self.curve)],
+        }
+
 
 def rate_search(
     asset: Asset,
@@ -64,6 +75,19 @@ def rate_search(
 
     d, hit_limit = smallest_d(model.d_max, lambda d: score(d) >= q)
     return _result(asset, model, W, d, scores, fps, bits, hit_limit=hit_limit)
+
+
+def held_out_rate(
+    data: str, model_path, q: float = 95.0, frames: int = 60, size: tuple[int, int] = (256, 256)
+) -> RateResult:
+    """`revi weights rate`: rate_search on `frames` held-out frames, evenly spaced, of
+    `data` (a source of load_asset_weights) with the model saved at `model_path`."""
+    from revi.compaction.data import load_asset_weights
+    from revi.compaction.models import load_model
+
+    asset, weights = load_asset_weights(data)
+    test = weights.test[:: max(1, len(weights.test) // frames)][:frames]
+    return rate_search(asset, load_model(model_path), test, q=q, size=size)
 
 
 def smallest_d(d_max: int, passes) -> tuple[int, bool]:

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.experiments.plots import figure
+
 
 def load_run(folder: Path) -> tuple[dict, list[dict], list[dict]]:
     """(summary, frame records, interval records) of one `revi play --out` folder."""
@@ -24,14 +26,16 @@ def load_run(folder: Path) -> tuple[dict, list[dict], list[dict]]:
 def plot_run(folder: Path, title: str) -> Path:
     """folder/report.png: kbps against full cloud, theta and client time against the
     target, and the split, per interval."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     summary, _frames, intervals = load_run(folder)
+    path = folder / "report.png"
+    with figure(path, ncols=3, figsize=(15, 3.8)) as (fig, axes):
+        _plot_intervals(axes, summary, intervals)
+        fig.suptitle(title)
+    return path
+
+
+def _plot_intervals(axes, summary: dict, intervals: list[dict]) -> None:
     t = np.array([i["interval"] for i in intervals])
-    fig, axes = plt.subplots(1, 3, figsize=(15, 3.8), dpi=100)
     ax = axes[0]
     ax.plot(t, [i["full_cloud_kbps_measured"] for i in intervals], "k-o", label="full cloud")
     ax.plot(t, [i["measured_kbps"] for i in intervals], "C0-o", label="REVI (measured)")
@@ -66,12 +70,6 @@ def plot_run(folder: Path, title: str) -> Path:
     )
     ax.set_yticks(range(len(assets)), assets, fontsize=7)
     ax.set(xlabel="interval", title="split (blue: client renders it)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    path = folder / "report.png"
-    fig.savefig(path)
-    plt.close(fig)
-    return path
 
 
 def headline(s: dict) -> str:

@@ -1,0 +1,84 @@
+"""`revi serve`, `revi play` and `revi schema`: streaming."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from revi.cli import AsJson, print_json
+
+
+def serve(
+    scene_dir: Annotated[Path, typer.Argument(help="The scene folder to stream.")],
+    host: str = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="0: any free port (printed).")] = 8765,
+    token: Annotated[str | None, typer.Option(help="Require this session token.")] = None,
+    crf: Annotated[int | None, typer.Option(help="Fixed CRF (default: VMAF search).")] = None,
+    target_vmaf: float = 95.0,
+    refresh: Annotated[int, typer.Option(help="Intervals per manifest.")] = 1,
+    request_timeout: Annotated[float, typer.Option(help="Seconds to wait for a request.")] = 30.0,
+    estimator: Annotated[
+        Path | None, typer.Option(help="b_vid and c from this estimator (REVI w/ RF).")
+    ] = None,
+) -> None:
+    """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
+    from revi.stream.server import ServerConfig
+    from revi.stream.server import serve as run
+    from revi.stream.session import StreamOptions
+
+    options = StreamOptions(
+        target_vmaf=target_vmaf,
+        crf=crf,
+        refresh=refresh,
+        estimator=str(estimator) if estimator else None,
+    )
+    run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
+
+
+def play(
+    url: Annotated[str, typer.Argument(help="ws://HOST:PORT of a revi server.")],
+    scene: Annotated[Path, typer.Option(help="The client's own copy of the scene folder.")],
+    out: Annotated[Path, typer.Option(help="Folder for composite.mp4, metrics, summary.")],
+    mode: Annotated[str, typer.Option(help="client-foreground | client-background")] = (
+        "client-background"
+    ),
+    target_time: Annotated[float | None, typer.Option(help="Theta: normalised client time.")] = (
+        None
+    ),
+    target_kbps: Annotated[float | None, typer.Option(help="A bitrate target instead.")] = None,
+    token: str | None = None,
+    realtime: Annotated[bool, typer.Option(help="Pace at fps; late frames skipped.")] = False,
+    tracker: str = "moving-average",
+    as_json: AsJson = False,
+) -> None:
+    """A REVI client: decides the split per interval, renders its set, composes."""
+    from revi.experiments.stream_report import headline
+    from revi.stream.client import PlayOptions
+    from revi.stream.manifest import MODE_ORDER
+    from revi.stream.play import play as run
+
+    if mode not in MODE_ORDER:
+        raise typer.BadParameter(f"mode must be one of {sorted(MODE_ORDER)}, got {mode!r}")
+    if target_time is not None and target_kbps is not None:
+        raise typer.BadParameter("give --target-time or --target-kbps, not both")
+    if target_time is None and target_kbps is None:
+        target_time = 0.5
+    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker)
+    summary = run(url, scene, out, options, token)
+    if as_json:
+        print_json(summary)
+    else:
+        typer.echo(f"{summary['scene']} {headline(summary)}")
+
+
+def schema(
+    out: Annotated[Path, typer.Option(help="Where to write it.")] = Path(
+        "docs/manifest.schema.json"
+    ),
+) -> None:
+    """Write the manifest's JSON Schema."""
+    from revi.stream.manifest import write_schema
+
+    typer.echo(str(write_schema(out)))
