@@ -16,6 +16,7 @@ from _timing import print_figures  # noqa: E402
 
 from revi import render  # noqa: E402
 from revi.codec import quality  # noqa: E402
+from revi.codec.bitrate import kbps  # noqa: E402
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe  # noqa: E402
 from revi.scene.scenarios import ClipSpec, make_scene  # noqa: E402
 
@@ -53,7 +54,7 @@ def _row(w: int, h: int) -> dict:
         "encode_fps": round(FRAMES / enc_s, 1),
         "decode_fps": round(FRAMES / dec_s, 1),
         "vmaf_fps": round(FRAMES / vmaf_s, 1),
-        "kbps_at_crf28": round(sum(u.size for u in units) * 8 / 1000 / (FRAMES / 60), 1),
+        "kbps_at_crf28": round(kbps(sum(u.size for u in units), FRAMES, 60), 1),
     }
     if w == 640:
         quality._SEARCH_CACHE.clear()

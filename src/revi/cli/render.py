@@ -51,7 +51,7 @@ def render_cmd(
         return
     if out is None:
         raise typer.BadParameter("--out is needed unless --time is given")
-    from revi.render.output import write_frames
+    from revi.codec.frames import write_frames
 
     written = write_frames(session, picked, visible, out, video=video, fps=scene.fps)
     typer.echo(f"wrote {written}")

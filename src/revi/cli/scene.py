@@ -52,9 +52,10 @@ def scene_import(
 ) -> None:
     """A scene from your own glTF assets, each playing its first animation."""
     from revi.scene.importer import import_scene
+    from revi.scene.spec import FRAMING_CAMERAS
 
-    if camera not in ("still", "orbit", "orbit-zoom"):
-        raise typer.BadParameter("camera must be still, orbit or orbit-zoom")
+    if camera not in FRAMING_CAMERAS:
+        raise typer.BadParameter(f"camera must be one of {', '.join(FRAMING_CAMERAS)}")
     scene = import_scene(
         files,
         background=None if background == "none" else background,
@@ -104,8 +105,9 @@ def scene_make(
             height=height,
         )
     except ValidationError as exc:
-        first = exc.errors()[0]
-        raise typer.BadParameter(f"{'.'.join(map(str, first['loc']))}: {first['msg']}") from None
+        from revi.scene.errors import first_problem
+
+        raise typer.BadParameter(first_problem(exc, "clip")) from None
     scene = write_scene(clip, out)
     typer.echo(f"wrote {out} ({len(scene.assets)} assets, {scene.frames} frames)")
 

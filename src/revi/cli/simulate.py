@@ -26,15 +26,15 @@ def simulate(
     as_json: AsJson = False,
 ) -> None:
     """Replay control policies on a trace: bitrate saving vs full cloud, client time."""
-    from revi.control.simulate import POLICIES, TARGET_SHAPES
-    from revi.experiments import simulate_report
+    from revi.experiments import simulate as sim
+    from revi.experiments.simulate import POLICIES
 
     try:
-        data = simulate_report.load_trace(trace, seed)
+        data = sim.load_trace(trace, seed)
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
     if occlusion:
-        report = simulate_report.occlusion_sweep(data, order)
+        report = sim.occlusion_sweep(data, order)
         if as_json:
             print_json(report)
         else:
@@ -45,7 +45,7 @@ def simulate(
                 )
         return
     if target == "sweep":
-        rows = simulate_report.target_sweep(data, order, k)
+        rows = sim.target_sweep(data, order, k)
         if as_json:
             print_json(rows)
             return
@@ -54,9 +54,9 @@ def simulate(
             cells = [f"{row[p]['saving']:7.1%} @ c={row[p]['client_c']:.2f}" for p in POLICIES]
             typer.echo(f"{row['target']:>6} " + " ".join(f"{c:>18}" for c in cells))
         return
-    value = target if target in TARGET_SHAPES else float(target)
+    value = _number(target)
     try:
-        report = simulate_report.policy_reports(data, policy, value, order, k, tracker, dither)
+        report = sim.policy_reports(data, policy, value, order, k, tracker, dither)
     except ValueError as exc:
         raise typer.BadParameter(str(exc)) from None
     if as_json:
@@ -67,3 +67,11 @@ def simulate(
                 f"{r['policy']:>10}: saving {r['bitrate_saving']:.1%}, client "
                 f"{r['mean_client_c']:.2f}, tracking error {r['tracking_error']:.3f}"
             )
+
+
+def _number(text: str) -> float | str:
+    """A number, or the text as given (the simulator names the shapes it knows)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text

@@ -54,13 +54,13 @@ def play(
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
+    from revi.control.split import MODES
     from revi.experiments.stream_report import headline
     from revi.stream.client import PlayOptions
-    from revi.stream.manifest import MODE_ORDER
     from revi.stream.play import play as run
 
-    if mode not in MODE_ORDER:
-        raise typer.BadParameter(f"mode must be one of {sorted(MODE_ORDER)}, got {mode!r}")
+    if mode not in MODES:
+        raise typer.BadParameter(f"mode must be one of {sorted(MODES)}, got {mode!r}")
     if target_time is not None and target_kbps is not None:
         raise typer.BadParameter("give --target-time or --target-kbps, not both")
     if target_time is None and target_kbps is None:

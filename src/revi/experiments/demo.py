@@ -80,7 +80,8 @@ def _composites(session, scene, state, frame: int, path: Path) -> dict:
     """Both compositing modes at `frame`, two nearest characters split off; one row each:
     server layer | client layer | composite | reference. Returns their PSNR (dB)."""
     from revi.codec.quality import psnr
-    from revi.render.compose import MODES, compose, split_by_distance
+    from revi.control.split import MODES, mode_split
+    from revi.render.compose import compose
 
     row = int(np.flatnonzero(state.frames == frame)[0])
     order = state.by_distance(row)
@@ -88,7 +89,8 @@ def _composites(session, scene, state, frame: int, path: Path) -> dict:
     reference = session.render(frame).rgb
     rows, scores = [], {}
     for mode in MODES:
-        comp = compose(session, frame, split_by_distance(order, background, 2, mode))
+        client, server = mode_split(order, background, 2, mode)
+        comp = compose(session, frame, client, server, mode)
         rows.append(
             np.concatenate(
                 [
