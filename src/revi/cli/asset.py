@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-from revi.cli import AsJson, print_json
+from revi.cli.common import AsJson, print_json
 
 app = typer.Typer(no_args_is_help=True, help="Inspect glTF assets.")
 

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from revi.cli import AsJson, print_json
+from revi.cli.common import AsJson, print_json
 
 
 def encode(

@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from revi.cli import AsJson, parse_frames, parse_size, print_json
+from revi.cli.common import AsJson, parse_frames, parse_size, print_json
 
 
 def render_cmd(

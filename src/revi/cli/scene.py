@@ -7,7 +7,7 @@ from typing import Annotated
 
 import typer
 
-from revi.cli import AsJson, parse_size, print_json
+from revi.cli.common import AsJson, parse_size, print_json
 
 app = typer.Typer(no_args_is_help=True, help="Make, import and inspect scenes.")
 
