@@ -16,20 +16,24 @@ def test_codebook_round_trips_and_meets_its_tolerance(stream_host):
         assert (back.d, back.step, back.d_max) == (cb.d, cb.step, cb.d_max)
         W = host.state.assets[asset_id].weights
         picks = np.round(np.linspace(0, len(W) - 1, min(CHECK_FRAMES, len(W)))).astype(int)
-        truth = [_vertices(asset, w) for w in W[picks]]
-
-        def error(d: int) -> float:
-            encoder, decoder = WeightEncoder(cb.step), WeightDecoder()
-            received = [
-                decoder.decode(encoder.encode(y, i).data)[0]
-                for i, y in enumerate(cb.latents(asset, W[picks], d))
-            ]
-            posed = [_vertices(asset, w) for w in back.weights(np.stack(received))]
-            return max(np.abs(p - t).max() for p, t in zip(posed, truth, strict=True))
-
-        assert error(cb.d) <= TOLERANCE_M
-        assert cb.d == 1 or error(cb.d - 1) > TOLERANCE_M
+        assert _error(asset, cb, back, W[picks], cb.d) <= TOLERANCE_M
+        assert cb.d == 1 or _error(asset, cb, back, W[picks], cb.d - 1) > TOLERANCE_M
         assert 1 <= cb.d <= cb.d_max <= asset.layout.dims
+
+
+def _error(asset, sender: Codebook, receiver: Codebook, W: np.ndarray, d: int) -> float:
+    """The largest vertex error (m) of W sent at d: encoded, packed, unpacked, decoded."""
+    encoder, decoder = WeightEncoder(sender.step), WeightDecoder()
+    received = [
+        decoder.decode(encoder.encode(y, i).data)[0]
+        for i, y in enumerate(sender.latents(asset, W, d))
+    ]
+    posed = receiver.weights(np.stack(received))
+    errors = [
+        np.abs(_vertices(asset, p) - _vertices(asset, w)).max()
+        for p, w in zip(posed, W, strict=True)
+    ]
+    return max(errors)
 
 
 def _vertices(asset, w) -> np.ndarray:
