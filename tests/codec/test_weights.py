@@ -10,7 +10,7 @@ from revi.codec.weights import (
     _decode_values,
     _encode_values,
     choose_step,
-    kbps,
+    packets_kbps,
 )
 
 
@@ -38,7 +38,7 @@ def test_stream_gives_the_encoders_quantised_values_and_uses_deltas():
     assert np.abs(out - Y).max() <= step / 2 + 1e-12
     intra = WeightEncoder(step).encode(Y[1], 1).size  # no previous frame: intra
     assert packets[1].size < intra  # the smooth stream codes differences
-    assert 0 < kbps(packets, 60) < 24 * 16 * 60 / 1000  # well under raw float16
+    assert 0 < packets_kbps(packets, 60) < 24 * 16 * 60 / 1000  # well under raw float16
 
 
 def test_d_can_change_between_frames():

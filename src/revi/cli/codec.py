@@ -37,17 +37,9 @@ def encode(
 def vmaf_cmd(reference: Path, distorted: Path, fps: int = 60, as_json: AsJson = False) -> None:
     """VMAF (libvmaf, standard model), PSNR and SSIM of DISTORTED against REFERENCE."""
     from revi.codec.frames import read_frames
-    from revi.codec.quality import libvmaf_scores, psnr
+    from revi.codec.quality import quality_report
 
-    ref, dist = read_frames(reference), read_frames(distorted)
-    scores = libvmaf_scores(dist, ref, fps)
-    report = {
-        "vmaf_mean": round(scores["vmaf"].mean, 3),
-        "vmaf_min": round(scores["vmaf"].min, 3),
-        "psnr": round(psnr(dist, ref).mean, 3),
-        "ssim": round(scores["ssim"].mean, 5),
-        "frames": len(ref),
-    }
+    report = quality_report(read_frames(reference), read_frames(distorted), fps)
     if as_json:
         print_json(report)
     else:

@@ -25,15 +25,11 @@ def weights_train(
 ) -> None:
     """Train a compaction model on the training sequences."""
     from revi.compaction.data import load_weights
-    from revi.compaction.models import ComposableAutoencoder, make_model
+    from revi.compaction.models import make_model
 
     weights = load_weights(data)
-    if model == "composable-paper":
-        m = ComposableAutoencoder.paper_exact(d_max=dmax, epochs=epochs, seed=seed)
-    else:
-        kwargs = {} if model == "pca" else {"epochs": epochs, "seed": seed}
-        m = make_model(model, dmax, **kwargs)
-    m.fit(weights.train).save(out)
+    kwargs = {} if model == "pca" else {"epochs": epochs, "seed": seed}
+    make_model(model, dmax, **kwargs).fit(weights.train).save(out)
     typer.echo(f"wrote {out} ({model}, n={weights.train.shape[1]}, d_max={dmax})")
 
 
@@ -46,13 +42,9 @@ def weights_curve(
 ) -> None:
     """Held-out MSE at every d = 1..d_max for each model (the paper's Fig. 3a)."""
     from revi.compaction.data import load_weights
-    from revi.compaction.models import load_model, mse_curve
+    from revi.compaction.models import held_out_curves
 
-    test = load_weights(data).test
-    curves = {}
-    for path in models:
-        m = load_model(path)
-        curves[path.stem] = mse_curve(m, test, range(1, m.d_max + 1))
+    curves = held_out_curves(models, load_weights(data).test)
     if plot:
         from revi.experiments.plots import plot_mse_curves
 

@@ -246,3 +246,17 @@ def interval_report(
         "kbps": round(total_kbits / (len(frames) / fps), 2),
         "encode_fps": round(speed, 1),
     }
+
+
+def quality_report(
+    reference: Sequence[np.ndarray], distorted: Sequence[np.ndarray], fps: int = 60
+) -> dict:
+    """`revi vmaf`'s figures: VMAF mean and min, PSNR, SSIM, frame count (rounded)."""
+    scores = libvmaf_scores(distorted, reference, fps)
+    return {
+        "vmaf_mean": round(scores["vmaf"].mean, 3),
+        "vmaf_min": round(scores["vmaf"].min, 3),
+        "psnr": round(psnr(distorted, reference).mean, 3),
+        "ssim": round(scores["ssim"].mean, 5),
+        "frames": len(reference),
+    }

@@ -345,15 +345,27 @@ class ComposableAutoencoder(Autoencoder):
 
 
 def make_model(kind: str, d_max: int = 80, **kwargs):
+    """A model by its CLI name; kwargs (epochs, seed) go to the learned ones only."""
     if kind == "pca":
         return PCA(d_max=d_max)
     if kind == "ae":
         return Autoencoder(d_max=d_max, **kwargs)
     if kind == "composable":
         return ComposableAutoencoder(d_max=d_max, **kwargs)
-    raise ValueError(f"model must be one of {MODEL_KINDS}, got {kind!r}")
+    if kind == "composable-paper":
+        return ComposableAutoencoder.paper_exact(d_max=d_max, **kwargs)
+    raise ValueError(f"model must be one of {(*MODEL_KINDS, 'composable-paper')}, got {kind!r}")
 
 
 def mse_curve(model, W: np.ndarray, ds) -> dict[int, float]:
     """Mean squared error of decode(encode(W, d)) against W for each d."""
     return {int(d): float(np.mean((model.decode(model.encode(W, d)) - W) ** 2)) for d in ds}
+
+
+def held_out_curves(paths, W: np.ndarray) -> dict[str, dict[int, float]]:
+    """Fig. 3a: each saved model's held-out MSE at every d = 1..its d_max, by file stem."""
+    curves = {}
+    for path in paths:
+        model = load_model(path)
+        curves[Path(path).stem] = mse_curve(model, W, range(1, model.d_max + 1))
+    return curves

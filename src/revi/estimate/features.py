@@ -44,7 +44,8 @@ def _unscaled(m: np.ndarray) -> np.ndarray:
 
 def scene_features(host, asset_id: str) -> np.ndarray:
     """Per-frame features (F, PER_FRAME) of an asset of a streamed scene (a
-    `revi.stream.SceneHost`), for the whole clip: computed once, windowed per interval."""
+    `revi.scene.host.SceneHost` with codebooks), for the whole clip: computed once,
+    windowed per interval."""
     track = host.state.assets[asset_id]
     cb = host.codebooks.get(asset_id)
     asset = host.scene.assets[asset_id]
