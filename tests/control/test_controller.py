@@ -139,7 +139,14 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene):
             k = len(request.client)
             assert k == simulated.steps[t].k, t
             pipe.on_accepted(
-                Accepted(interval=t, client=request.client, server=request.server, d={}, kept=False)
+                Accepted(
+                    interval=t,
+                    client=request.client,
+                    server=request.server,
+                    d={},
+                    kept=False,
+                    crf=20,
+                )
             )
             measured = splits[(clip, interval, "nearest-first", k)].client_c
             pipe.frames.append(FrameRecord(t, t, {}, measured, 0.0, tuple(request.client)))

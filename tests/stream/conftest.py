@@ -17,7 +17,7 @@ def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:
         pipe.add_model(unpack(chunk.pack()))
     for index, (start, end) in enumerate(host.intervals()):
         server.apply(pipe.on_manifest(server.make_manifest(index)))
-        pipe.on_accepted(server.accepted(index))
+        pipe.on_accepted(server.begin_interval(index))
         for frame in range(start, end):
             for chunk in server.frame_chunks(frame):
                 pipe.on_chunk(unpack(chunk.pack()))

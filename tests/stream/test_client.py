@@ -18,7 +18,7 @@ def pair(stream_host):
 
 def _start(server, pipe):
     server.apply(pipe.on_manifest(server.make_manifest(0)))
-    pipe.on_accepted(server.accepted(0))
+    pipe.on_accepted(server.begin_interval(0))
 
 
 def test_frames_before_a_manifest_are_refused(pair):

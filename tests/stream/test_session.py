@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from revi.codec.quality import vmaf
+from revi.control.split import boxes_overlap
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import Request
 from revi.stream.session import RequestError, ServerSession, StreamOptions
@@ -54,12 +55,16 @@ def test_bad_requests_are_refused_and_the_split_stays(session, make, code):
         session.apply(make(session))
     assert err.value.code == code
     assert (session.client, session.server) == before
-    assert session.accepted(0).kept
+    assert session.begin_interval(0).kept
 
 
-def test_frames_carry_what_the_split_needs(stream_host):
-    s = ServerSession(stream_host, "t", "client-background", StreamOptions(crf=30))
+@pytest.mark.parametrize("mask", ["depth", "video"])
+def test_frames_carry_what_the_split_needs(stream_host, mask):
+    """Client-background: the server set's video, its poses (holdouts and shadows), the
+    client set's weights; the coded mask only when the paper's mask composes."""
+    s = ServerSession(stream_host, "t", "client-background", StreamOptions(crf=30, mask=mask))
     try:
+        assert s.welcome().mask == mask
         s.make_manifest(0)
         chars = [a for a in s.host.ids if a != "stage"]
         s.apply(
@@ -72,11 +77,30 @@ def test_frames_carry_what_the_split_needs(stream_host):
         s.close()
     types = [k for k, _ in kinds]
     assert types[0] == ChunkType.STATE and types[-1] == ChunkType.END
-    assert types.count(ChunkType.VIDEO) == types.count(ChunkType.MASK) == 1
+    assert types.count(ChunkType.VIDEO) == 1
+    assert types.count(ChunkType.MASK) == (1 if mask == "video" else 0)
     assert (ChunkType.WEIGHTS, s.host.ids.index(chars[0])) in kinds
     assert {st for k, st in kinds if k == ChunkType.SHADOW} == {
         s.host.ids.index(a) for a in chars[1:]
     }
+
+
+def test_client_foreground_sends_the_poses_of_overlapping_server_assets_only(stream_host):
+    s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    try:
+        s.make_manifest(0)
+        frames = stream_host.interval_frames(0)
+        boxes = stream_host.boxes(frames)
+        chars = [a for a in s.host.ids if a != "stage"]
+        client, server = chars[:1], ["stage", *chars[1:]]
+        s.apply(Request(interval=0, client=client, server=server, order="nearest-first"))
+        posed = {st for c in s.frame_chunks(0) if c.type == ChunkType.SHADOW for st in [c.stream]}
+    finally:
+        s.close()
+    overlapping = {
+        s.host.ids.index(a) for a in chars[1:] if boxes_overlap(boxes[a], boxes[client[0]])
+    }
+    assert posed == overlapping  # never the background, never a server asset out of reach
 
 
 @pytest.mark.parametrize("mode", ["client-foreground", "client-background"])

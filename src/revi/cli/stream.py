@@ -22,17 +22,24 @@ def serve(
     estimator: Annotated[
         Path | None, typer.Option(help="b_vid and c from this estimator (REVI w/ RF).")
     ] = None,
+    mask: Annotated[
+        str, typer.Option(help="depth (holdouts from poses) | video (the coded mask stream)")
+    ] = "depth",
 ) -> None:
     """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
+    from revi.stream.manifest import MASK_METHODS
     from revi.stream.server import ServerConfig
     from revi.stream.server import serve as run
     from revi.stream.session import StreamOptions
 
+    if mask not in MASK_METHODS:
+        raise typer.BadParameter(f"mask must be one of {', '.join(MASK_METHODS)}")
     options = StreamOptions(
         target_vmaf=target_vmaf,
         crf=crf,
         refresh=refresh,
         estimator=str(estimator) if estimator else None,
+        mask=mask,
     )
     run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
 

@@ -17,7 +17,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from revi.control.split import AssetEstimate, Split, ordered, prefix_split, waterfill
+from revi.control.split import (
+    AssetEstimate,
+    Box,
+    Split,
+    boxes_overlap,
+    ordered,
+    prefix_split,
+    waterfill,
+)
 
 EXACT_LIMIT = 16  # 2^16 client sets, vectorised; more assets fall back to prefixes
 
@@ -38,13 +46,6 @@ class Dither:
             self.carry -= 1.0
             return prefix_split(sequence, split.k + 1, order)
         return split
-
-
-Box = tuple[float, float, float, float]
-
-
-def _overlap(a: Box, b: Box) -> bool:
-    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
 @dataclass(frozen=True)
@@ -84,7 +85,7 @@ def occlusion_aware_split(
     for i in range(n):
         for j in range(i + 1, n):  # i precedes j in the order
             a, b = sequence[i].id, sequence[j].id
-            if a in boxes and b in boxes and not _overlap(boxes[a], boxes[b]):
+            if a in boxes and b in boxes and not boxes_overlap(boxes[a], boxes[b]):
                 continue
             valid &= ~((member[:, j] == 1) & (member[:, i] == 0))  # j on client needs i
     best = int(np.flatnonzero(valid)[np.argmin(kbps[valid])])

@@ -20,7 +20,7 @@ from revi.codec.video import Recipe
 from revi.compaction.codebook import fit_codebook
 from revi.control.split import order_ids
 from revi.measure.layers import render_alone, render_frames
-from revi.measure.split import measure_split, weights_kbps
+from revi.measure.split import client_view, measure_split, weights_kbps
 from revi.profile.trace import AssetRow, SplitRow
 from revi.scene.host import SceneHost
 
@@ -72,17 +72,15 @@ def _split(shard: Shard) -> SplitRow:
     full, full_ms, full_kbps = _full(shard.scene_dir, shard.interval)
     seq = order_ids(host.distances(frames), shard.order)
     client, server = seq[: shard.k], seq[shard.k :]
-    bg_client = bool(host.background() & set(client))
-    outcome = measure_split(
-        renderer, frames, client, server, bg_client, full, host.scene.fps, _recipe(host)
-    )
+    view = client_view(host, client, server, frames)
+    outcome = measure_split(renderer, frames, view, full, host.scene.fps, _recipe(host))
     return SplitRow(
         clip=shard.clip,
         interval=shard.interval,
         order=shard.order,
         k=shard.k,
         server_kbps=outcome.server_kbps,
-        weights_kbps=weights_kbps(host, client, frames),
+        weights_kbps=weights_kbps(host, [*client, *view.posed], frames),
         client_c=outcome.client_ms / full_ms,
         full_cloud_kbps=full_kbps,
         full_scene_ms=full_ms,

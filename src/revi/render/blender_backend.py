@@ -133,6 +133,8 @@ class BlenderSession(RenderSession):
         raise RuntimeError("the Blender worker closed its output")
 
     def _draw(self, r: DrawRequest) -> Layer:
+        if r.holdouts:
+            raise NotImplementedError("the Blender backend draws no holdouts yet (use pygfx)")
         frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
         poses = {}
         for entry in self.scene.spec.assets:
@@ -162,7 +164,7 @@ class BlenderSession(RenderSession):
         rgba = np.asarray(PILImage.open(out).convert("RGBA")).copy()
         mask = rgba[..., 3] > 0
         rgba = over_background(rgba, r.background, (*self.scene.spec.environment.sky_color, 1.0))
-        return Layer(rgba, mask, float(reply["seconds"]))
+        return Layer(rgba, mask, float(reply["seconds"]), np.zeros_like(mask))
 
     def close(self) -> None:
         if self._proc.poll() is None:

@@ -1,11 +1,13 @@
 """Compositing the server's and the client's layers (the split itself, by distance, is
 revi.control.split.mode_split).
 
-client-foreground: the server renders the background and the farther assets as an opaque
-frame; the client renders the nearest assets with alpha and draws them over the decoded
-video. client-background: the server renders the nearest assets and their segmentation
-mask; the client renders the background and the farther assets and lays the server's
-foreground over them through the decoded mask.
+By depth (the default): the client holds every asset, so it draws the server's assets it
+knows the poses of as depth-only holdouts. Where one of its own assets is the nearest
+surface it shows its pixel, where a holdout is, the decoded video's; elsewhere the side
+that draws the background fills in. Exact in both modes, whatever passes in front of what.
+
+Through a coded mask (the paper's client-background): the server also streams its
+foreground's coverage, and the client lays the decoded video over its own frame through it.
 """
 
 from __future__ import annotations
@@ -46,17 +48,25 @@ def client_background(
 
 
 def composite(
-    server_rgb: np.ndarray | None, client: Layer | None, server_mask: np.ndarray | None = None
+    server_rgb: np.ndarray | None,
+    client: Layer | None,
+    background_on_client: bool,
+    server_mask: np.ndarray | None = None,
 ) -> np.ndarray:
-    """What the viewer sees: one side's frame when the other has nothing, else the client's
-    background under the server's foreground through its mask (client-background), or the
-    client's assets over the server's opaque frame (client-foreground, no mask)."""
+    """What the viewer sees: one side's frame when the other has nothing; else, with the
+    server's decoded mask, the server's foreground over the client's frame through it;
+    else by depth: the client's pixels where its assets are nearest, the server's where a
+    holdout is, and the background's side everywhere else."""
     if client is None:
         return server_rgb.copy()
     if server_rgb is None:
         return client.rgb.copy()
     if server_mask is not None:
         return client_background(client.rgb, server_rgb, server_mask)
+    if background_on_client:
+        out = client.rgb.copy()
+        out[client.holdout] = server_rgb[client.holdout]
+        return out
     return client_foreground(server_rgb, client)
 
 
@@ -79,8 +89,10 @@ def compose(
     Geometry is on both sides: every asset casts its shadows on each side's render."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    background = mode == "client-foreground"  # which side draws the scene's background
-    server_layer = session.render(frame, visible=server, background="scene" if background else None)
-    client_layer = session.render(frame, visible=client, background=None if background else "scene")
-    mask = None if background else server_layer.mask.astype(np.uint8) * 255
-    return Composite(composite(server_layer.rgb, client_layer, mask), server_layer, client_layer)
+    on_server = mode == "client-foreground"  # which side draws the scene's background
+    server_layer = session.render(frame, visible=server, background="scene" if on_server else None)
+    client_layer = session.render(
+        frame, visible=client, background=None if on_server else "scene", holdouts=server
+    )
+    frame_rgb = composite(server_layer.rgb, client_layer, not on_server)
+    return Composite(frame_rgb, server_layer, client_layer)

@@ -20,8 +20,9 @@ class Layer:
     """One rendered layer of a frame."""
 
     rgba: np.ndarray  # (H, W, 4) uint8, straight (not premultiplied) alpha
-    mask: np.ndarray  # (H, W) bool: pixels the drawn assets cover
+    mask: np.ndarray  # (H, W) bool: pixels where a drawn asset is the nearest surface
     seconds: float  # posing + draw + read-back of this frame, warm-up excluded
+    holdout: np.ndarray  # (H, W) bool: pixels where a holdout is the nearest surface
 
     @property
     def rgb(self) -> np.ndarray:
@@ -43,6 +44,7 @@ class DrawRequest:
     frame: int
     visible: frozenset[str]
     casters: frozenset[str]
+    holdouts: frozenset[str]
     background: tuple | str | None
     weights: dict[str, np.ndarray]
     view: FrameView
@@ -66,6 +68,7 @@ class RenderSession(ABC):
         weights: dict[str, np.ndarray] | None = None,
         camera: np.ndarray | None = None,
         lights: dict[str, np.ndarray] | None = None,
+        holdouts: Iterable[str] | None = None,
     ) -> Layer:
         """Draw `visible` assets (default: all) at `frame`.
 
@@ -76,11 +79,15 @@ class RenderSession(ABC):
         control weights (n = layout.dims) or per-vertex positions (n = 3 x vertices).
         camera (4x4 camera-to-world) and lights ({id: (x, y, z, intensity)}): the frame's
         view as received (a client's decoded state), default the scene's own.
+        holdouts: assets drawn into depth only: they hide what is behind them, and the
+        pixels where one is the nearest surface are `Layer.holdout` (transparent in the
+        layer) - the client's coverage and depth order against the other side's assets.
         """
         ids = {a.id for a in self.scene.spec.assets}
         drawn = ids if visible is None else set(visible)
         casters = ids if shadow_casters is None else set(shadow_casters)
-        unknown = (drawn | casters | set(weights or {})) - ids
+        held = set(holdouts or ()) - drawn
+        unknown = (drawn | casters | held | set(weights or {})) - ids
         if unknown:
             raise ValueError(f"no such assets in the scene: {sorted(unknown)}")
         if not 0 <= frame < self.scene.frames:
@@ -93,7 +100,13 @@ class RenderSession(ABC):
             own if lights is None else {k: np.asarray(v) for k, v in lights.items()},
         )
         request = DrawRequest(
-            frame, frozenset(drawn), frozenset(casters), background, weights or {}, view
+            frame,
+            frozenset(drawn),
+            frozenset(casters),
+            frozenset(held),
+            background,
+            weights or {},
+            view,
         )
         return self._draw(request)
 

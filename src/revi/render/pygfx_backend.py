@@ -4,8 +4,9 @@ Objects are built once from the scene model (one glTF parse, in the scene layer)
 frame only the posed vertex buffers, the camera and the lights change. Skinning and morphs
 are applied by the scene layer, so the renderer poses exactly the `w` it is given (a
 decoded, lossy `w` included). Every asset has two meshes over one geometry: its textured
-PBR mesh, and a shadow-only twin (no material: only the shadow pass draws it) that lets
-an asset the other side renders still cast its shadow here.
+PBR mesh, a shadow-only twin (no material: only the shadow pass draws it) that lets an
+asset the other side renders still cast its shadow here, and a holdout (depth only) that
+hides what the other side's asset covers.
 
 CPU settings (lavapipe): pixel_scale=1, pixel_filter='nearest', ppaa='none' skip the
 supersampling and post-processing passes that dominate pygfx's defaults on a CPU, and
@@ -83,11 +84,30 @@ def _material(asset: Asset, material: Material | None, cache: dict):
 
 @dataclass
 class _Part:
-    """One primitive of an asset: its geometry, drawn mesh and shadow-only twin."""
+    """One primitive of an asset: its geometry, drawn mesh, shadow-only twin and
+    holdout."""
 
     geometry: object
     mesh: object
     shadow: object
+    holdout: object
+
+
+# A holdout writes depth, zero colour and alpha HOLDOUT_OPACITY over whatever was there:
+# it hides what is behind it, and its pixels are told apart from drawn (alpha 1) and empty
+# (alpha 0) ones. Blending replaces the pixel, so draw order does not matter.
+HOLDOUT_OPACITY = 0.5
+HOLDOUT_BLEND = {
+    "method": "blended",
+    "color_op": "add",
+    "alpha_op": "add",
+    "color_constant": (0, 0, 0),
+    "alpha_constant": 0,
+    "color_src": "zero",
+    "color_dst": "zero",
+    "alpha_src": "one",
+    "alpha_dst": "zero",
+}
 
 
 def _geometry(prim: Primitive, positions: np.ndarray, normals: np.ndarray | None):
@@ -125,6 +145,13 @@ class PygfxSession(RenderSession):
             pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
         self.parts: dict[str, list[_Part]] = {}
+        self._holdout_material = gfx.MeshBasicMaterial(
+            color=(0, 0, 0),
+            opacity=HOLDOUT_OPACITY,
+            alpha_config=HOLDOUT_BLEND,
+            depth_write=True,
+            side="both",
+        )
         cache: dict = {}
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
@@ -181,8 +208,10 @@ class PygfxSession(RenderSession):
             # at 160x90.)
             shadow = gfx.Mesh(geometry)
             shadow.cast_shadow = True
-            group.add(mesh, shadow)
-            parts.append(_Part(geometry, mesh, shadow))
+            holdout = gfx.Mesh(geometry, self._holdout_material)
+            holdout.visible = False
+            group.add(mesh, shadow, holdout)
+            parts.append(_Part(geometry, mesh, shadow, holdout))
         self.root.add(group)
         return parts
 
@@ -216,15 +245,17 @@ class PygfxSession(RenderSession):
         if not visible:  # nothing to draw (pygfx would leave the last frame in place)
             w, h = self.size
             rgba = over_background(np.zeros((h, w, 4), np.uint8), r.background, self.sky)
-            return Layer(rgba, np.zeros((h, w), bool), time.perf_counter() - start)
+            nothing = np.zeros((h, w), bool)
+            return Layer(rgba, nothing, time.perf_counter() - start, nothing)
         for asset_id, parts in self.parts.items():
-            drawn, casts = asset_id in visible, asset_id in casters
-            if drawn or casts:
+            drawn, casts, held = asset_id in visible, asset_id in casters, asset_id in r.holdouts
+            if drawn or casts or held:
                 self._pose(asset_id, frame, weights.get(asset_id))
             for part in parts:
                 part.mesh.visible = drawn
                 part.mesh.cast_shadow = casts
                 part.shadow.visible = casts and not drawn
+                part.holdout.visible = held
         for light_id, obj in self.lights.items():
             x, y, z, intensity = r.view.lights[light_id]
             obj.local.position = (x, y, z)
@@ -232,9 +263,12 @@ class PygfxSession(RenderSession):
         self.camera.local.matrix = r.view.camera
         self.canvas.request_draw(lambda: self.renderer.render(self.root, self.camera))
         rgba = np.asarray(self.canvas.draw()).copy()  # synchronises with the device
-        mask = rgba[..., 3] > 0
+        alpha = rgba[..., 3]
+        mask = alpha >= 192  # drawn (1); holdouts write HOLDOUT_OPACITY, empty pixels 0
+        holdout = (alpha > 0) & ~mask
+        rgba[holdout] = 0
         rgba = over_background(rgba, r.background, self.sky)
-        return Layer(rgba, mask, time.perf_counter() - start)
+        return Layer(rgba, mask, time.perf_counter() - start, holdout)
 
     def close(self) -> None:
         self.canvas.close()

@@ -62,6 +62,9 @@ class IntervalRecord:
     full_cloud_kbps_measured: float = 0.0  # filled in by the evaluation
     b_enc_offered: dict[str, float] = field(default_factory=dict)
     b_enc_measured: dict[str, float] = field(default_factory=dict)
+    layer_crf: int | None = None  # the server layer's CRF (the server's composite search)
+    rate_encodes: int = 0
+    rate_ms: float = 0.0
 
 
 class ClientPipeline:
@@ -156,6 +159,11 @@ class ClientPipeline:
                 m.full_render_ms,
             )
             self.intervals.append(rec)
+        rec.layer_crf, rec.rate_encodes, rec.rate_ms = (
+            accepted.crf,
+            accepted.rate_encodes,
+            accepted.rate_ms,
+        )
         if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
             c = {a.id: a.c for a in self.manifest.assets}
             rec.client, rec.server = tuple(accepted.client), tuple(accepted.server)
@@ -249,21 +257,25 @@ class ClientPipeline:
             raise ProtocolError(f"frame {frame}: the server set has no video")
         if not client:
             return self._last_server_rgb.copy(), 0.0
-        # Shadows: every asset whose pose this side knows (static ones always).
-        casters = [a for a in self.ids if a in weights or a not in self.codebooks]
+        # Every asset whose pose this side knows (static ones always) casts its shadow; the
+        # server's among them are holdouts, unless a coded mask composes instead.
+        known = [a for a in self.ids if a in weights or a not in self.codebooks]
+        coded = self.welcome.mask == "video"
+        holdouts = [] if coded else [a for a in server if a in known and a not in self.background]
         layer = self.renderer.render(
             frame,
             visible=client,
-            shadow_casters=casters,
+            shadow_casters=known,
             background="scene" if bg_here else None,
             weights=weights,
             camera=camera,
             lights=dict(zip(self.welcome.lights, lights, strict=True)),
+            holdouts=holdouts,
         )
-        if server and bg_here and self._last_mask is None:
+        if server and bg_here and coded and self._last_mask is None:
             raise ProtocolError(f"frame {frame}: client-background needs the mask stream")
-        mask = self._last_mask if bg_here else None
-        out = composite(self._last_server_rgb if server else None, layer, mask)
+        mask = self._last_mask if bg_here and coded else None
+        out = composite(self._last_server_rgb if server else None, layer, bg_here, mask)
         return out, layer.seconds * 1000
 
     def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:

@@ -23,6 +23,8 @@ PROTOCOL_VERSION = 1
 # The names are revi.control's (one declaration); Literal makes them part of the schema.
 Mode = Literal[MODES]  # type: ignore[valid-type]
 Order = Literal[ORDERS]  # type: ignore[valid-type]
+MASK_METHODS = ("depth", "video")
+MaskMethod = Literal[MASK_METHODS]  # type: ignore[valid-type]
 
 
 class _Message(BaseModel):
@@ -103,6 +105,11 @@ class Welcome(_Message):
     assets: list[AssetInfo] = Field(description="stream id i is assets[i]")
     lights: list[str]
     mode: Mode
+    mask: MaskMethod = Field(
+        "depth",
+        description="how the client composes: depth (holdouts from the poses it receives) "
+        "or video (the server's coded mask stream, the paper's client-background)",
+    )
 
 
 class Request(_Message):
@@ -121,6 +128,9 @@ class Accepted(_Message):
     server: list[str]
     d: dict[str, int]
     kept: bool = Field(description="true: no valid request came, the last split goes on")
+    crf: int = Field(ge=0, le=51, description="the server layer's CRF this interval")
+    rate_encodes: int = Field(0, ge=0, description="encodes the layer's CRF search took")
+    rate_ms: float = Field(0.0, ge=0, description="what the CRF search cost the server, ms")
 
 
 class Ack(_Message):

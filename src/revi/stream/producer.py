@@ -1,56 +1,67 @@
-"""The server's frame producer: per frame, the media chunks of the current split (the
-state, the server set's video and mask, the client set's weights, the shadow casters'
-poses), rendered and encoded."""
+"""The server's frame producer: per frame, the media chunks of the interval's split (the
+state, the server set's video (and coded mask, the paper's way), the client set's weights,
+and the poses of the server assets the client draws as holdouts and shadow casters),
+rendered and encoded at the interval's CRF."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 from revi.codec.mask import mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import WeightEncoder
+from revi.measure.split import ClientView, render_server
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
-from revi.stream.negotiation import RequestedSplit
 from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
 
 
 class FrameProducer:
     def __init__(self, host: SceneHost, renderer: RenderSession, recipe: Recipe, mask_crf: int):
-        self.host, self.renderer = host, renderer
+        self.host, self.renderer, self.recipe = host, renderer, recipe
         w, h = renderer.size
-        fps = host.scene.fps
-        self.video = HevcEncoder(w, h, fps, recipe)
-        self.mask = HevcEncoder(w, h, fps, mask_recipe(recipe, mask_crf))
+        self.video = HevcEncoder(w, h, host.scene.fps, recipe)
+        self.mask = HevcEncoder(w, h, host.scene.fps, mask_recipe(recipe, mask_crf))
         self.weights = {a: WeightEncoder(cb.step) for a, cb in host.codebooks.items()}
         self.state = WeightEncoder(STATE_STEP)
         self.render_seconds: list[float] = []
+        self.view: ClientView | None = None
+        self.d: dict[str, int] = {}
+        self.coded_mask = False
 
-    def chunks(self, frame: int, split: RequestedSplit) -> list[Chunk]:
+    def start_interval(
+        self, view: ClientView, d: dict[str, int], crf: int, coded_mask: bool
+    ) -> None:
+        """The interval's split and the server layer's CRF: a new layer encoder when the
+        CRF changes (the interval starts on a keyframe, whose headers the decoder takes
+        as a clean restart)."""
+        self.view, self.d, self.coded_mask = view, d, coded_mask
+        if crf != self.video.recipe.crf:
+            w, h = self.renderer.size
+            self.video = HevcEncoder(w, h, self.host.scene.fps, replace(self.recipe, crf=crf))
+
+    def chunks(self, frame: int) -> list[Chunk]:
         """Everything the client needs to show `frame`, in order, END last."""
+        view = self.view
         chunks = [self._state_chunk(frame)]
-        background_on_client = bool(self.host.background() & set(split.client))
-        if split.server:
-            layer = self.renderer.render(
-                frame,
-                visible=split.server,
-                background=None if background_on_client else "scene",
-            )
+        if view.server:
+            layer = render_server(self.renderer, frame, view)
             self.render_seconds.append(layer.seconds)
             chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
-            if background_on_client:
+            if view.background_on_client and self.coded_mask:
                 unit = self.mask.encode(to_luma(layer.mask))
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))
-        shadows = split.server if background_on_client else ()
-        for kind, assets in ((ChunkType.WEIGHTS, split.client), (ChunkType.SHADOW, shadows)):
+        for kind, assets in ((ChunkType.WEIGHTS, view.client), (ChunkType.SHADOW, view.posed)):
             for a in assets:
                 if a in self.host.codebooks:
-                    chunks.append(self._weight_chunk(kind, a, frame, split.d))
+                    chunks.append(self._weight_chunk(kind, a, frame))
         chunks.append(Chunk(ChunkType.END, 0, frame, b""))
         return chunks
 
-    def _weight_chunk(self, kind: ChunkType, asset_id: str, frame: int, d: dict) -> Chunk:
+    def _weight_chunk(self, kind: ChunkType, asset_id: str, frame: int) -> Chunk:
         cb = self.host.codebooks[asset_id]
         w = self.host.state.assets[asset_id].weights[frame]
-        y = cb.latents(self.host.scene.assets[asset_id], w, d.get(asset_id, cb.d))[0]
+        y = cb.latents(self.host.scene.assets[asset_id], w, self.d.get(asset_id, cb.d))[0]
         packet = self.weights[asset_id].encode(y, frame)
         return Chunk(kind, self.host.ids.index(asset_id), frame, packet.data)
 

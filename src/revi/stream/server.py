@@ -121,7 +121,7 @@ class Server:
             if index % session.options.refresh == 0:
                 await self._send(ws, await self.worker.run(session.make_manifest, index))
                 await self._take_request(ws, session)
-            await self._send(ws, session.accepted(index))
+            await self._send(ws, await self.worker.run(session.begin_interval, index))
             sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
             session.render_seconds.clear()
             for frame in range(first, end):

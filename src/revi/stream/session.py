@@ -9,15 +9,19 @@ the rendering and encoding of frames is `revi.stream.producer`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
+from revi.measure.rate import RateChoice, composite_quality, search_crf
+from revi.measure.split import ClientView, client_view, render_client, render_server
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
+    MASK_METHODS,
     Accepted,
     AssetInfo,
     Manifest,
@@ -37,18 +41,20 @@ from revi.stream.producer import FrameProducer
 from revi.stream.wire import Chunk, ChunkType
 
 __all__ = ["RequestError", "ServerSession", "StreamOptions"]
+SERVER_RATES = ("composite", "scene")
 
 
 @dataclass
 class StreamOptions:
     target_vmaf: float = 95.0
-    # The CRF search sees only the first probe's frames of the whole scene, and a
-    # composite loses VMAF at the seams between exact client renders and decoded video
-    # (measured at 96x54: full-cloud video 95.1, its composite 93.7), so it aims higher.
-    vmaf_margin: float = 2.0
-    crf: int | None = None  # None: the visually-lossless search on the first probe
+    # The CRF searches see a few probe frames only, so they aim a little higher: the full
+    # scene's (the full-cloud reference) and, each interval, the server layer's.
+    vmaf_margin: float = 1.0
+    crf: int | None = None  # a fixed CRF for everything; None: the searches
+    rate: str = "composite"  # the layer's CRF: "composite" (searched) or "scene" (inherited)
     preset: str = "ultrafast"
     refresh: int = 1  # intervals per manifest
+    mask: str = "depth"  # compose by depth from poses, or "video": the coded mask stream
     mask_crf: int = MASK_CRF
     estimator: str | None = None  # a `revi estimate train` file: its b_vid and c
 
@@ -78,7 +84,13 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self._probe = self._measure(first)
+        if options.mask not in MASK_METHODS:
+            raise ValueError(f"mask must be one of {MASK_METHODS}, got {options.mask!r}")
+        if options.rate not in SERVER_RATES:
+            raise ValueError(f"rate must be one of {SERVER_RATES}, got {options.rate!r}")
         self.producer = FrameProducer(host, self.renderer, self.recipe, options.mask_crf)
+        self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
+        self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
         self._requested = -1
@@ -108,6 +120,7 @@ class ServerSession:
             height=self.height,
             interval=spec.interval,
             mode=self.mode,
+            mask=self.options.mask,
             lights=[light.id for light in spec.lights],
             assets=[
                 AssetInfo(
@@ -176,18 +189,49 @@ class ServerSession:
         self.split = validate_request(self.manifest, request)
         self._requested = request.interval
 
-    def accepted(self, index: int) -> Accepted:
-        """The split the frames of interval `index` follow."""
+    def begin_interval(self, index: int) -> Accepted:
+        """Start interval `index` on the current split: the client's view of it, the
+        server layer's CRF (searched on the interval's first frames so that the composite
+        meets the target), and the message saying what the frames follow."""
+        frames = self.host.interval_frames(index)
+        split, coded = self.split, self.options.mask == "video"
+        view = client_view(self.host, split.client, split.server, frames, coded)
+        choice = self._layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
+        self.layer_crf = choice.crf
+        self.rate_log.append(choice)
+        self.producer.start_interval(view, split.d, choice.crf, coded)
         return Accepted(
             interval=index,
-            client=list(self.split.client),
-            server=list(self.split.server),
-            d=dict(self.split.d),
+            client=list(split.client),
+            server=list(split.server),
+            d=dict(split.d),
             kept=self._requested != index,
+            crf=choice.crf,
+            rate_encodes=choice.encodes,
+            rate_ms=choice.ms,
         )
 
+    def _layer_rate(self, view: ClientView, frames: list[int]) -> RateChoice:
+        """The server layer's CRF: searched on the composite from the last one, or (a
+        fixed CRF, the "scene" rule, or nothing on the server) the full scene's."""
+        crf = int(self.recipe.crf)
+        if self.options.crf is not None or self.options.rate == "scene" or not view.server:
+            return RateChoice(crf, 0.0, 0.0, 0, False)
+        started = time.perf_counter()
+        reference = [self.renderer.render(f).rgb for f in frames]
+        client = [render_client(self.renderer, f, view) for f in frames]
+        server = [render_server(self.renderer, f, view).rgb for f in frames]
+        bg, recipe = view.background_on_client, self.recipe
+
+        def score(c: int) -> tuple[float, float]:
+            return composite_quality(server, client, bg, reference, self.fps, recipe.with_crf(c))
+
+        target = self.options.target_vmaf + self.options.vmaf_margin
+        choice = search_crf(score, target, self.layer_crf)
+        return replace(choice, ms=1000 * (time.perf_counter() - started))
+
     def frame_chunks(self, frame: int) -> list[Chunk]:
-        return self.producer.chunks(frame, self.split)
+        return self.producer.chunks(frame)
 
     def close(self) -> None:
         self.renderer.close()
