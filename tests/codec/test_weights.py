@@ -68,3 +68,48 @@ def test_bad_packets_are_clear_errors():
         WeightDecoder().decode(second)  # a delta frame without its predecessor
     with pytest.raises(CodecError, match="positive"):
         WeightEncoder(0.0)
+
+
+def test_frame_packets_round_trip_several_assets_and_predict_across_frames():
+    """Three assets' smooth latent tracks in one packet a frame: the decoder gets the
+    quantised values exactly; smooth motion costs a fraction of intra coding; an asset
+    that leaves and comes back restarts intra."""
+    from revi.codec.weights import FrameDecoder, FrameEncoder, quantise, wire_step
+
+    t = np.arange(40)[:, None] / 30
+    tracks = {i: np.sin(2 * np.pi * (0.5 + 0.2 * i) * t + np.arange(12 + i)) for i in (3, 7, 9)}
+    steps = {3: 1e-3, 7: 2e-3, 9: 5e-4}
+    enc, dec = FrameEncoder(steps), FrameDecoder(steps)
+    sizes = []
+    for f in range(40):
+        present = {i: Y[f] for i, Y in tracks.items() if not (i == 7 and 10 <= f < 12)}
+        packet = enc.encode(present, f)
+        frame, out = dec.decode(packet)
+        assert frame == f and set(out) == set(present)
+        for i, y in present.items():
+            step = wire_step(steps[i])
+            np.testing.assert_array_equal(out[i], quantise(y, step) * step)
+        sizes.append(len(packet))
+    intra = FrameEncoder(steps)
+    first = len(intra.encode({i: Y[20] for i, Y in tracks.items()}, 20))
+    assert np.mean(sizes[20:30]) < 0.6 * first
+
+
+def test_frame_packets_refuse_what_they_cannot_decode():
+    from revi.codec.weights import FrameDecoder, FrameEncoder
+
+    steps = {1: 1e-3}
+    packet = FrameEncoder(steps).encode({1: np.ones(5)}, 4)
+    with pytest.raises(CodecError, match="truncated"):
+        FrameDecoder(steps).decode(packet[:6])
+    with pytest.raises(CodecError, match="CRC"):
+        FrameDecoder(steps).decode(packet[:-5] + bytes([packet[-5] ^ 1]) + packet[-4:])
+    with pytest.raises(CodecError, match="magic"):
+        FrameDecoder(steps).decode(b"XX" + packet[2:])
+    with pytest.raises(CodecError, match="without a codebook"):
+        FrameDecoder({2: 1e-3}).decode(packet)
+    second = FrameEncoder(steps)
+    second.encode({1: np.ones(5)}, 0)
+    delta = second.encode({1: np.ones(5) * 1.01}, 1)
+    with pytest.raises(CodecError, match="does not have"):
+        FrameDecoder(steps).decode(delta)  # a predicted entry without its past

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from revi.codec.quality import vmaf
+from revi.codec.weights import FrameDecoder
 from revi.control.split import boxes_overlap
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import Request
@@ -72,17 +73,24 @@ def test_frames_carry_what_the_split_needs(stream_host, mask):
                 interval=0, client=["stage", chars[0]], server=chars[1:], order="farthest-first"
             )
         )
-        kinds = [(c.type, c.stream) for c in s.frame_chunks(0)]
+        s.begin_interval(0)
+        chunks = s.frame_chunks(0)
     finally:
         s.close()
-    types = [k for k, _ in kinds]
+    types = [c.type for c in chunks]
     assert types[0] == ChunkType.STATE and types[-1] == ChunkType.END
     assert types.count(ChunkType.VIDEO) == 1
     assert types.count(ChunkType.MASK) == (1 if mask == "video" else 0)
-    assert (ChunkType.WEIGHTS, s.host.ids.index(chars[0])) in kinds
-    assert {st for k, st in kinds if k == ChunkType.SHADOW} == {
-        s.host.ids.index(a) for a in chars[1:]
-    }
+    assert _posed(s, chunks, ChunkType.WEIGHTS) == {chars[0]}  # one packet for the set
+    assert _posed(s, chunks, ChunkType.SHADOW) == set(chars[1:])
+
+
+def _posed(session, chunks, kind) -> set[str]:
+    """The assets a frame's pose packet of `kind` carries, decoded as the client does."""
+    host = session.host
+    steps = {host.ids.index(a): cb.step for a, cb in host.codebooks.items()}
+    (packet,) = [c.payload for c in chunks if c.type == kind]
+    return {host.ids[i] for i in FrameDecoder(steps).decode(packet)[1]}
 
 
 def test_client_foreground_sends_the_poses_of_overlapping_server_assets_only(stream_host):
@@ -94,12 +102,13 @@ def test_client_foreground_sends_the_poses_of_overlapping_server_assets_only(str
         chars = [a for a in s.host.ids if a != "stage"]
         client, server = chars[:1], ["stage", *chars[1:]]
         s.apply(Request(interval=0, client=client, server=server, order="nearest-first"))
-        posed = {st for c in s.frame_chunks(0) if c.type == ChunkType.SHADOW for st in [c.stream]}
+        s.begin_interval(0)
+        chunks = s.frame_chunks(0)
     finally:
         s.close()
-    overlapping = {
-        s.host.ids.index(a) for a in chars[1:] if boxes_overlap(boxes[a], boxes[client[0]])
-    }
+    overlapping = {a for a in chars[1:] if boxes_overlap(boxes[a], boxes[client[0]])}
+    assert overlapping  # the test scene's characters meet on screen
+    posed = _posed(s, chunks, ChunkType.SHADOW)
     assert posed == overlapping  # never the background, never a server asset out of reach
 
 

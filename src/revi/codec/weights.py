@@ -111,7 +111,12 @@ def _contexts() -> dict[str, list[int]]:
 
 
 def _encode_values(values: np.ndarray) -> bytes:
-    enc, ctx = _Encoder(), _contexts()
+    enc = _Encoder()
+    _put_values(enc, _contexts(), values)
+    return enc.finish()
+
+
+def _put_values(enc: _Encoder, ctx: dict, values: np.ndarray) -> None:
     for v in values.tolist():
         enc.bit(ctx["zero"], 0, int(v != 0))
         if v == 0:
@@ -127,11 +132,13 @@ def _encode_values(values: np.ndarray) -> bytes:
             enc.bit(ctx["prefix"], n, 0)
         for k in range(n - 1, -1, -1):
             enc.bit(ctx["suffix"], n, (m >> k) & 1)
-    return enc.finish()
 
 
 def _decode_values(payload: bytes, d: int) -> np.ndarray:
-    dec, ctx = _Decoder(payload), _contexts()
+    return _get_values(_Decoder(payload), _contexts(), d)
+
+
+def _get_values(dec: _Decoder, ctx: dict, d: int) -> np.ndarray:
     out = np.zeros(d, dtype=np.int64)
     for i in range(d):
         if not dec.bit(ctx["zero"], 0):
@@ -231,3 +238,125 @@ class WeightDecoder:
 
 def packets_kbps(packets: Sequence[WeightPacket], fps: int) -> float:
     return kbps(sum(p.size for p in packets), len(packets), fps)
+
+
+# ---- frame packets: every asset's latents of one frame in one packet ----------------
+#
+# One header (magic, version, frame, entry count), per entry its stream id and d, then one
+# range-coded payload for all entries, and one CRC32: the per-asset packet's 22 bytes of
+# header and CRC, and its range coder's flush, are paid once per frame instead of once per
+# asset. Each entry is predicted from its own previous frames, by whichever of intra,
+# delta (q - q[-1]) and linear (q - (2 q[-1] - q[-2])) is smallest; the steps are the
+# codebooks' (both sides hold them).
+FRAME_MAGIC = b"RF"
+FRAME_HEADER = struct.Struct("<2sBIB")  # magic, version, frame, entries
+FRAME_ENTRY = struct.Struct("<BB")  # stream id, d
+LINEAR = 2
+
+
+def _predicted(q: np.ndarray, history: list[np.ndarray]) -> tuple[int, np.ndarray]:
+    """(mode, residual) of the smallest prediction of q from its own past."""
+    options = [(INTRA, q)]
+    if history and history[-1].shape == q.shape:
+        options.append((DELTA, q - history[-1]))
+        if len(history) > 1 and history[-2].shape == q.shape:
+            options.append((LINEAR, q - (2 * history[-1] - history[-2])))
+    return min(options, key=lambda o: int(np.abs(o[1]).sum()))
+
+
+def _restored(mode: int, residual: np.ndarray, history: list[np.ndarray], what: str):
+    if mode == INTRA:
+        return residual
+    need = 1 if mode == DELTA else 2
+    if len(history) < need or any(h.shape != residual.shape for h in history[-need:]):
+        raise CodecError(f"{what} is predicted from frames the decoder does not have")
+    if mode == DELTA:
+        return residual + history[-1]
+    return residual + 2 * history[-1] - history[-2]
+
+
+class FrameEncoder:
+    """Latent vectors of several assets, one packet per frame. steps: stream id -> the
+    asset's quantisation step (its codebook's)."""
+
+    def __init__(self, steps: dict[int, float]):
+        if not all(0 <= i < 256 and st > 0 for i, st in steps.items()):
+            raise CodecError("frame packets take stream ids 0..255 with positive steps")
+        self.steps = {i: wire_step(st) for i, st in steps.items()}
+        self._history: dict[int, list[np.ndarray]] = {}
+
+    def encode(self, latents: dict[int, np.ndarray], frame: int) -> bytes:
+        """One frame's packet; an asset absent from `latents` loses its history (its
+        next entry is intra)."""
+        for gone in set(self._history) - set(latents):
+            del self._history[gone]
+        enc, ctx = _Encoder(), _contexts() | {"mode": [1 << (PROB_BITS - 1)] * 3}
+        entries = b""
+        for i, y in sorted(latents.items()):
+            q = quantise(y, self.steps[i])
+            if q.size > 255:
+                raise CodecError(f"stream {i}: {q.size} latents, frame packets carry 255")
+            history = self._history.setdefault(i, [])
+            mode, residual = _predicted(q, history)
+            enc.bit(ctx["mode"], 0, int(mode != INTRA))
+            if mode != INTRA:
+                enc.bit(ctx["mode"], 1, int(mode == LINEAR))
+            _put_values(enc, ctx, residual)
+            entries += FRAME_ENTRY.pack(i, q.size)
+            self._history[i] = [*history[-1:], q]
+        body = FRAME_HEADER.pack(FRAME_MAGIC, VERSION, frame, len(latents)) + entries
+        body += enc.finish()
+        return body + struct.pack("<I", zlib.crc32(body))
+
+
+class FrameDecoder:
+    def __init__(self, steps: dict[int, float]):
+        self.steps = {i: wire_step(st) for i, st in steps.items()}
+        self._history: dict[int, list[np.ndarray]] = {}
+
+    def decode(self, packet: bytes) -> tuple[int, dict[int, np.ndarray]]:
+        """(frame, stream id -> dequantised latent) of one packet."""
+        if len(packet) < FRAME_HEADER.size + 4:
+            raise CodecError(f"frame packet truncated: {len(packet)} bytes")
+        body, crc = packet[:-4], struct.unpack("<I", packet[-4:])[0]
+        magic, version, frame, count = FRAME_HEADER.unpack_from(body)
+        if magic != FRAME_MAGIC or version != VERSION:
+            raise CodecError("not a REVI frame packet (bad magic or version)")
+        if zlib.crc32(body) != crc:
+            raise CodecError(f"frame packet for frame {frame} is corrupt (CRC mismatch)")
+        table = FRAME_HEADER.size + count * FRAME_ENTRY.size
+        if len(body) < table:
+            raise CodecError(f"frame packet truncated: {count} entries announced")
+        entries = [
+            FRAME_ENTRY.unpack_from(body, FRAME_HEADER.size + k * FRAME_ENTRY.size)
+            for k in range(count)
+        ]
+        unknown = sorted({i for i, _ in entries} - set(self.steps))
+        if unknown:
+            raise CodecError(f"frame packet for streams without a codebook: {unknown}")
+        dec, ctx = _Decoder(body[table:]), _contexts() | {"mode": [1 << (PROB_BITS - 1)] * 3}
+        out = {}
+        for i, d in entries:
+            mode = INTRA
+            if dec.bit(ctx["mode"], 0):
+                mode = LINEAR if dec.bit(ctx["mode"], 1) else DELTA
+            history = self._history.get(i, [])
+            q = _restored(mode, _get_values(dec, ctx, d), history, f"stream {i}, frame {frame}")
+            self._history[i] = [*history[-1:], q]
+            out[i] = q * self.steps[i]
+        for gone in set(self._history) - set(out):
+            del self._history[gone]
+        return frame, out
+
+
+FRAME_OVERHEAD = FRAME_HEADER.size + 4  # a frame packet's header and CRC
+
+
+def frame_packets_kbps(latents: dict[int, np.ndarray], steps: dict[int, float], fps: int) -> float:
+    """kbps of the frame packets that carry `latents` (stream id -> (F, d)) over F frames."""
+    if not latents:
+        return 0.0
+    enc = FrameEncoder({i: steps[i] for i in latents})
+    frames = len(next(iter(latents.values())))
+    total = sum(len(enc.encode({i: Y[f] for i, Y in latents.items()}, f)) for f in range(frames))
+    return kbps(total, frames, fps)

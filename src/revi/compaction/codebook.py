@@ -16,7 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.codec.bitrate import kbps
-from revi.codec.weights import WeightEncoder, choose_step, round_trip, wire_step
+from revi.codec.weights import (
+    FRAME_OVERHEAD,
+    choose_step,
+    frame_packets_kbps,
+    round_trip,
+    wire_step,
+)
 from revi.compaction.data import animation_weights, canonical_weights
 from revi.compaction.models import PCA
 from revi.compaction.rate import smallest_d
@@ -47,10 +53,11 @@ class Codebook:
         return self.model.decode(np.atleast_2d(Y))
 
     def kbps(self, asset: Asset, W: np.ndarray, fps: int, d: int | None = None) -> float:
-        """The bitstream's kbps for the frames W (F, n) at d (default: the offered d)."""
+        """What the frames W (F, n) at d (default: the offered d) add to a frame's pose
+        packet: the asset's entry and payload, the packet's own header and CRC aside."""
         Y = self.latents(asset, W, d or self.d)
-        enc = WeightEncoder(self.step)
-        return kbps(sum(enc.encode(y, i).size for i, y in enumerate(Y)), len(W), fps)
+        alone = frame_packets_kbps({0: Y}, {0: self.step}, fps)
+        return alone - kbps(FRAME_OVERHEAD * len(W), len(W), fps)
 
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()

@@ -19,6 +19,7 @@ from revi.codec.bitrate import kbps
 from revi.codec.mask import mask_stream
 from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
+from revi.codec.weights import frame_packets_kbps
 from revi.control.split import poses_needed
 from revi.measure.rate import composite_quality, search_crf
 from revi.render.compose import composite
@@ -142,11 +143,14 @@ def measure_split(
 
 
 def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> float:
-    """The control weights' kbps of the dynamic assets among `ids` over `frames`, each
-    at its codebook's offered d."""
-    fps = host.scene.fps
-    return sum(
-        host.codebooks[a].kbps(host.scene.assets[a], host.state.assets[a].weights[frames], fps)
-        for a in ids
-        if a in host.codebooks
-    )
+    """kbps of the pose packets that carry the dynamic assets among `ids` over `frames`,
+    each at its codebook's offered d (one packet per frame for all of them)."""
+    latents, steps = {}, {}
+    for a in ids:
+        if a in host.codebooks:
+            cb, i = host.codebooks[a], host.ids.index(a)
+            latents[i] = cb.latents(
+                host.scene.assets[a], host.state.assets[a].weights[frames], cb.d
+            )
+            steps[i] = cb.step
+    return frame_packets_kbps(latents, steps, host.scene.fps)

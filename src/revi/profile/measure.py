@@ -96,7 +96,7 @@ def _assets(shard: Shard) -> list[AssetRow]:
     for a in host.ids:
         alone = render_alone(renderer, a, frames)
         search = visually_lossless(alone.rgb, fps, VMAF_TARGET, _recipe(host))
-        track = host.state.assets[a]
+        track, cb, asset = host.state.assets[a], host.codebooks.get(a), host.scene.assets[a]
         x0, y0, x1, y1 = track.box_over(frames)
         rows.append(
             AssetRow(
@@ -107,7 +107,7 @@ def _assets(shard: Shard) -> list[AssetRow]:
                 distance=track.mean_distance(frames),
                 c_alone=alone.ms / full_ms,
                 kbps_alone=search.kbps,
-                kbps_weights=weights_kbps(host, [a], frames) if a in host.codebooks else 0.0,
+                kbps_weights=cb.kbps(asset, track.weights[frames], fps) if cb else 0.0,
                 box_x0=x0,
                 box_y0=y0,
                 box_x1=x1,

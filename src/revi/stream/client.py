@@ -16,7 +16,7 @@ import numpy as np
 from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 from revi.codec.video import AccessUnit, HevcDecoder
-from revi.codec.weights import WeightDecoder
+from revi.codec.weights import FrameDecoder, WeightDecoder
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate
@@ -61,7 +61,7 @@ class IntervalRecord:
     measured_kbps: float = 0.0
     full_cloud_kbps_measured: float = 0.0  # filled in by the evaluation
     b_enc_offered: dict[str, float] = field(default_factory=dict)
-    b_enc_measured: dict[str, float] = field(default_factory=dict)
+    weights_kbps: float = 0.0  # the client set's pose packets, measured
     layer_crf: int | None = None  # the server layer's CRF (the server's composite search)
     rate_encodes: int = 0
     rate_ms: float = 0.0
@@ -84,7 +84,7 @@ class ClientPipeline:
         self.renderer = renderer or render.open(scene)
         self.codebooks: dict[str, Codebook] = {}
         self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
-        self.weight_decoders = {a: WeightDecoder() for a in self.ids}
+        self.pose_decoders: dict[ChunkType, FrameDecoder] = {}  # once the models are in
         self.state_decoder = WeightDecoder()
         by_time = options.target_kbps is None
         self.control = Controller(
@@ -178,9 +178,7 @@ class ClientPipeline:
         n, fps = len(frames), self.welcome.fps
         rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
         rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
-        rec.b_enc_measured = {
-            a: kbps(sum(f.bytes.get(f"weights:{a}", 0) for f in frames), n, fps) for a in rec.client
-        }
+        rec.weights_kbps = kbps(sum(f.bytes.get("weights", 0) for f in frames), n, fps)
         if self.options.target_kbps is None:
             measured, target = rec.measured_c, self.options.target_time
         else:
@@ -232,7 +230,7 @@ class ClientPipeline:
             elif c.type == ChunkType.MASK:
                 self._last_mask = self._decode(self.mask, c)
             else:
-                weights[self._asset(c)] = self._weights(c)
+                weights |= self._poses(c)
         if state is None:
             raise ProtocolError(f"frame {frame} has no state chunk")
         client = tuple(self.active.client)
@@ -284,12 +282,20 @@ class ClientPipeline:
             raise ProtocolError(f"frame {chunk.frame}: {chunk.type.name} unit did not decode")
         return image
 
-    def _weights(self, chunk: Chunk) -> np.ndarray:
-        asset = self._asset(chunk)
-        if asset not in self.codebooks:
-            raise ProtocolError(f"weights for {asset}, which has no model")
-        y = self._packet(self.weight_decoders[asset], chunk, asset)
-        return self.codebooks[asset].weights(y)[0]
+    def _poses(self, chunk: Chunk) -> dict[str, np.ndarray]:
+        """A pose packet (the client set's weights, or the server assets' poses) as
+        control weights by asset."""
+        if chunk.type not in self.pose_decoders:
+            steps = {self.ids.index(a): cb.step for a, cb in self.codebooks.items()}
+            self.pose_decoders[chunk.type] = FrameDecoder(steps)
+        what = chunk.type.name.lower()
+        try:
+            frame, latents = self.pose_decoders[chunk.type].decode(chunk.payload)
+        except CodecError as err:
+            raise ProtocolError(f"{what}: {err}") from None
+        if frame != chunk.frame:
+            raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
+        return {self.ids[i]: self.codebooks[self.ids[i]].weights(y)[0] for i, y in latents.items()}
 
     def _packet(self, decoder: WeightDecoder, chunk: Chunk, what: str) -> np.ndarray:
         try:
@@ -300,15 +306,7 @@ class ClientPipeline:
             raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
         return y
 
-    def _asset(self, chunk: Chunk) -> str:
-        if not 0 <= chunk.stream < len(self.ids):
-            raise ProtocolError(f"{chunk.type.name} chunk for stream {chunk.stream}: no such asset")
-        return self.ids[chunk.stream]
-
     def _stream_name(self, chunk: Chunk) -> str:
-        if chunk.type in (ChunkType.WEIGHTS, ChunkType.SHADOW):
-            prefix = "weights" if chunk.type == ChunkType.WEIGHTS else "shadow"
-            return f"{prefix}:{self._asset(chunk)}"
         return chunk.type.name.lower()
 
     def close(self) -> None:

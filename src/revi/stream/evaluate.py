@@ -65,6 +65,7 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
         "full_cloud_kbps": kbps(full_bytes, len(frames), fps),
         "bitrate_saving": 1 - revi_bytes / full_bytes,
         "kbps_by_stream": _kbps_by_stream(pipe, len(frames), fps),
+        "weights_kbps_per_client_character": _weights_per_character(pipe, fps),
         "mean_client_time": float(np.mean(rel)) if rel else 0.0,
         "mean_client_ms": float(np.mean([f.client_ms for f in shown])) if shown else 0.0,
         "client_full_render_ms": full_ms,
@@ -76,6 +77,14 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
         "crf": m.video.crf,
         "wall_seconds": seconds,
     }, ref_rgb
+
+
+def _weights_per_character(pipe: ClientPipeline, fps: int) -> float:
+    """The client set's pose packets in kbps per character-second of client rendering
+    (0 when the client rendered no character)."""
+    dynamic = set(pipe.codebooks)
+    char_frames = sum(len(dynamic & set(f.client)) for f in pipe.frames)
+    return kbps(sum(f.bytes.get("weights", 0) for f in pipe.frames), char_frames, fps)
 
 
 def _kbps_by_stream(pipe: ClientPipeline, frames: int, fps: int) -> dict[str, float]:

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 from revi.codec.mask import mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
-from revi.codec.weights import WeightEncoder
+from revi.codec.weights import FrameEncoder, WeightEncoder
 from revi.measure.split import ClientView, render_server
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
@@ -22,7 +22,10 @@ class FrameProducer:
         w, h = renderer.size
         self.video = HevcEncoder(w, h, host.scene.fps, recipe)
         self.mask = HevcEncoder(w, h, host.scene.fps, mask_recipe(recipe, mask_crf))
-        self.weights = {a: WeightEncoder(cb.step) for a, cb in host.codebooks.items()}
+        steps = {host.ids.index(a): cb.step for a, cb in host.codebooks.items()}
+        # One pose packet per frame for the client set, one for the server assets whose
+        # poses the client needs (holdouts, shadows).
+        self.poses = {ChunkType.WEIGHTS: FrameEncoder(steps), ChunkType.SHADOW: FrameEncoder(steps)}
         self.state = WeightEncoder(STATE_STEP)
         self.render_seconds: list[float] = []
         self.view: ClientView | None = None
@@ -52,18 +55,22 @@ class FrameProducer:
                 unit = self.mask.encode(to_luma(layer.mask))
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))
         for kind, assets in ((ChunkType.WEIGHTS, view.client), (ChunkType.SHADOW, view.posed)):
-            for a in assets:
-                if a in self.host.codebooks:
-                    chunks.append(self._weight_chunk(kind, a, frame))
+            latents = self._latents(assets, frame)
+            if latents:
+                chunks.append(Chunk(kind, 0, frame, self.poses[kind].encode(latents, frame)))
         chunks.append(Chunk(ChunkType.END, 0, frame, b""))
         return chunks
 
-    def _weight_chunk(self, kind: ChunkType, asset_id: str, frame: int) -> Chunk:
-        cb = self.host.codebooks[asset_id]
-        w = self.host.state.assets[asset_id].weights[frame]
-        y = cb.latents(self.host.scene.assets[asset_id], w, self.d.get(asset_id, cb.d))[0]
-        packet = self.weights[asset_id].encode(y, frame)
-        return Chunk(kind, self.host.ids.index(asset_id), frame, packet.data)
+    def _latents(self, assets, frame: int) -> dict[int, object]:
+        """Stream id -> latent at the client's d (the offered d for the others)."""
+        out = {}
+        for a in assets:
+            if a in self.host.codebooks:
+                cb = self.host.codebooks[a]
+                w = self.host.state.assets[a].weights[frame]
+                d = self.d.get(a, cb.d)
+                out[self.host.ids.index(a)] = cb.latents(self.host.scene.assets[a], w, d)[0]
+        return out
 
     def _state_chunk(self, frame: int) -> Chunk:
         lights = [self.host.state.lights[light.id][frame] for light in self.host.scene.spec.lights]

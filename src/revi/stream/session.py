@@ -93,6 +93,8 @@ class ServerSession:
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
+        full_cloud = client_view(host, (), tuple(host.ids), host.interval_frames(0))
+        self.producer.start_interval(full_cloud, {}, self.layer_crf, options.mask == "video")
         self._requested = -1
         self.manifest: Manifest | None = None
 

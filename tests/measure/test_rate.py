@@ -1,0 +1,56 @@
+"""Rate control on the composite: the CRF search, and the composite it scores."""
+
+import pytest
+
+from revi import render
+from revi.codec.video import Recipe
+from revi.measure.rate import composite_quality, search_crf
+
+
+def _falling(threshold: int):
+    """A score that passes (100) up to `threshold` and fails (0) above it, counting calls."""
+    calls = []
+
+    def score(crf: int) -> tuple[float, float]:
+        calls.append(crf)
+        return (100.0 if crf <= threshold else 0.0), 1000.0 / (crf + 1)
+
+    return score, calls
+
+
+@pytest.mark.parametrize("threshold", [0, 5, 17, 23, 24, 30, 50, 51])
+@pytest.mark.parametrize("start", [0, 12, 23, 40, 51])
+def test_the_search_finds_the_last_passing_crf(threshold, start):
+    score, calls = _falling(threshold)
+    choice = search_crf(score, 95.0, start, max_encodes=12)
+    assert choice.crf == threshold and not choice.hit_limit
+    assert choice.encodes == len(set(calls)) <= 12
+
+
+def test_a_near_start_converges_in_a_few_encodes():
+    score, calls = _falling(24)
+    assert search_crf(score, 95.0, 23).crf == 24
+    assert len(calls) <= 4  # from the last interval's CRF: 23, 25, then 24
+
+
+def test_an_unreachable_target_reports_its_limit():
+    score, _ = _falling(-1)
+    choice = search_crf(score, 95.0, 10, max_encodes=12)
+    assert choice.hit_limit and choice.crf == 0
+
+
+def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_scene):
+    """Client-background on the tiny scene: the client's exact background and one
+    character, the server's other character through the codec."""
+    session = render.open(_tiny_scene, (64, 36))
+    chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
+    frames = range(4)
+    reference = [session.render(f).rgb for f in frames]
+    client = [session.render(f, visible=["stage", chars[0]], holdouts=chars[1:]) for f in frames]
+    server = [session.render(f, visible=chars[1:], background=None).rgb for f in frames]
+    recipe = Recipe(gop=4)
+    good, good_kbps = composite_quality(server, client, True, reference, 30, recipe.with_crf(10))
+    bad, bad_kbps = composite_quality(server, client, True, reference, 30, recipe.with_crf(45))
+    assert good > bad and good_kbps > bad_kbps
+    assert good >= 97
+    session.close()
