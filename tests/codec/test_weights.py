@@ -77,7 +77,7 @@ def test_frame_packets_round_trip_several_assets_and_predict_across_frames():
     from revi.codec.weights import FrameDecoder, FrameEncoder, quantise, wire_step
 
     t = np.arange(40)[:, None] / 30
-    tracks = {i: np.sin(2 * np.pi * (0.5 + 0.2 * i) * t + np.arange(12 + i)) for i in (3, 7, 9)}
+    tracks = {i: np.sin(2 * np.pi * (0.2 + 0.02 * i) * t + np.arange(12 + i)) for i in (3, 7, 9)}
     steps = {3: 1e-3, 7: 2e-3, 9: 5e-4}
     enc, dec = FrameEncoder(steps), FrameDecoder(steps)
     sizes = []
