@@ -6,7 +6,7 @@ import pytest
 from revi import render
 from revi.codec.quality import psnr, vmaf
 from revi.control.split import MODES, mode_split
-from revi.render.compose import client_background, compose, composite, mask_alpha
+from revi.render.compose import client_background, compose, composite, mask_alpha, server_shows
 from revi.scene.state import compute_state
 
 FRAMES = (0, 3, 6)
@@ -73,15 +73,18 @@ def test_lossy_mask_snaps_noise_and_softens_edges(session, _tiny_scene):
 
 
 def test_holdouts_compose_by_depth_exactly(session, _tiny_scene):
-    """The client draws the server's characters as holdouts: in both modes the composite
-    of uncompressed layers is the full render, pixel for pixel, whoever is in front."""
+    """The server draws the client's assets as holdouts and so knows what its video
+    shows: in both modes the composite of uncompressed layers is the full render, pixel
+    for pixel, whoever is in front."""
     chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
     for f in FRAMES:
         full = session.render(f).rgb
-        fg = session.render(f, visible=chars[:1], background=None, holdouts=chars[1:])
-        assert fg.holdout.any() and not (fg.holdout & fg.mask).any()
-        server_fg = session.render(f, visible=["stage", *chars[1:]]).rgb
-        np.testing.assert_array_equal(composite(server_fg, fg, False), full)
-        bg = session.render(f, visible=["stage", chars[0]], holdouts=chars[1:])
-        server_bg = session.render(f, visible=chars[1:], background=None).rgb
-        np.testing.assert_array_equal(composite(server_bg, bg, True), full)
+        client = session.render(f, visible=chars[:1], background=None)
+        server = session.render(f, visible=["stage", *chars[1:]], holdouts=chars[:1])
+        assert server.holdout.any() and not (server.holdout & server.mask).any()
+        shows = server_shows(server, False).astype(np.float32)
+        np.testing.assert_array_equal(composite(server.rgb, client, shows), full)
+        client = session.render(f, visible=["stage", chars[0]])
+        server = session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
+        shows = server_shows(server, True).astype(np.float32)
+        np.testing.assert_array_equal(composite(server.rgb, client, shows), full)

@@ -1,9 +1,9 @@
 import numpy as np
 import pytest
 
+from revi.codec.mask import decode_shown
 from revi.codec.quality import vmaf
 from revi.codec.weights import FrameDecoder
-from revi.control.split import boxes_overlap
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import Request
 from revi.stream.session import RequestError, ServerSession, StreamOptions
@@ -61,8 +61,8 @@ def test_bad_requests_are_refused_and_the_split_stays(session, make, code):
 
 @pytest.mark.parametrize("mask", ["depth", "video"])
 def test_frames_carry_what_the_split_needs(stream_host, mask):
-    """Client-background: the server set's video, its poses (holdouts and shadows), the
-    client set's weights; the coded mask only when the paper's mask composes."""
+    """Client-background: the server set's video and what it shows (the exact map, or the
+    paper's coded mask), the client set's weights, the server set's poses (shadows)."""
     s = ServerSession(stream_host, "t", "client-background", StreamOptions(crf=30, mask=mask))
     try:
         assert s.welcome().mask == mask
@@ -80,7 +80,7 @@ def test_frames_carry_what_the_split_needs(stream_host, mask):
     types = [c.type for c in chunks]
     assert types[0] == ChunkType.STATE and types[-1] == ChunkType.END
     assert types.count(ChunkType.VIDEO) == 1
-    assert types.count(ChunkType.MASK) == (1 if mask == "video" else 0)
+    assert types.count(ChunkType.MASK) == 1  # the exact map, or the coded mask
     assert _posed(s, chunks, ChunkType.WEIGHTS) == {chars[0]}  # one packet for the set
     assert _posed(s, chunks, ChunkType.SHADOW) == set(chars[1:])
 
@@ -93,23 +93,25 @@ def _posed(session, chunks, kind) -> set[str]:
     return {host.ids[i] for i in FrameDecoder(steps).decode(packet)[1]}
 
 
-def test_client_foreground_sends_the_poses_of_overlapping_server_assets_only(stream_host):
+def test_client_foreground_sends_the_exact_map_and_no_server_poses(stream_host):
+    """The server knows per pixel where the client's character is in front (it draws it
+    as a holdout): the map covers it where nothing of the server's is nearer."""
     s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
     try:
         s.make_manifest(0)
-        frames = stream_host.interval_frames(0)
-        boxes = stream_host.boxes(frames)
         chars = [a for a in s.host.ids if a != "stage"]
         client, server = chars[:1], ["stage", *chars[1:]]
         s.apply(Request(interval=0, client=client, server=server, order="nearest-first"))
         s.begin_interval(0)
         chunks = s.frame_chunks(0)
+        alone = s.renderer.render(0, visible=client, background=None)
     finally:
         s.close()
-    overlapping = {a for a in chars[1:] if boxes_overlap(boxes[a], boxes[client[0]])}
-    assert overlapping  # the test scene's characters meet on screen
-    posed = _posed(s, chunks, ChunkType.SHADOW)
-    assert posed == overlapping  # never the background, never a server asset out of reach
+    assert ChunkType.SHADOW not in [c.type for c in chunks]
+    (packet,) = [c.payload for c in chunks if c.type == ChunkType.MASK]
+    frame, shows = decode_shown(packet, (54, 96))
+    assert frame == 0 and (~shows).sum() > 0
+    assert not (~shows & ~alone.mask).any()  # the video yields only to the client's asset
 
 
 @pytest.mark.parametrize("mode", ["client-foreground", "client-background"])

@@ -32,19 +32,18 @@ class RateChoice:
 def composite_quality(
     server_rgb: Sequence[np.ndarray],
     client: Sequence[Layer | None],
-    background_on_client: bool,
+    alphas: Sequence[np.ndarray | None],
     reference: Sequence[np.ndarray],
     fps: int,
     recipe: Recipe,
 ) -> tuple[float, float]:
     """(VMAF mean of the composite, the server layer's kbps) with the layer through
-    `recipe` and back; the client's layers are exact (its own render)."""
+    `recipe` and back; the client's layers are exact (its own render), `alphas` where the
+    video shows."""
     h, w = server_rgb[0].shape[:2]
     units = HevcEncoder(w, h, fps, recipe).encode_all(list(server_rgb))
     decoded = HevcDecoder().decode_all(units)
-    shown = [
-        composite(d, layer, background_on_client) for d, layer in zip(decoded, client, strict=True)
-    ]
+    shown = [composite(d, layer, a) for d, layer, a in zip(decoded, client, alphas, strict=True)]
     return vmaf(shown, list(reference), fps).mean, kbps(sum(u.size for u in units), len(units), fps)
 
 

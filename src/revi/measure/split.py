@@ -1,11 +1,12 @@
-"""One split measured: what the client of a split draws (its set, the server's assets it
-draws as depth-only holdouts from the poses it receives, the shadow casters it knows),
-the server set rendered and encoded at the CRF its rule picks, the client set rendered
-and timed, and the composite the viewer sees, scored against the full render.
+"""One split measured: who draws what (the client its set with the shadows it knows the
+casters of; the server its set with the client's assets as depth-only holdouts, so that it
+knows per pixel what its video shows), the server set encoded at the CRF its rule picks,
+the client set rendered and timed, and the composite the viewer sees, scored against the
+full render.
 
 Rules for the server layer's rate: "composite" (ours) searches the CRF at which the
-composite is visually lossless; "paper" encodes the layer alone at its own visually
-lossless CRF and adds the coded mask stream when the background is on the client.
+composite is visually lossless; "layer" (the paper's profiling) encodes the layer alone
+at its own visually-lossless CRF.
 """
 
 from __future__ import annotations
@@ -16,17 +17,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.codec.bitrate import kbps
-from revi.codec.mask import mask_stream
+from revi.codec.mask import encode_shown, mask_stream
 from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
 from revi.codec.weights import frame_packets_kbps
-from revi.control.split import poses_needed
 from revi.measure.rate import composite_quality, search_crf
-from revi.render.compose import composite
+from revi.render.compose import composite, mask_alpha, server_shows
 from revi.render.layer import Layer, RenderSession
 from revi.scene.host import SceneHost
 
-RATE_RULES = ("composite", "paper")
+RATE_RULES = ("composite", "layer")
 PROFILE_START_CRF = 28
 PROFILE_ENCODES = 10  # enough for the search to converge from any start
 
@@ -40,41 +40,39 @@ class SplitOutcome:
 
 @dataclass(frozen=True)
 class ClientView:
-    """What the client of a split draws, and what it is sent to draw it."""
+    """Who draws what in a split, and what the client is sent to draw its part."""
 
     client: tuple[str, ...]
     server: tuple[str, ...]
-    posed: tuple[str, ...]  # server assets whose poses are sent
-    holdouts: tuple[str, ...]  # server assets drawn into depth only
+    posed: tuple[str, ...]  # server assets whose poses are sent (their shadows)
     casters: tuple[str, ...]  # assets whose shadows the client casts (poses it knows)
     background_on_client: bool
+    exact_mask: bool  # the server sends the exact map of what its video shows (ours)
+
+    @property
+    def server_holdouts(self) -> tuple[str, ...]:
+        """The client's assets the server draws into its depth, to know what it shows."""
+        return self.client if self.exact_mask else ()
+
+    @property
+    def masked(self) -> bool:
+        """Whether a mask stream goes out: ours always (both sides drawing), the
+        paper's coded one when the client draws the background."""
+        both = bool(self.client) and bool(self.server)
+        return both and (self.exact_mask or self.background_on_client)
 
 
 def client_view(
     host: SceneHost, client, server, frames: np.ndarray, coded_mask: bool = False
 ) -> ClientView:
-    """The client's view of a split over `frames`, as the live client forms it from
-    what the server sends: poses of the server assets that can meet its own on screen
-    (all of them when it draws the background), static assets always known. With the
-    coded mask (the paper's way) no holdouts: poses only for the shadows on the client's
-    background."""
+    """The split over `frames`: the server's characters' poses go to a client that draws
+    the background (their shadows fall on its floor); static assets are always known."""
     background = host.background()
     on_client = bool(background & set(client))
-    if coded_mask:
-        posed = tuple(a for a in server if on_client and a not in background)
-    else:
-        posed = poses_needed(client, server, host.boxes(frames), background)
-    posed = tuple(a for a in posed if a in host.codebooks)
+    posed = tuple(a for a in server if on_client and a in host.codebooks)
     known = set(client) | set(posed) | {a for a in host.ids if a not in host.codebooks}
-    holdouts = () if coded_mask else tuple(a for a in server if a in known and a not in background)
-    return ClientView(
-        tuple(client),
-        tuple(server),
-        posed,
-        holdouts,
-        tuple(a for a in host.ids if a in known),
-        on_client,
-    )
+    casters = tuple(a for a in host.ids if a in known)
+    return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)
 
 
 def render_client(session: RenderSession, frame: int, view: ClientView) -> Layer | None:
@@ -86,13 +84,25 @@ def render_client(session: RenderSession, frame: int, view: ClientView) -> Layer
         visible=view.client,
         shadow_casters=view.casters,
         background="scene" if view.background_on_client else None,
-        holdouts=view.holdouts,
     )
 
 
 def render_server(session: RenderSession, frame: int, view: ClientView) -> Layer:
     background = None if view.background_on_client else "scene"
-    return session.render(frame, visible=view.server, background=background)
+    return session.render(
+        frame, visible=view.server, background=background, holdouts=view.server_holdouts
+    )
+
+
+def server_alpha(layer: Layer, view: ClientView, coded: np.ndarray | None = None):
+    """Where the composite shows the server's video, as alpha: the exact map (ours), the
+    decoded coded mask's soft alpha (the paper's), or None (the client's assets over the
+    server's frame)."""
+    if not view.masked:
+        return None
+    if view.exact_mask:
+        return server_shows(layer, view.background_on_client).astype(np.float32)
+    return mask_alpha(coded)
 
 
 def measure_split(
@@ -104,41 +114,49 @@ def measure_split(
     recipe: Recipe,
     rule: str = "composite",
 ) -> SplitOutcome:
-    """The split's measured costs and its composite's VMAF against `reference`."""
+    """The split's measured costs and its composite's VMAF against `reference`; the
+    exact mask's bits (ours) or the coded mask's (the paper's) count in the server's."""
     if rule not in RATE_RULES:
         raise ValueError(f"rate rule must be one of {RATE_RULES}, got {rule!r}")
-    paper = rule == "paper"
     client = [render_client(session, f, view) for f in frames]
     client_ms = [1000 * layer.seconds for layer in client if layer is not None]
-    server_kbps, decoded, masks = 0.0, [None] * len(frames), [None] * len(frames)
+    server_kbps, decoded = 0.0, [None] * len(frames)
+    alphas: list = [None] * len(frames)
     if view.server:
         layers = [render_server(session, f, view) for f in frames]
         rgb = [layer.rgb for layer in layers]
-        if paper:
+        if view.masked and view.exact_mask:
+            alphas = [server_alpha(layer, view) for layer in layers]
+            shown = [server_shows(x, view.background_on_client) for x in layers]
+            server_kbps += kbps(
+                sum(len(encode_shown(m, i)) for i, m in enumerate(shown)), len(frames), fps
+            )
+        elif view.masked:
+            report = mask_stream([layer.mask for layer in layers], fps)
+            server_kbps += report.kbps
+            alphas = [server_alpha(x, view, m) for x, m in zip(layers, report.decoded, strict=True)]
+        if rule == "layer":
             crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
         else:
-            bg = view.background_on_client
             crf = search_crf(
-                lambda c: composite_quality(rgb, client, bg, reference, fps, recipe.with_crf(c)),
+                lambda c: composite_quality(
+                    rgb, client, alphas, reference, fps, recipe.with_crf(c)
+                ),
                 VMAF_TARGET,
                 PROFILE_START_CRF,
                 PROFILE_ENCODES,
             ).crf
         units = HevcEncoder(*session.size, fps, recipe.with_crf(crf)).encode_all(rgb)
         decoded = HevcDecoder().decode_all(units)
-        server_kbps = kbps(sum(u.size for u in units), len(units), fps)
-        if view.background_on_client and paper:
-            report = mask_stream([layer.mask for layer in layers], fps)
-            server_kbps += report.kbps
-            masks = list(report.decoded)
-    shown = [
-        composite(d if view.server else None, layer, view.background_on_client, m)
-        for d, layer, m in zip(decoded, client, masks, strict=True)
+        server_kbps += kbps(sum(u.size for u in units), len(units), fps)
+    shown_frames = [
+        composite(d if view.server else None, layer, a)
+        for d, layer, a in zip(decoded, client, alphas, strict=True)
     ]
     return SplitOutcome(
         server_kbps,
         float(np.mean(client_ms)) if client_ms else 0.0,
-        vmaf(shown, list(reference), fps).mean,
+        vmaf(shown_frames, list(reference), fps).mean,
     )
 
 

@@ -1,10 +1,10 @@
 """Compositing the server's and the client's layers (the split itself, by distance, is
 revi.control.split.mode_split).
 
-By depth (the default): the client holds every asset, so it draws the server's assets it
-knows the poses of as depth-only holdouts. Where one of its own assets is the nearest
-surface it shows its pixel, where a holdout is, the decoded video's; elsewhere the side
-that draws the background fills in. Exact in both modes, whatever passes in front of what.
+By depth (the default): the server draws the client's assets into its depth as holdouts,
+so it knows per pixel whose surface is nearest, and sends that map exactly. The viewer
+sees the decoded video where a server asset is nearest and the client's render elsewhere:
+exact in both modes, whatever passes in front of what, walls included.
 
 Through a coded mask (the paper's client-background): the server also streams its
 foreground's coverage, and the client lays the decoded video over its own frame through it.
@@ -50,24 +50,26 @@ def client_background(
 def composite(
     server_rgb: np.ndarray | None,
     client: Layer | None,
-    background_on_client: bool,
-    server_mask: np.ndarray | None = None,
+    server_alpha: np.ndarray | None = None,
 ) -> np.ndarray:
-    """What the viewer sees: one side's frame when the other has nothing; else, with the
-    server's decoded mask, the server's foreground over the client's frame through it;
-    else by depth: the client's pixels where its assets are nearest, the server's where a
-    holdout is, and the background's side everywhere else."""
+    """What the viewer sees: one side's frame when the other has nothing; else the
+    server's video over the client's frame where `server_alpha` (H, W) in [0, 1] says the
+    video shows (the exact depth map, or a decoded mask's soft alpha); without it, the
+    client's assets over the server's opaque frame (the paper's client-foreground)."""
     if client is None:
         return server_rgb.copy()
     if server_rgb is None:
         return client.rgb.copy()
-    if server_mask is not None:
-        return client_background(client.rgb, server_rgb, server_mask)
-    if background_on_client:
-        out = client.rgb.copy()
-        out[client.holdout] = server_rgb[client.holdout]
-        return out
+    if server_alpha is not None:
+        return over(server_rgb, server_alpha, client.rgb)
     return client_foreground(server_rgb, client)
+
+
+def server_shows(server: Layer, background_on_client: bool) -> np.ndarray:
+    """The pixels the server's video shows, from its layer drawn with the client's assets
+    as holdouts: where a server asset is the nearest surface (the client draws the
+    background), or everywhere but where a client asset is (the server draws it)."""
+    return server.mask if background_on_client else ~server.holdout
 
 
 @dataclass
@@ -90,9 +92,9 @@ def compose(
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     on_server = mode == "client-foreground"  # which side draws the scene's background
-    server_layer = session.render(frame, visible=server, background="scene" if on_server else None)
-    client_layer = session.render(
-        frame, visible=client, background=None if on_server else "scene", holdouts=server
+    server_layer = session.render(
+        frame, visible=server, background="scene" if on_server else None, holdouts=client
     )
-    frame_rgb = composite(server_layer.rgb, client_layer, not on_server)
-    return Composite(frame_rgb, server_layer, client_layer)
+    client_layer = session.render(frame, visible=client, background=None if on_server else "scene")
+    shows = server_shows(server_layer, not on_server).astype(np.float32)
+    return Composite(composite(server_layer.rgb, client_layer, shows), server_layer, client_layer)

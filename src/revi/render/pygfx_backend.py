@@ -145,13 +145,17 @@ class PygfxSession(RenderSession):
             pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
         self.parts: dict[str, list[_Part]] = {}
-        self._holdout_material = gfx.MeshBasicMaterial(
-            color=(0, 0, 0),
-            opacity=HOLDOUT_OPACITY,
-            alpha_config=HOLDOUT_BLEND,
-            depth_write=True,
-            side="both",
-        )
+        # A holdout covers exactly what its mesh does: it culls the faces its material culls.
+        self._holdout_materials = {
+            side: gfx.MeshBasicMaterial(
+                color=(0, 0, 0),
+                opacity=HOLDOUT_OPACITY,
+                alpha_config=HOLDOUT_BLEND,
+                depth_write=True,
+                side=side,
+            )
+            for side in ("front", "both")
+        }
         cache: dict = {}
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
@@ -208,7 +212,7 @@ class PygfxSession(RenderSession):
             # at 160x90.)
             shadow = gfx.Mesh(geometry)
             shadow.cast_shadow = True
-            holdout = gfx.Mesh(geometry, self._holdout_material)
+            holdout = gfx.Mesh(geometry, self._holdout_materials[mesh.material.side])
             holdout.visible = False
             group.add(mesh, shadow, holdout)
             parts.append(_Part(geometry, mesh, shadow, holdout))

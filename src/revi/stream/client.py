@@ -15,12 +15,13 @@ import numpy as np
 
 from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
+from revi.codec.mask import decode_shown
 from revi.codec.video import AccessUnit, HevcDecoder
 from revi.codec.weights import FrameDecoder, WeightDecoder
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate
-from revi.render.compose import composite
+from revi.render.compose import composite, mask_alpha
 from revi.scene.scene import Scene
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
 from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
@@ -228,7 +229,7 @@ class ClientPipeline:
             elif c.type == ChunkType.VIDEO:
                 self._last_server_rgb = self._decode(self.video, c)
             elif c.type == ChunkType.MASK:
-                self._last_mask = self._decode(self.mask, c)
+                self._last_mask = self._mask(c)
             else:
                 weights |= self._poses(c)
         if state is None:
@@ -255,11 +256,8 @@ class ClientPipeline:
             raise ProtocolError(f"frame {frame}: the server set has no video")
         if not client:
             return self._last_server_rgb.copy(), 0.0
-        # Every asset whose pose this side knows (static ones always) casts its shadow; the
-        # server's among them are holdouts, unless a coded mask composes instead.
+        # Shadows: every asset whose pose this side knows (static ones always).
         known = [a for a in self.ids if a in weights or a not in self.codebooks]
-        coded = self.welcome.mask == "video"
-        holdouts = [] if coded else [a for a in server if a in known and a not in self.background]
         layer = self.renderer.render(
             frame,
             visible=client,
@@ -268,13 +266,26 @@ class ClientPipeline:
             weights=weights,
             camera=camera,
             lights=dict(zip(self.welcome.lights, lights, strict=True)),
-            holdouts=holdouts,
         )
-        if server and bg_here and coded and self._last_mask is None:
-            raise ProtocolError(f"frame {frame}: client-background needs the mask stream")
-        mask = self._last_mask if bg_here and coded else None
-        out = composite(self._last_server_rgb if server else None, layer, bg_here, mask)
+        masked = bool(server) and (self.welcome.mask == "depth" or bg_here)
+        if masked and self._last_mask is None:
+            raise ProtocolError(f"frame {frame}: the split needs the mask stream")
+        alpha = self._last_mask if masked else None
+        out = composite(self._last_server_rgb if server else None, layer, alpha)
         return out, layer.seconds * 1000
+
+    def _mask(self, chunk: Chunk) -> np.ndarray:
+        """Where the composite shows the video: the exact map (ours), or the coded mask's
+        soft alpha (the paper's)."""
+        if self.welcome.mask == "video":
+            return mask_alpha(self._decode(self.mask, chunk))
+        try:
+            frame, shown = decode_shown(chunk.payload, (self.welcome.height, self.welcome.width))
+        except CodecError as err:
+            raise ProtocolError(f"mask: {err}") from None
+        if frame != chunk.frame:
+            raise ProtocolError(f"mask: packet of frame {frame} in chunk of {chunk.frame}")
+        return shown.astype(np.float32)
 
     def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:
         image = decoder.decode(AccessUnit(chunk.payload, chunk.frame, False))

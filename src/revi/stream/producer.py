@@ -7,10 +7,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from revi.codec.mask import mask_recipe, to_luma
+from revi.codec.mask import encode_shown, mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import FrameEncoder, WeightEncoder
-from revi.measure.split import ClientView, render_server
+from revi.measure.split import ClientView, render_server, server_alpha
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
@@ -51,7 +51,10 @@ class FrameProducer:
             layer = render_server(self.renderer, frame, view)
             self.render_seconds.append(layer.seconds)
             chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
-            if view.background_on_client and self.coded_mask:
+            if view.masked and view.exact_mask:
+                shown = server_alpha(layer, view) > 0
+                chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(shown, frame)))
+            elif view.masked:
                 unit = self.mask.encode(to_luma(layer.mask))
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))
         for kind, assets in ((ChunkType.WEIGHTS, view.client), (ChunkType.SHADOW, view.posed)):

@@ -18,7 +18,13 @@ from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
 from revi.measure.rate import RateChoice, composite_quality, search_crf
-from revi.measure.split import ClientView, client_view, render_client, render_server
+from revi.measure.split import (
+    ClientView,
+    client_view,
+    render_client,
+    render_server,
+    server_alpha,
+)
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
     MASK_METHODS,
@@ -222,11 +228,12 @@ class ServerSession:
         started = time.perf_counter()
         reference = [self.renderer.render(f).rgb for f in frames]
         client = [render_client(self.renderer, f, view) for f in frames]
-        server = [render_server(self.renderer, f, view).rgb for f in frames]
-        bg, recipe = view.background_on_client, self.recipe
+        layers = [render_server(self.renderer, f, view) for f in frames]
+        server, alphas = [x.rgb for x in layers], [server_alpha(x, view) for x in layers]
 
         def score(c: int) -> tuple[float, float]:
-            return composite_quality(server, client, bg, reference, self.fps, recipe.with_crf(c))
+            recipe = self.recipe.with_crf(c)
+            return composite_quality(server, client, alphas, reference, self.fps, recipe)
 
         target = self.options.target_vmaf + self.options.vmaf_margin
         choice = search_crf(score, target, self.layer_crf)
