@@ -1,5 +1,6 @@
 """Rate control on the composite: the CRF search, and the composite it scores."""
 
+import numpy as np
 import pytest
 
 from revi import render
@@ -46,11 +47,15 @@ def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_
     chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
     frames = range(4)
     reference = [session.render(f).rgb for f in frames]
-    client = [session.render(f, visible=["stage", chars[0]], holdouts=chars[1:]) for f in frames]
-    server = [session.render(f, visible=chars[1:], background=None).rgb for f in frames]
+    client = [session.render(f, visible=["stage", chars[0]]) for f in frames]
+    layers = [
+        session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
+        for f in frames
+    ]
+    server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
     recipe = Recipe(gop=4)
-    good, good_kbps = composite_quality(server, client, True, reference, 30, recipe.with_crf(10))
-    bad, bad_kbps = composite_quality(server, client, True, reference, 30, recipe.with_crf(45))
+    good, good_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(10))
+    bad, bad_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(45))
     assert good > bad and good_kbps > bad_kbps
     assert good >= 97
     session.close()
