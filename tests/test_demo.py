@@ -17,7 +17,7 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     assert {a["kind"] for a in report["assets"]} == {"background", "character"}
     page = (tmp_path / "report.html").read_text()
-    for name, mode, theta in RUNS:
+    for name, mode, theta, _camera in RUNS:
         summary = json.loads((tmp_path / name / "summary.json").read_text())
         assert summary == result["runs"][name]
         assert (summary["mode"], summary["target_time"], summary["frames"]) == (mode, theta, 16)

@@ -93,9 +93,10 @@ def _posed(session, chunks, kind) -> set[str]:
     return {host.ids[i] for i in FrameDecoder(steps).decode(packet)[1]}
 
 
-def test_client_foreground_sends_the_exact_map_and_no_server_poses(stream_host):
+def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host):
     """The server knows per pixel where the client's character is in front (it draws it
-    as a holdout): the map covers it where nothing of the server's is nearer."""
+    as a holdout): the map yields to it only there. The server characters' poses go too:
+    their shadows fall on the client's character."""
     s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
     try:
         s.make_manifest(0)
@@ -107,7 +108,7 @@ def test_client_foreground_sends_the_exact_map_and_no_server_poses(stream_host):
         alone = s.renderer.render(0, visible=client, background=None)
     finally:
         s.close()
-    assert ChunkType.SHADOW not in [c.type for c in chunks]
+    assert _posed(s, chunks, ChunkType.SHADOW) == set(chars[1:])
     (packet,) = [c.payload for c in chunks if c.type == ChunkType.MASK]
     frame, shows = decode_shown(packet, (54, 96))
     assert frame == 0 and (~shows).sum() > 0

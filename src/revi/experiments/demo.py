@@ -1,9 +1,10 @@
 """`make demo`: the whole REVI pipeline on the embedded default scene.
 
-It generates a third-person scene (the kit's room, 9 characters, an orbiting camera),
-starts `revi serve` on a free loopback port, runs `revi play` twice (client-background at
-Theta = 0.5, client-foreground at Theta = 0.3), and writes runs/demo/report.html with the
-per-interval plots, the composite videos and the headline numbers. QUICK=1 runs a
+It generates a third-person scene (the kit's room, 9 characters, an orbiting camera) and
+the same cast under a still camera, serves each with `revi serve` on a free loopback port,
+runs `revi play` (client-background at Theta = 0.5 on the orbit, client-foreground at
+Theta = 0.4 on the still camera), and writes runs/demo/report.html with the per-interval
+plots, the composite videos and the headline numbers. QUICK=1 runs a
 smaller, shorter version of the same.
 """
 
@@ -27,10 +28,15 @@ from revi.scene.state import SceneState, compute_state
 @dataclass(frozen=True)
 class DemoPlan:
     clip: ClipSpec
-    runs: tuple[tuple[str, str, float], ...]  # (name, mode, Theta)
+    runs: tuple[tuple[str, str, float, str], ...]  # (name, mode, Theta, camera)
 
 
-RUNS = (("background-0.5", "client-background", 0.5), ("foreground-0.3", "client-foreground", 0.3))
+# Client-background on the orbiting camera; client-foreground where it pays: a still
+# camera, on which the characters, not the background, carry the bits.
+RUNS = (
+    ("background-0.5", "client-background", 0.5, "orbit"),
+    ("foreground-0.4-still", "client-foreground", 0.4, "still"),
+)
 # The embedded default: 16 s at 30 fps in 8 intervals of 2 s, 320x180.
 DEMO = DemoPlan(
     ClipSpec(
@@ -159,17 +165,21 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         f"intervals of {clip.interval} frames)",
         flush=True,
     )
-    server, url = start_server(scene_dir)
+    scenes = {clip.camera: scene_dir}
     summaries, folders = {}, {}
-    try:
-        for name, mode, theta in plan.runs:
-            folder = out / name
-            t0 = time.perf_counter()
+    for name, mode, theta, camera in plan.runs:
+        if camera not in scenes:  # the same cast and motion, another camera
+            other = make_scene(clip.model_copy(update={"camera": camera}))
+            scenes[camera] = other.save(out / f"scene-{camera}")
+        folder = out / name
+        t0 = time.perf_counter()
+        server, url = start_server(scenes[camera])
+        try:
             cmd = _revi(
                 "play",
                 url,
                 "--scene",
-                str(scene_dir),
+                str(scenes[camera]),
                 "--out",
                 str(folder),
                 "--mode",
@@ -179,16 +189,13 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
                 "--json",
             )
             result = subprocess.run(cmd, check=True, capture_output=True, text=True)
-            summaries[name] = json.loads(result.stdout)
-            folders[name] = folder
-            plot_run(folder, f"{name}: {mode}, target {theta}")
-            print(
-                f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}",
-                flush=True,
-            )
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
+        finally:
+            server.terminate()
+            server.wait(timeout=30)
+        summaries[name] = json.loads(result.stdout)
+        folders[name] = folder
+        plot_run(folder, f"{name}: {mode}, target {theta}, {camera} camera")
+        print(f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}", flush=True)
     note = (
         f"Scene: the kit's {clip.background} with {clip.characters} characters, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "

@@ -65,11 +65,12 @@ class ClientView:
 def client_view(
     host: SceneHost, client, server, frames: np.ndarray, coded_mask: bool = False
 ) -> ClientView:
-    """The split over `frames`: the server's characters' poses go to a client that draws
-    the background (their shadows fall on its floor); static assets are always known."""
+    """The split over `frames`: the server's characters' poses go to the client, whose
+    assets and floor their shadows fall on (cheap to cast: shadow proxies); static assets
+    are always known."""
     background = host.background()
     on_client = bool(background & set(client))
-    posed = tuple(a for a in server if on_client and a in host.codebooks)
+    posed = tuple(a for a in server if client and a in host.codebooks)
     known = set(client) | set(posed) | {a for a in host.ids if a not in host.codebooks}
     casters = tuple(a for a in host.ids if a in known)
     return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)

@@ -26,6 +26,7 @@ from PIL import Image as PILImage
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.asset import Asset
 from revi.scene.model import Material, Primitive
+from revi.scene.proxy import ShadowProxy, shadow_proxy
 from revi.scene.scene import Scene, placement_matrix
 
 # wgpu's Vulkan loader complains on stderr when this is unset on a headless machine.
@@ -84,13 +85,22 @@ def _material(asset: Asset, material: Material | None, cache: dict):
 
 @dataclass
 class _Part:
-    """One primitive of an asset: its geometry, drawn mesh, shadow-only twin and
-    holdout."""
+    """One primitive of an asset: its geometry, drawn mesh, shadow-only twin (None when
+    the asset casts through its shadow proxy) and holdout."""
 
     geometry: object
     mesh: object
-    shadow: object
+    shadow: object | None
     holdout: object
+
+
+@dataclass
+class _Proxy:
+    """An asset's shadow proxy: boxes posed by its joints, a shadow-only mesh."""
+
+    proxy: ShadowProxy
+    geometry: object
+    mesh: object
 
 
 # A holdout writes depth, zero colour and alpha HOLDOUT_OPACITY over whatever was there:
@@ -145,6 +155,7 @@ class PygfxSession(RenderSession):
             pygfx_fov(cam.fov_degrees, aspect), aspect, depth_range=(cam.near, cam.far)
         )
         self.parts: dict[str, list[_Part]] = {}
+        self.proxies: dict[str, _Proxy] = {}
         # A holdout covers exactly what its mesh does: it culls the faces its material culls.
         self._holdout_materials = {
             side: gfx.MeshBasicMaterial(
@@ -160,6 +171,7 @@ class PygfxSession(RenderSession):
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
         self._posed: dict[str, int] = {}  # asset -> frame its buffers hold
+        self._proxy_posed: dict[str, int] = {}  # asset -> frame its proxy holds
         self._clip_weights: dict[str, np.ndarray] = {}
         self.render(0)  # warm-up: compiles every pipeline once, untimed by callers
 
@@ -196,37 +208,59 @@ class PygfxSession(RenderSession):
 
     def _build(self, asset: Asset, entry, cache: dict) -> list[_Part]:
         import pygfx as gfx
+        import wgpu
 
         group = gfx.Group()
         group.local.matrix = placement_matrix(entry.placement)
+        proxy = shadow_proxy(asset)
+        if proxy is not None:
+            nodes = asset.node_matrices(asset.rest_weights[None])[0]
+            geometry = gfx.Geometry(
+                positions=proxy.positions(nodes), indices=proxy.indices.astype(np.int32)
+            )
+            # pygfx gives a buffer the usages its materials' shaders bind; a geometry that
+            # only the shadow pass draws has no material to say "vertex", so say it here.
+            for buffer in (geometry.positions, geometry.indices):
+                buffer._wgpu_usage |= wgpu.BufferUsage.VERTEX | wgpu.BufferUsage.INDEX
+                buffer._wgpu_usage |= wgpu.BufferUsage.STORAGE
+            proxy_mesh = gfx.Mesh(geometry)  # no material: the shadow pass only
+            proxy_mesh.cast_shadow = True
+            group.add(proxy_mesh)
+            self.proxies[entry.id] = _Proxy(proxy, geometry, proxy_mesh)
         parts = []
         for prim, pos, nrm in asset.deform(asset.rest_weights):
             geometry = _geometry(prim, pos, nrm)
             mat = None if prim.material is None else asset.document.materials[prim.material]
             mesh = gfx.Mesh(geometry, _material(asset, mat, cache))
-            mesh.cast_shadow = mesh.receive_shadow = True
+            mesh.receive_shadow = True
+            mesh.cast_shadow = proxy is None
             # The shadow-only twin has no material: pygfx's shadow pass, which ignores
             # materials, draws its geometry, and the colour passes skip it entirely.
             # (A material that discards every fragment gives the same pixels but is drawn
             # in the main pass: measured 108 ms against 47 ms for a room with 9 such twins
             # at 160x90.)
-            shadow = gfx.Mesh(geometry)
-            shadow.cast_shadow = True
+            shadow = None
+            if proxy is None:
+                shadow = gfx.Mesh(geometry)
+                shadow.cast_shadow = True
+                group.add(shadow)
             holdout = gfx.Mesh(geometry, self._holdout_materials[mesh.material.side])
             holdout.visible = False
-            group.add(mesh, shadow, holdout)
+            group.add(mesh, holdout)
             parts.append(_Part(geometry, mesh, shadow, holdout))
         self.root.add(group)
         return parts
 
-    def _pose(self, asset_id: str, frame: int, w: np.ndarray | None) -> None:
-        """Update an asset's vertex buffers; the scene's own pose of a frame is kept, so
-        asking for it again costs nothing (a static asset is posed once)."""
+    def _pose(self, asset_id: str, frame: int, w: np.ndarray | None, proxy: bool) -> None:
+        """Update an asset's vertex buffers (its mesh, or with `proxy` its shadow proxy's);
+        the scene's own pose of a frame is kept, so asking for it again costs nothing (a
+        static asset is posed once)."""
         asset = self.scene.assets[asset_id]
-        caller_pose = w is not None
-        posed = self._posed.get(asset_id, -1)
+        done = self._proxy_posed if proxy else self._posed
+        posed = done.get(asset_id, -1)
         if w is None and (posed == frame or (asset.layout.dims == 0 and posed != -1)):
             return
+        caller_pose = w is not None
         if w is None:
             if asset_id not in self._clip_weights:  # the whole clip at once: one batch
                 self._clip_weights[asset_id] = self.scene.weights(
@@ -235,13 +269,19 @@ class PygfxSession(RenderSession):
             w = self._clip_weights[asset_id][frame]
         if not np.all(np.isfinite(w)):  # a NaN pose would silently vanish from the frame
             raise ValueError(f"{asset_id}: non-finite control weights at frame {frame}")
-        for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.pose(w), strict=True):
-            part.geometry.positions.data[:] = pos
-            part.geometry.positions.update_full()
-            if nrm is not None:
-                part.geometry.normals.data[:] = nrm
-                part.geometry.normals.update_full()
-        self._posed[asset_id] = -2 if caller_pose else frame  # -2: a caller's pose
+        if proxy:
+            shadow = self.proxies[asset_id]
+            nodes = asset.node_matrices(np.asarray(w, np.float64)[None])[0]
+            shadow.geometry.positions.data[:] = shadow.proxy.positions(nodes)
+            shadow.geometry.positions.update_full()
+        else:
+            for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.pose(w), strict=True):
+                part.geometry.positions.data[:] = pos
+                part.geometry.positions.update_full()
+                if nrm is not None:
+                    part.geometry.normals.data[:] = nrm
+                    part.geometry.normals.update_full()
+        done[asset_id] = -2 if caller_pose else frame  # -2: a caller's pose
 
     def _draw(self, r: DrawRequest) -> Layer:
         frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
@@ -253,13 +293,19 @@ class PygfxSession(RenderSession):
             return Layer(rgba, nothing, time.perf_counter() - start, nothing)
         for asset_id, parts in self.parts.items():
             drawn, casts, held = asset_id in visible, asset_id in casters, asset_id in r.holdouts
-            if drawn or casts or held:
-                self._pose(asset_id, frame, weights.get(asset_id))
+            proxied = asset_id in self.proxies
+            if drawn or held or (casts and not proxied):
+                self._pose(asset_id, frame, weights.get(asset_id), proxy=False)
+            if casts and proxied:
+                self._pose(asset_id, frame, weights.get(asset_id), proxy=True)
+            if proxied:
+                self.proxies[asset_id].mesh.visible = casts
             for part in parts:
                 part.mesh.visible = drawn
-                part.mesh.cast_shadow = casts
-                part.shadow.visible = casts and not drawn
                 part.holdout.visible = held
+                if not proxied:
+                    part.mesh.cast_shadow = casts
+                    part.shadow.visible = casts and not drawn
         for light_id, obj in self.lights.items():
             x, y, z, intensity = r.view.lights[light_id]
             obj.local.position = (x, y, z)
