@@ -12,7 +12,7 @@ at its own visually-lossless CRF.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -89,10 +89,17 @@ def render_client(session: RenderSession, frame: int, view: ClientView) -> Layer
 
 
 def render_server(session: RenderSession, frame: int, view: ClientView) -> Layer:
+    """The server's layer; its `holdout` marks where the client's assets are nearest."""
     background = None if view.background_on_client else "scene"
-    return session.render(
+    layer = session.render(
         frame, visible=view.server, background=background, holdouts=view.server_holdouts
     )
+    if view.server_holdouts and not view.background_on_client:
+        # Client-foreground: the video keeps what lies behind the client's assets (holes
+        # would cost the encoder their edges); the map comes from the pass with holdouts.
+        drawn = session.render(frame, visible=view.server, background=background)
+        return replace(drawn, holdout=layer.holdout)
+    return layer
 
 
 def server_alpha(layer: Layer, view: ClientView, coded: np.ndarray | None = None):
