@@ -59,7 +59,9 @@ def test_end_to_end_saves_bits_and_looks_like_the_full_render(server, stream_sce
     on_disk = json.loads((out / "summary.json").read_text())
     assert on_disk["bitrate_saving"] == pytest.approx(summary["bitrate_saving"])
     assert on_disk["intervals"] == 2 and on_disk["frames"] == 16
-    assert on_disk["bitrate_saving"] > 0
+    # The background on the client, the server's characters at their searched CRF and
+    # the exact map: measured 78% here (42% before composing by depth).
+    assert on_disk["bitrate_saving"] > 0.30
     assert on_disk["vmaf"] >= 95
     assert on_disk["errors"] == []
     lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
