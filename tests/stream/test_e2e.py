@@ -87,7 +87,9 @@ def test_two_clients_at_once_get_their_own_sessions(server, stream_scene, tmp_pa
     fg, bg = asyncio.run(both())
     assert (fg["mode"], bg["mode"]) == ("client-foreground", "client-background")
     assert fg["vmaf"] >= 95 and bg["vmaf"] >= 95
-    assert "mask" not in fg["kbps_by_stream"] and "mask" in bg["kbps_by_stream"]
+    for run in (fg, bg):  # the exact map goes out whenever both sides draw something
+        both_sides = any(0 < k < 4 for k in run["k"])  # 4 assets: 3 characters, the stage
+        assert ("mask" in run["kbps_by_stream"]) == both_sides, run["k"]
     assert fg["frames"] == bg["frames"] == 16
 
 
