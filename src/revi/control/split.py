@@ -10,7 +10,7 @@ does.
 
 from __future__ import annotations
 
-from collections.abc import Collection, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -75,22 +75,6 @@ Box = tuple[float, float, float, float]  # screen box x0, y0, x1, y1 (pixels)
 
 def boxes_overlap(a: Box, b: Box) -> bool:
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
-
-
-def poses_needed(
-    client: Sequence[str],
-    server: Sequence[str],
-    boxes: Mapping[str, Box],
-    background: Collection[str],
-) -> tuple[str, ...]:
-    """The server assets (the background aside: it is behind everything) whose poses the
-    client needs to compose by depth, drawing them as holdouts: all of them when the
-    client draws the background, whose floor their shadows fall on; else those whose
-    screen box overlaps a client asset's."""
-    movable = [s for s in server if s not in background]
-    if any(c in background for c in client):
-        return tuple(movable)
-    return tuple(s for s in movable if any(boxes_overlap(boxes[s], boxes[c]) for c in client))
 
 
 def mode_split(

@@ -62,10 +62,8 @@ class ClientView:
         return both and (self.exact_mask or self.background_on_client)
 
 
-def client_view(
-    host: SceneHost, client, server, frames: np.ndarray, coded_mask: bool = False
-) -> ClientView:
-    """The split over `frames`: the server's characters' poses go to the client, whose
+def client_view(host: SceneHost, client, server, coded_mask: bool = False) -> ClientView:
+    """The split: the server's characters' poses go to the client, whose
     assets and floor their shadows fall on (cheap to cast: shadow proxies); static assets
     are always known."""
     background = host.background()
@@ -135,10 +133,8 @@ def measure_split(
         rgb = [layer.rgb for layer in layers]
         if view.masked and view.exact_mask:
             alphas = [server_alpha(layer, view) for layer in layers]
-            shown = [server_shows(x, view.background_on_client) for x in layers]
-            server_kbps += kbps(
-                sum(len(encode_shown(m, i)) for i, m in enumerate(shown)), len(frames), fps
-            )
+            packets = [encode_shown(a > 0, i) for i, a in enumerate(alphas)]
+            server_kbps += kbps(sum(len(p) for p in packets), len(frames), fps)
         elif view.masked:
             report = mask_stream([layer.mask for layer in layers], fps)
             server_kbps += report.kbps

@@ -72,7 +72,7 @@ def _split(shard: Shard) -> SplitRow:
     full, full_ms, full_kbps = _full(shard.scene_dir, shard.interval)
     seq = order_ids(host.distances(frames), shard.order)
     client, server = seq[: shard.k], seq[shard.k :]
-    view = client_view(host, client, server, frames)
+    view = client_view(host, client, server)
     outcome = measure_split(renderer, frames, view, full, host.scene.fps, _recipe(host))
     return SplitRow(
         clip=shard.clip,

@@ -76,10 +76,6 @@ class SceneHost:
     def background(self) -> set[str]:
         return {a.id for a in self.scene.spec.assets if a.kind == "background"}
 
-    def boxes(self, frames: np.ndarray) -> dict[str, tuple[float, float, float, float]]:
-        """Each asset's screen box over `frames` (the union of its per-frame boxes)."""
-        return {a: self.state.assets[a].box_over(frames) for a in self.ids}
-
     def distances(self, frames: np.ndarray) -> dict[str, float]:
         """Each asset's mean distance to the camera over `frames` (the split's order)."""
         return {a: self.state.assets[a].mean_distance(frames) for a in self.ids}

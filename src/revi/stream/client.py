@@ -221,7 +221,7 @@ class ClientPipeline:
         weights: dict[str, np.ndarray] = {}
         state = None
         for c in chunks:
-            sizes[self._stream_name(c)] = len(c.payload)
+            sizes[c.type.name.lower()] = len(c.payload)
             if c.type == ChunkType.STATE:
                 state = state_from_vector(
                     self._packet(self.state_decoder, c, "state"), len(self.welcome.lights)
@@ -316,9 +316,6 @@ class ClientPipeline:
         if frame != chunk.frame:
             raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
         return y
-
-    def _stream_name(self, chunk: Chunk) -> str:
-        return chunk.type.name.lower()
 
     def close(self) -> None:
         self.renderer.close()

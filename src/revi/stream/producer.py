@@ -10,7 +10,8 @@ from dataclasses import replace
 from revi.codec.mask import encode_shown, mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import FrameEncoder, WeightEncoder
-from revi.measure.split import ClientView, render_server, server_alpha
+from revi.measure.split import ClientView, render_server
+from revi.render.compose import server_shows
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
@@ -30,15 +31,12 @@ class FrameProducer:
         self.render_seconds: list[float] = []
         self.view: ClientView | None = None
         self.d: dict[str, int] = {}
-        self.coded_mask = False
 
-    def start_interval(
-        self, view: ClientView, d: dict[str, int], crf: int, coded_mask: bool
-    ) -> None:
+    def start_interval(self, view: ClientView, d: dict[str, int], crf: int) -> None:
         """The interval's split and the server layer's CRF: a new layer encoder when the
         CRF changes (the interval starts on a keyframe, whose headers the decoder takes
         as a clean restart)."""
-        self.view, self.d, self.coded_mask = view, d, coded_mask
+        self.view, self.d = view, d
         if crf != self.video.recipe.crf:
             w, h = self.renderer.size
             self.video = HevcEncoder(w, h, self.host.scene.fps, replace(self.recipe, crf=crf))
@@ -52,7 +50,7 @@ class FrameProducer:
             self.render_seconds.append(layer.seconds)
             chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
             if view.masked and view.exact_mask:
-                shown = server_alpha(layer, view) > 0
+                shown = server_shows(layer, view.background_on_client)
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(shown, frame)))
             elif view.masked:
                 unit = self.mask.encode(to_luma(layer.mask))

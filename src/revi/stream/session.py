@@ -99,8 +99,8 @@ class ServerSession:
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
-        full_cloud = client_view(host, (), tuple(host.ids), host.interval_frames(0))
-        self.producer.start_interval(full_cloud, {}, self.layer_crf, options.mask == "video")
+        full_cloud = client_view(host, (), tuple(host.ids), options.mask == "video")
+        self.producer.start_interval(full_cloud, {}, self.layer_crf)
         self._requested = -1
         self.manifest: Manifest | None = None
 
@@ -203,11 +203,11 @@ class ServerSession:
         meets the target), and the message saying what the frames follow."""
         frames = self.host.interval_frames(index)
         split, coded = self.split, self.options.mask == "video"
-        view = client_view(self.host, split.client, split.server, frames, coded)
+        view = client_view(self.host, split.client, split.server, coded)
         choice = self._layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
         self.layer_crf = choice.crf
         self.rate_log.append(choice)
-        self.producer.start_interval(view, split.d, choice.crf, coded)
+        self.producer.start_interval(view, split.d, choice.crf)
         return Accepted(
             interval=index,
             client=list(split.client),
