@@ -83,15 +83,15 @@ def test_frame_packets_round_trip_several_assets_and_predict_across_frames():
     sizes = []
     for f in range(40):
         present = {i: Y[f] for i, Y in tracks.items() if not (i == 7 and 10 <= f < 12)}
-        packet = enc.encode(present, f)
-        frame, out = dec.decode(packet)
-        assert frame == f and set(out) == set(present)
+        packet = enc.encode(present)
+        out = dec.decode(packet, f)
+        assert set(out) == set(present)
         for i, y in present.items():
             step = wire_step(steps[i])
             np.testing.assert_array_equal(out[i], quantise(y, step) * step)
         sizes.append(len(packet))
     intra = FrameEncoder(steps)
-    first = len(intra.encode({i: Y[20] for i, Y in tracks.items()}, 20))
+    first = len(intra.encode({i: Y[20] for i, Y in tracks.items()}))
     assert np.mean(sizes[20:30]) < 0.6 * first
 
 
@@ -99,17 +99,42 @@ def test_frame_packets_refuse_what_they_cannot_decode():
     from revi.codec.weights import FrameDecoder, FrameEncoder
 
     steps = {1: 1e-3}
-    packet = FrameEncoder(steps).encode({1: np.ones(5)}, 4)
+    packet = FrameEncoder(steps).encode({1: np.ones(5)})
     with pytest.raises(CodecError, match="truncated"):
-        FrameDecoder(steps).decode(packet[:6])
+        FrameDecoder(steps).decode(packet[:3], 4)
     with pytest.raises(CodecError, match="CRC"):
-        FrameDecoder(steps).decode(packet[:-5] + bytes([packet[-5] ^ 1]) + packet[-4:])
-    with pytest.raises(CodecError, match="magic"):
-        FrameDecoder(steps).decode(b"XX" + packet[2:])
+        FrameDecoder(steps).decode(packet[:-3] + bytes([packet[-3] ^ 1]) + packet[-2:], 4)
+    with pytest.raises(CodecError, match="CRC"):
+        FrameDecoder(steps).decode(packet[:-3], 4)  # cut short: its last bytes read as CRC
+    with pytest.raises(CodecError, match="tag"):
+        FrameDecoder(steps).decode(b"X" + packet[1:], 4)
     with pytest.raises(CodecError, match="without a codebook"):
-        FrameDecoder({2: 1e-3}).decode(packet)
+        FrameDecoder({2: 1e-3}).decode(packet, 4)
     second = FrameEncoder(steps)
-    second.encode({1: np.ones(5)}, 0)
-    delta = second.encode({1: np.ones(5) * 1.01}, 1)
-    with pytest.raises(CodecError, match="does not have"):
-        FrameDecoder(steps).decode(delta)  # a predicted entry without its past
+    second.encode({1: np.ones(5)})
+    delta = second.encode({1: np.ones(5) * 1.01})
+    with pytest.raises(CodecError, match="packet 1 of the stream where 0 was due"):
+        FrameDecoder(steps).decode(delta, 1)  # a packet whose predecessor never came
+
+
+def test_frame_packets_learn_each_latents_scale_across_frames():
+    """Latents of very different motion (large leading, near-still trailing, as PCA
+    orders them): the coder's state carried across packets makes the steady state cheaper
+    than coding each frame with fresh contexts, and decoding still gives the values."""
+    from revi.codec.weights import FRAME_OVERHEAD, FrameDecoder, FrameEncoder, quantise, wire_step
+
+    t = np.arange(120)[:, None] / 30
+    amp = 2.0 ** -np.arange(16)
+    Y = np.sin(2 * np.pi * 0.7 * t + np.arange(16)) * amp
+    steps = {0: 1e-3}
+    enc, dec = FrameEncoder(steps), FrameDecoder(steps)
+    carried = [len(enc.encode({0: y})) for f, y in enumerate(Y)]
+    out = [dec.decode(FrameEncoder(steps).encode({0: y}), f) for f, y in enumerate(Y[:1])]
+    np.testing.assert_array_equal(out[0][0], quantise(Y[0], wire_step(1e-3)) * wire_step(1e-3))
+    fresh = []
+    for f in range(2, len(Y)):  # each frame from a coder that only saw its two predecessors
+        alone = FrameEncoder(steps)
+        alone.encode({0: Y[f - 2]}), alone.encode({0: Y[f - 1]})
+        fresh.append(len(alone.encode({0: Y[f]})))
+    payload = np.mean(carried[60:]) - FRAME_OVERHEAD, np.mean(fresh[58:]) - FRAME_OVERHEAD
+    assert payload[0] < 0.85 * payload[1]

@@ -2,22 +2,25 @@ import numpy as np
 import pytest
 
 from revi.codec.weights import WeightDecoder, WeightEncoder
-from revi.compaction.codebook import CHECK_FRAMES, TOLERANCE_M, Codebook, fit_codebook
+from revi.compaction.codebook import CHECK_FRAMES, TOLERANCE_PX, Codebook, fit_codebook
 
 
 def test_codebook_round_trips_and_meets_its_tolerance(stream_host):
     """Through the bitstream's own quantisation (encoder and decoder), the offered d
-    poses the asset within the promised 1 mm at the frames the codebook checks, and d - 1
-    does not (d is the smallest that does)."""
+    poses the asset within the promised pixel (at its nearest distance) at the frames the
+    codebook checks, and d - 1 does not (d is the smallest that does)."""
     host = stream_host
     for asset_id, cb in host.codebooks.items():
+        pixel = host.state.pixel_size(asset_id, host.scene.spec.height)
+        assert cb.tolerance_m == pytest.approx(TOLERANCE_PX * pixel)
         asset = host.scene.assets[asset_id]
         back = Codebook.from_bytes(cb.to_bytes())
         assert (back.d, back.step, back.d_max) == (cb.d, cb.step, cb.d_max)
         W = host.state.assets[asset_id].weights
         picks = np.round(np.linspace(0, len(W) - 1, min(CHECK_FRAMES, len(W)))).astype(int)
-        assert _error(asset, cb, back, W[picks], cb.d) <= TOLERANCE_M
-        assert cb.d == 1 or _error(asset, cb, back, W[picks], cb.d - 1) > TOLERANCE_M
+        assert back.tolerance_m == cb.tolerance_m
+        assert _error(asset, cb, back, W[picks], cb.d) <= cb.tolerance_m
+        assert cb.d == 1 or _error(asset, cb, back, W[picks], cb.d - 1) > cb.tolerance_m
         assert 1 <= cb.d <= cb.d_max <= asset.layout.dims
 
 

@@ -49,7 +49,7 @@ def test_corrupt_weights_and_unknown_streams_are_clear_errors(pair):
         pipe.on_chunk(broken if c is weights else c) if c.type != ChunkType.END else None
     with pytest.raises(ProtocolError, match="truncated|corrupt"):
         pipe.on_chunk(chunks[-1])
-    stranger = FrameEncoder({99: 0.01}).encode({99: np.zeros(4)}, 1)  # a well-formed packet
+    stranger = FrameEncoder({99: 0.01}).encode({99: np.zeros(4)})  # a well-formed packet
     with pytest.raises(ProtocolError, match="without a codebook: \\[99\\]"):
         pipe.on_chunk(server.frame_chunks(1)[0])  # frame 1's state
         pipe.on_chunk(Chunk(ChunkType.WEIGHTS, 0, 1, stranger))

@@ -89,8 +89,8 @@ def _posed(session, chunks, kind) -> set[str]:
     """The assets a frame's pose packet of `kind` carries, decoded as the client does."""
     host = session.host
     steps = {host.ids.index(a): cb.step for a, cb in host.codebooks.items()}
-    (packet,) = [c.payload for c in chunks if c.type == kind]
-    return {host.ids[i] for i in FrameDecoder(steps).decode(packet)[1]}
+    (chunk,) = [c for c in chunks if c.type == kind]
+    return {host.ids[i] for i in FrameDecoder(steps).decode(chunk.payload, chunk.frame)}
 
 
 def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host):

@@ -12,6 +12,7 @@ Decoding gives exactly the quantised values the encoder used.
 
 from __future__ import annotations
 
+import binascii
 import struct
 import zlib
 from collections.abc import Sequence
@@ -100,12 +101,14 @@ class _Decoder:
         return bit
 
 
-def _contexts() -> dict[str, list[int]]:
+def _contexts(classes: int = 1) -> dict[str, list]:
+    """Fresh adaptive probabilities: a zero flag and an exp-Golomb prefix per magnitude
+    class (one class for the per-asset packets), a shared sign and suffix."""
     half = 1 << (PROB_BITS - 1)
     return {
-        "zero": [half],
+        "zero": [half] * classes,
         "sign": [half],
-        "prefix": [half] * (MAX_PREFIX + 1),
+        "prefix": [[half] * (MAX_PREFIX + 1) for _ in range(classes)],
         "suffix": [half] * (MAX_PREFIX + 1),
     }
 
@@ -116,9 +119,11 @@ def _encode_values(values: np.ndarray) -> bytes:
     return enc.finish()
 
 
-def _put_values(enc: _Encoder, ctx: dict, values: np.ndarray) -> None:
-    for v in values.tolist():
-        enc.bit(ctx["zero"], 0, int(v != 0))
+def _put_values(enc: _Encoder, ctx: dict, values: np.ndarray, classes=None) -> None:
+    """values (int), each coded under its magnitude class (default: class 0)."""
+    classes = classes if classes is not None else [0] * len(values)
+    for v, k in zip(values.tolist(), classes, strict=True):
+        enc.bit(ctx["zero"], k, int(v != 0))
         if v == 0:
             continue
         enc.bit(ctx["sign"], 0, int(v < 0))
@@ -126,26 +131,27 @@ def _put_values(enc: _Encoder, ctx: dict, values: np.ndarray) -> None:
         n = m.bit_length() - 1
         if n > MAX_PREFIX:
             raise CodecError(f"value {v} too large for the weight stream (raise the step)")
-        for k in range(n):
-            enc.bit(ctx["prefix"], k, 1)
+        for b in range(n):
+            enc.bit(ctx["prefix"][k], b, 1)
         if n < MAX_PREFIX:
-            enc.bit(ctx["prefix"], n, 0)
-        for k in range(n - 1, -1, -1):
-            enc.bit(ctx["suffix"], n, (m >> k) & 1)
+            enc.bit(ctx["prefix"][k], n, 0)
+        for b in range(n - 1, -1, -1):
+            enc.bit(ctx["suffix"], n, (m >> b) & 1)
 
 
 def _decode_values(payload: bytes, d: int) -> np.ndarray:
     return _get_values(_Decoder(payload), _contexts(), d)
 
 
-def _get_values(dec: _Decoder, ctx: dict, d: int) -> np.ndarray:
+def _get_values(dec: _Decoder, ctx: dict, d: int, classes=None) -> np.ndarray:
+    classes = classes if classes is not None else [0] * d
     out = np.zeros(d, dtype=np.int64)
-    for i in range(d):
-        if not dec.bit(ctx["zero"], 0):
+    for i, k in enumerate(classes):
+        if not dec.bit(ctx["zero"], k):
             continue
         negative = dec.bit(ctx["sign"], 0)
         n = 0
-        while n < MAX_PREFIX and dec.bit(ctx["prefix"], n):
+        while n < MAX_PREFIX and dec.bit(ctx["prefix"][k], n):
             n += 1
         m = 1
         for _ in range(n):
@@ -242,16 +248,27 @@ def packets_kbps(packets: Sequence[WeightPacket], fps: int) -> float:
 
 # ---- frame packets: every asset's latents of one frame in one packet ----------------
 #
-# One header (magic, version, frame, entry count), per entry its stream id and d, then one
-# range-coded payload for all entries, and one CRC32: the per-asset packet's 22 bytes of
-# header and CRC, and its range coder's flush, are paid once per frame instead of once per
-# asset. Each entry is predicted from its own previous frames, by whichever of intra,
+# A 2-byte header (tag, the stream's packet count mod 256; the chunk carries the frame),
+# one range-coded payload for all entries, and a
+# CRC-16: the per-asset packet's 22 bytes of header and CRC are paid once per frame, and
+# the entry table (stream ids and d) costs one bit when it is the last frame's.
+#
+# The payload is coded with state both sides carry from packet to packet, as a video
+# codec's CABAC contexts are: each latent of each stream keeps a running mean of its
+# residuals' magnitude, and its residual is coded under that magnitude's class, so the
+# leading latents (large motion) and the trailing ones (mostly zero) learn their own
+# statistics. Each entry is predicted from its own previous frames by whichever of intra,
 # delta (q - q[-1]) and linear (q - (2 q[-1] - q[-2])) is smallest; the steps are the
-# codebooks' (both sides hold them).
-FRAME_MAGIC = b"RF"
-FRAME_HEADER = struct.Struct("<2sBIB")  # magic, version, frame, entries
-FRAME_ENTRY = struct.Struct("<BB")  # stream id, d
+# codebooks' (both sides hold them). So a decoder must see every packet of its stream, in
+# order, which the session's ordered transport gives; the packet count makes a lost or
+# repeated packet a clear error instead of silently wrong poses.
+FRAME_TAG = 0xA2  # a frame packet, version 2
+FRAME_HEADER = struct.Struct("<BB")  # tag, packet count mod 256
+FRAME_CRC = struct.Struct("<H")
 LINEAR = 2
+CLASSES = 12  # magnitude classes: bit length of the running |residual| (x4), capped
+INTRA_CLASS = CLASSES - 1
+SCALE_DECAY = 3  # the running mean forgets with weight 1/8 a frame
 
 
 def _predicted(q: np.ndarray, history: list[np.ndarray]) -> tuple[int, np.ndarray]:
@@ -275,6 +292,62 @@ def _restored(mode: int, residual: np.ndarray, history: list[np.ndarray], what: 
     return residual + 2 * history[-1] - history[-2]
 
 
+class _PoseModel:
+    """What encoder and decoder both keep across packets: each stream's last two
+    quantised vectors and per-latent residual scale, the adaptive contexts, the last
+    entry table."""
+
+    def __init__(self, steps: dict[int, float]):
+        self.steps = {i: wire_step(st) for i, st in steps.items()}
+        self.history: dict[int, list[np.ndarray]] = {}
+        self.scale: dict[int, list[int]] = {}
+        half = 1 << (PROB_BITS - 1)
+        self.ctx = _contexts(CLASSES) | {"mode": [half] * 2, "table": [half]}
+        self.table: list[tuple[int, int]] = []
+        self.count = 0  # packets coded so far
+
+    def classes(self, i: int, mode: int, d: int) -> list[int]:
+        scale = self.scale.get(i)
+        if mode == INTRA or scale is None or len(scale) != d:
+            return [INTRA_CLASS] * d
+        return [min(s.bit_length(), INTRA_CLASS) for s in scale]
+
+    def update(self, i: int, mode: int, q: np.ndarray, residual: np.ndarray) -> None:
+        self.history[i] = [*self.history.get(i, [])[-1:], q]
+        scale = self.scale.get(i)
+        if scale is None or len(scale) != q.size:
+            scale = [0] * q.size
+        if mode != INTRA:
+            r = np.minimum(np.abs(residual), 1 << 16).tolist()
+            scale = [s - (s >> SCALE_DECAY) + v for s, v in zip(scale, r, strict=True)]
+        self.scale[i] = scale
+
+    def forget_all_but(self, present) -> None:
+        """An asset absent from a frame loses its past: its next entry is intra."""
+        for gone in set(self.history) - set(present):
+            del self.history[gone]
+            self.scale.pop(gone, None)
+
+
+def _put_table(enc: _Encoder, model: _PoseModel, table: list[tuple[int, int]]) -> None:
+    same = table == model.table
+    enc.bit(model.ctx["table"], 0, int(not same))
+    if not same:  # the count, then (id, d) pairs: rare, so with fresh contexts
+        _put_values(enc, _contexts(), np.array([len(table), *np.ravel(table)], np.int64))
+    model.table = table
+
+
+def _get_table(dec: _Decoder, model: _PoseModel) -> list[tuple[int, int]]:
+    if dec.bit(model.ctx["table"], 0):
+        ctx = _contexts()
+        count = int(_get_values(dec, ctx, 1)[0])
+        if not 0 <= count <= 255:
+            raise CodecError(f"frame packet announces {count} entries")
+        flat = _get_values(dec, ctx, 2 * count).tolist()
+        model.table = list(zip(flat[::2], flat[1::2], strict=True))
+    return model.table
+
+
 class FrameEncoder:
     """Latent vectors of several assets, one packet per frame. steps: stream id -> the
     asset's quantisation step (its codebook's)."""
@@ -282,74 +355,70 @@ class FrameEncoder:
     def __init__(self, steps: dict[int, float]):
         if not all(0 <= i < 256 and st > 0 for i, st in steps.items()):
             raise CodecError("frame packets take stream ids 0..255 with positive steps")
-        self.steps = {i: wire_step(st) for i, st in steps.items()}
-        self._history: dict[int, list[np.ndarray]] = {}
+        self.model = _PoseModel(steps)
 
-    def encode(self, latents: dict[int, np.ndarray], frame: int) -> bytes:
-        """One frame's packet; an asset absent from `latents` loses its history (its
+    def encode(self, latents: dict[int, np.ndarray]) -> bytes:
+        """The next frame's packet; an asset absent from `latents` loses its history (its
         next entry is intra)."""
-        for gone in set(self._history) - set(latents):
-            del self._history[gone]
-        enc, ctx = _Encoder(), _contexts() | {"mode": [1 << (PROB_BITS - 1)] * 3}
-        entries = b""
-        for i, y in sorted(latents.items()):
-            q = quantise(y, self.steps[i])
-            if q.size > 255:
-                raise CodecError(f"stream {i}: {q.size} latents, frame packets carry 255")
-            history = self._history.setdefault(i, [])
-            mode, residual = _predicted(q, history)
-            enc.bit(ctx["mode"], 0, int(mode != INTRA))
+        model, enc = self.model, _Encoder()
+        model.forget_all_but(latents)
+        quantised = {i: quantise(y, model.steps[i]) for i, y in sorted(latents.items())}
+        if any(q.size > 255 for q in quantised.values()):
+            raise CodecError("frame packets carry at most 255 latents an asset")
+        _put_table(enc, model, [(i, q.size) for i, q in quantised.items()])
+        for i, q in quantised.items():
+            mode, residual = _predicted(q, model.history.get(i, []))
+            enc.bit(model.ctx["mode"], 0, int(mode != INTRA))
             if mode != INTRA:
-                enc.bit(ctx["mode"], 1, int(mode == LINEAR))
-            _put_values(enc, ctx, residual)
-            entries += FRAME_ENTRY.pack(i, q.size)
-            self._history[i] = [*history[-1:], q]
-        body = FRAME_HEADER.pack(FRAME_MAGIC, VERSION, frame, len(latents)) + entries
-        body += enc.finish()
-        return body + struct.pack("<I", zlib.crc32(body))
+                enc.bit(model.ctx["mode"], 1, int(mode == LINEAR))
+            _put_values(enc, model.ctx, residual, model.classes(i, mode, q.size))
+            model.update(i, mode, q, residual)
+        body = FRAME_HEADER.pack(FRAME_TAG, model.count & 0xFF) + enc.finish()
+        model.count += 1
+        return body + FRAME_CRC.pack(binascii.crc_hqx(body, 0))
 
 
 class FrameDecoder:
     def __init__(self, steps: dict[int, float]):
-        self.steps = {i: wire_step(st) for i, st in steps.items()}
-        self._history: dict[int, list[np.ndarray]] = {}
+        self.model = _PoseModel(steps)
 
-    def decode(self, packet: bytes) -> tuple[int, dict[int, np.ndarray]]:
-        """(frame, stream id -> dequantised latent) of one packet."""
-        if len(packet) < FRAME_HEADER.size + 4:
+    def decode(self, packet: bytes, frame: int) -> dict[int, np.ndarray]:
+        """Stream id -> dequantised latent, from the next packet (`frame`, the chunk's,
+        names it in errors)."""
+        if len(packet) < FRAME_HEADER.size + FRAME_CRC.size:
             raise CodecError(f"frame packet truncated: {len(packet)} bytes")
-        body, crc = packet[:-4], struct.unpack("<I", packet[-4:])[0]
-        magic, version, frame, count = FRAME_HEADER.unpack_from(body)
-        if magic != FRAME_MAGIC or version != VERSION:
-            raise CodecError("not a REVI frame packet (bad magic or version)")
-        if zlib.crc32(body) != crc:
+        body, (crc,) = packet[: -FRAME_CRC.size], FRAME_CRC.unpack(packet[-FRAME_CRC.size :])
+        tag, count = FRAME_HEADER.unpack_from(body)
+        if tag != FRAME_TAG:
+            raise CodecError("not a REVI frame packet (bad tag or version)")
+        if binascii.crc_hqx(body, 0) != crc:
             raise CodecError(f"frame packet for frame {frame} is corrupt (CRC mismatch)")
-        table = FRAME_HEADER.size + count * FRAME_ENTRY.size
-        if len(body) < table:
-            raise CodecError(f"frame packet truncated: {count} entries announced")
-        entries = [
-            FRAME_ENTRY.unpack_from(body, FRAME_HEADER.size + k * FRAME_ENTRY.size)
-            for k in range(count)
-        ]
-        unknown = sorted({i for i, _ in entries} - set(self.steps))
+        model, dec = self.model, _Decoder(body[FRAME_HEADER.size :])
+        if count != model.count & 0xFF:
+            raise CodecError(
+                f"frame {frame}: packet {count} of the stream where {model.count & 0xFF} was "
+                "due (one was lost or repeated; the stream's coder state cannot go on)"
+            )
+        model.count += 1
+        table = _get_table(dec, model)
+        unknown = sorted({i for i, _ in table} - set(model.steps))
         if unknown:
             raise CodecError(f"frame packet for streams without a codebook: {unknown}")
-        dec, ctx = _Decoder(body[table:]), _contexts() | {"mode": [1 << (PROB_BITS - 1)] * 3}
+        model.forget_all_but([i for i, _ in table])
         out = {}
-        for i, d in entries:
+        for i, d in table:
             mode = INTRA
-            if dec.bit(ctx["mode"], 0):
-                mode = LINEAR if dec.bit(ctx["mode"], 1) else DELTA
-            history = self._history.get(i, [])
-            q = _restored(mode, _get_values(dec, ctx, d), history, f"stream {i}, frame {frame}")
-            self._history[i] = [*history[-1:], q]
-            out[i] = q * self.steps[i]
-        for gone in set(self._history) - set(out):
-            del self._history[gone]
-        return frame, out
+            if dec.bit(model.ctx["mode"], 0):
+                mode = LINEAR if dec.bit(model.ctx["mode"], 1) else DELTA
+            residual = _get_values(dec, model.ctx, d, model.classes(i, mode, d))
+            history = model.history.get(i, [])
+            q = _restored(mode, residual, history, f"stream {i}, frame {frame}")
+            model.update(i, mode, q, residual)
+            out[i] = q * model.steps[i]
+        return out
 
 
-FRAME_OVERHEAD = FRAME_HEADER.size + 4  # a frame packet's header and CRC
+FRAME_OVERHEAD = FRAME_HEADER.size + FRAME_CRC.size  # a frame packet's header and CRC
 
 
 def frame_packets_kbps(latents: dict[int, np.ndarray], steps: dict[int, float], fps: int) -> float:
@@ -358,5 +427,5 @@ def frame_packets_kbps(latents: dict[int, np.ndarray], steps: dict[int, float], 
         return 0.0
     enc = FrameEncoder({i: steps[i] for i in latents})
     frames = len(next(iter(latents.values())))
-    total = sum(len(enc.encode({i: Y[f] for i, Y in latents.items()}, f)) for f in range(frames))
+    total = sum(len(enc.encode({i: Y[f] for i, Y in latents.items()})) for f in range(frames))
     return kbps(total, frames, fps)

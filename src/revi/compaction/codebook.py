@@ -2,10 +2,14 @@
 the bitstream's quantisation step, and the latent size d the server offers.
 
 The model is PCA fitted on all of the asset's own animations (the offline part: it ships
-with the asset) and sent to the client once per session as a plain .npz. The offered d is
-the smallest whose decoded, quantised weights pose the asset within `tolerance_m` of the
-true pose at every checked frame (a geometric stand-in for the perceptual rate search,
-which renders and costs seconds per asset; `revi weights rate` runs that one).
+with the asset) and sent to the client once per session as a plain .npz. It is fitted in
+a vertex metric: each control number weighted by how far a unit of it moves the mesh, so
+the latents, and one quantisation step for all of them, spend their precision where the
+mesh moves. The step is the coarsest, and then d the smallest, whose decoded, quantised
+weights pose the asset within `TOLERANCE_PX` pixels of the true pose at every checked
+frame, a pixel measured at the asset's nearest distance in view (a geometric stand-in for
+the perceptual rate search, which renders and costs seconds per asset; `revi weights
+rate` runs that one).
 """
 
 from __future__ import annotations
@@ -29,9 +33,14 @@ from revi.compaction.rate import smallest_d
 from revi.scene.asset import Asset
 
 D_MAX = 80
-BITS = 10  # quantisation levels (2^bits over the latents' range), raised as needed
+BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
 MAX_BITS = 16
-TOLERANCE_M = 1e-3  # 1 mm: under a pixel for a character a few metres away
+# One pixel at the nearest distance: with all 9 of the demo's characters decoded at it,
+# the frame scored VMAF 98.2-99.0 against the true poses (0.5 px: 99.5-99.8, 2 px:
+# 95.1-96.8), where the paper asks each asset for VMAF > 95.
+TOLERANCE_PX = 1.0
+TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
+METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24
 TRAIN_RATE = 4
 
@@ -41,6 +50,7 @@ class Codebook:
     model: PCA
     step: float  # quantisation step of the bitstream
     d: int  # the latent size offered in the manifest
+    tolerance_m: float = TOLERANCE_M  # the largest vertex error the offered d keeps to
 
     @property
     def d_max(self) -> int:
@@ -66,6 +76,7 @@ class Codebook:
             model=np.frombuffer(self.model.to_bytes(), np.uint8),
             step=np.float64(self.step),
             d=np.int64(self.d),
+            tolerance_m=np.float64(self.tolerance_m),
         )
         return buf.getvalue()
 
@@ -75,26 +86,33 @@ class Codebook:
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as z:
                 model_bytes, step, d = z["model"].tobytes(), float(z["step"]), int(z["d"])
+                tolerance = float(z["tolerance_m"])
         except Exception as err:
             raise ValueError(f"not a codebook: {err}") from None
         model = PCA.from_bytes(model_bytes)
         if not (step > 0 and 1 <= d <= model.d_max):
             raise ValueError(f"not a codebook: step {step}, d {d}")
-        return cls(model, step, d)
+        return cls(model, step, d, tolerance)
 
 
 def fit_codebook(
-    asset: Asset, clip_weights: np.ndarray, fps: int, tolerance_m: float | None = None
+    asset: Asset,
+    clip_weights: np.ndarray,
+    fps: int,
+    pixel_m: float | None = None,
+    tolerance_m: float | None = None,
 ) -> Codebook:
     """The codebook of a dynamic asset; `clip_weights` (F, n) is what it plays in the
-    scene, used to check the offered d (and to train when the asset has no animations)."""
-    tolerance_m = TOLERANCE_M if tolerance_m is None else tolerance_m
+    scene, used to check the offered d (and to train when the asset has no animations).
+    The tolerance: `tolerance_m` if given, else `TOLERANCE_PX` pixels of `pixel_m`."""
+    if tolerance_m is None:
+        tolerance_m = TOLERANCE_PX * pixel_m if pixel_m else TOLERANCE_M
     # The animations sampled at TRAIN_RATE x the scene's rate: a scene plays them at any
     # time offset, between the scene rate's samples, where poses at the bare rate fell
     # out of PCA's span (a 0.53 s talk sampled at 30 fps: 5.7 mm off at every d).
     train = animation_weights(asset, TRAIN_RATE * fps) if asset.animations else []
     W = np.concatenate(train) if train else canonical_weights(asset, clip_weights)
-    model = PCA(d_max=min(D_MAX, asset.layout.dims)).fit(W)
+    model = PCA(d_max=min(D_MAX, asset.layout.dims)).fit(W, _vertex_metric(asset, W))
     model.d_max = len(model.components_)  # the data's rank may be lower
     Y_train = model.encode(W, model.d_max)
     picks = np.linspace(0, len(clip_weights) - 1, min(CHECK_FRAMES, len(clip_weights)))
@@ -108,14 +126,29 @@ def fit_codebook(
             for w, t in zip(model.decode(Y), truth, strict=True)
         )
 
-    # The finest step needed: quantisation alone must keep within the tolerance at d_max
-    # (a root that walks metres needs more levels than a joint that turns a little).
+    # The coarsest step that quantisation alone keeps within the tolerance at d_max (a
+    # root that walks metres needs more levels than a joint that turns a little).
     for bits in range(BITS, MAX_BITS + 1):
         step = wire_step(choose_step(Y_train, bits))
         if close_enough(model.d_max, step):
             break
     d, _ = smallest_d(model.d_max, lambda d: close_enough(d, step))
-    return Codebook(model, step, d)
+    return Codebook(model, step, d, tolerance_m)
+
+
+def _vertex_metric(asset: Asset, W: np.ndarray) -> np.ndarray:
+    """Per control number, the RMS vertex motion (m) per unit of it, at the middle
+    training pose (finite differences; numbers that move nothing get a thousandth of the
+    largest weight, so PCA still sees them)."""
+    w0 = W[len(W) // 2]
+    rest = _vertices(asset, w0)
+    motion = np.empty(len(w0))
+    for i in range(len(w0)):
+        w = w0.copy()
+        w[i] += METRIC_STEP
+        moved = _vertices(asset, w) - rest
+        motion[i] = np.sqrt(np.mean(np.sum(moved**2, axis=1))) / METRIC_STEP
+    return np.maximum(motion, 1e-3 * max(float(motion.max()), 1e-12))
 
 
 def _vertices(asset: Asset, w: np.ndarray) -> np.ndarray:

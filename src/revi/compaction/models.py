@@ -30,12 +30,17 @@ class _Scaler:
     mean_: np.ndarray | None = None
     scale_: np.ndarray | None = None
 
-    def fit(self, W: np.ndarray, standardise: bool) -> _Scaler:
+    def fit(self, W: np.ndarray, standardise: bool, metric: np.ndarray | None = None) -> _Scaler:
+        """metric: a weight per number, how far a unit of it moves what it drives; the
+        numbers are multiplied by it, so distances in the fitted space are distances on
+        the asset (a root translation and a finger's rotation count by their effect)."""
         self.mean_ = W.mean(axis=0)
         std = W.std(axis=0)
         # Near-constant numbers (a joint that never moves) keep scale 1: dividing by their
         # tiny spread would blow their noise up to the size of real motion.
         self.scale_ = np.where(std > 1e-3, std, 1.0) if standardise else np.ones(W.shape[1])
+        if metric is not None:
+            self.scale_ = self.scale_ / metric
         return self
 
     def forward(self, W: np.ndarray) -> np.ndarray:
@@ -84,10 +89,10 @@ class PCA(_Model):
     components_: np.ndarray | None = field(default=None, repr=False)
     scaler_: _Scaler = field(default_factory=_Scaler, repr=False)
 
-    def fit(self, W: np.ndarray) -> PCA:
+    def fit(self, W: np.ndarray, metric: np.ndarray | None = None) -> PCA:
         from sklearn.decomposition import PCA as SkPCA
 
-        Z = self.scaler_.fit(W, self.standardise).forward(W)
+        Z = self.scaler_.fit(W, self.standardise, metric).forward(W)
         pca = SkPCA(n_components=min(self.d_max, *Z.shape), svd_solver="full").fit(Z)
         self.components_ = pca.components_
         return self

@@ -120,7 +120,7 @@ def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
     track = state.assets[asset_id]
     asset = clip.assets[asset_id]
     if asset.layout.dims:
-        cb = fit_codebook(asset, track.weights, fps)
+        cb = fit_codebook(asset, track.weights, fps, state.pixel_size(asset_id, clip.size[1]))
         latents = cb.latents(asset, track.weights, min(LATENTS, cb.d_max))
     else:
         latents = np.zeros((clip.frames, 0))

@@ -15,8 +15,9 @@ from revi.scene.asset import Asset
 from revi.scene.scene import SCENE_FILE, Scene
 from revi.scene.state import SceneState, compute_state
 
-# codebook(asset, clip_weights (F, n), fps) -> a weight codec (revi.compaction.fit_codebook)
-CodebookFitter = Callable[[Asset, np.ndarray, int], object]
+# codebook(asset, clip_weights (F, n), fps, pixel_m) -> a weight codec
+# (revi.compaction.fit_codebook); pixel_m: a pixel's size at the asset's nearest distance.
+CodebookFitter = Callable[[Asset, np.ndarray, int, float], object]
 
 
 def scene_dirs(path: str | Path) -> list[Path]:
@@ -62,7 +63,9 @@ class SceneHost:
         for entry in scene.spec.assets if codebook else ():
             asset = scene.assets[entry.id]
             if asset.layout.dims:
-                codebooks[entry.id] = codebook(asset, state.assets[entry.id].weights, scene.fps)
+                weights = state.assets[entry.id].weights
+                pixel_m = state.pixel_size(entry.id, scene.spec.height)
+                codebooks[entry.id] = codebook(asset, weights, scene.fps, pixel_m)
         ids = [a.id for a in scene.spec.assets]
         return cls(folder, scene, state, scene_hash(folder), ids, codebooks)
 

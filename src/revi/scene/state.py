@@ -55,6 +55,15 @@ class SceneState:
     assets: dict[str, AssetTrack]
     lights: dict[str, np.ndarray]  # per light (F, 4): position x, y, z and intensity
 
+    def pixel_size(self, asset: str, height: int) -> float:
+        """The size (m) of one pixel of a `height`-pixel frame at the asset's nearest
+        distance while in view (all frames if it never is; 0.1 m at least): how far a
+        vertex can be off before it shows."""
+        track = self.assets[asset]
+        seen = track.distance[track.in_view] if track.in_view.any() else track.distance
+        nearest = max(float(seen.min()), 0.1)
+        return 2.0 * nearest / (float(self.projection[1, 1]) * height)
+
     def by_distance(self, frame: int) -> list[str]:
         """Ids of the assets in view at row `frame`, nearest first."""
         visible = [a for a in self.assets.values() if a.in_view[frame]]

@@ -301,11 +301,9 @@ class ClientPipeline:
             self.pose_decoders[chunk.type] = FrameDecoder(steps)
         what = chunk.type.name.lower()
         try:
-            frame, latents = self.pose_decoders[chunk.type].decode(chunk.payload)
+            latents = self.pose_decoders[chunk.type].decode(chunk.payload, chunk.frame)
         except CodecError as err:
             raise ProtocolError(f"{what}: {err}") from None
-        if frame != chunk.frame:
-            raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
         return {self.ids[i]: self.codebooks[self.ids[i]].weights(y)[0] for i, y in latents.items()}
 
     def _packet(self, decoder: WeightDecoder, chunk: Chunk, what: str) -> np.ndarray:

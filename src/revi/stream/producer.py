@@ -58,7 +58,7 @@ class FrameProducer:
         for kind, assets in ((ChunkType.WEIGHTS, view.client), (ChunkType.SHADOW, view.posed)):
             latents = self._latents(assets, frame)
             if latents:
-                chunks.append(Chunk(kind, 0, frame, self.poses[kind].encode(latents, frame)))
+                chunks.append(Chunk(kind, 0, frame, self.poses[kind].encode(latents)))
         chunks.append(Chunk(ChunkType.END, 0, frame, b""))
         return chunks
 
