@@ -32,11 +32,12 @@ def test_manifest_describes_every_asset(session):
     m = session.manifest
     assert [a.order for a in sorted(m.assets, key=lambda a: a.distance)] == [0, 1, 2, 3]
     chars = [a for a in m.assets if a.kind == "character"]
-    assert all(a.b_vid > 0 and a.b_enc > 0 and a.c > 0 and 1 <= a.d <= a.d_max for a in chars)
+    assert all(a.b_vid >= 0 and a.b_enc > 0 and a.c >= 0 and 1 <= a.d <= a.d_max for a in chars)
+    assert sum(a.c for a in chars) > 0 and sum(a.b_vid for a in chars) > 0
     background = next(a for a in m.assets if a.kind == "background")
     assert (background.b_enc, background.d) == (0.0, 0)
     assert m.full_render_ms > 0 and m.full_cloud_kbps > 0
-    assert (m.frame_start, m.frame_end, m.estimator) == (0, 8, "previous-interval")
+    assert (m.frame_start, m.frame_end, m.estimator) == (0, 8, "previous-interval (marginal)")
 
 
 @pytest.mark.parametrize(
@@ -124,8 +125,8 @@ def test_in_process_session_composes_what_the_full_render_shows(stream_host, mod
     score = vmaf(pipe.composites, reference, 30).mean
     assert score >= 95, score
     # Theta = 0.5 buys client assets (how many, per interval, rests on measured times)
+    assert all(rec.measured_c > 0 for rec in pipe.intervals if rec.client)
     assert any(rec.client for rec in pipe.intervals)
-    assert pipe.intervals[0].measured_c > 0
     pipe.close()
 
 

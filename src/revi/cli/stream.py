@@ -25,21 +25,40 @@ def serve(
     mask: Annotated[
         str, typer.Option(help="depth (holdouts from poses) | video (the coded mask stream)")
     ] = "depth",
+    rate: Annotated[
+        str, typer.Option(help="The layer's CRF: composite (searched) | scene (inherited)")
+    ] = "composite",
+    prices: Annotated[
+        str, typer.Option(help="Probe prices: marginal (along the mode's order) | alone")
+    ] = "marginal",
+    paper: Annotated[
+        bool, typer.Option(help="The paper's setup: --mask video --rate scene --prices alone")
+    ] = False,
 ) -> None:
     """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
     from revi.stream.manifest import MASK_METHODS
+    from revi.stream.probe import PRICES
     from revi.stream.server import ServerConfig
     from revi.stream.server import serve as run
-    from revi.stream.session import StreamOptions
+    from revi.stream.session import SERVER_RATES, StreamOptions
 
-    if mask not in MASK_METHODS:
-        raise typer.BadParameter(f"mask must be one of {', '.join(MASK_METHODS)}")
+    if paper:
+        mask, rate, prices = "video", "scene", "alone"
+    for name, value, allowed in (
+        ("mask", mask, MASK_METHODS),
+        ("rate", rate, SERVER_RATES),
+        ("prices", prices, PRICES),
+    ):
+        if value not in allowed:
+            raise typer.BadParameter(f"{name} must be one of {', '.join(allowed)}")
     options = StreamOptions(
         target_vmaf=target_vmaf,
         crf=crf,
         refresh=refresh,
         estimator=str(estimator) if estimator else None,
         mask=mask,
+        rate=rate,
+        prices=prices,
     )
     run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
 

@@ -21,6 +21,8 @@ from revi.codec.mask import encode_shown, mask_stream
 from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
 from revi.codec.weights import frame_packets_kbps
+from revi.control.split import MODE_ORDER, order_ids
+from revi.measure.layers import kbps_at_crf
 from revi.measure.rate import composite_quality, search_crf
 from revi.render.compose import composite, mask_alpha, server_shows
 from revi.render.layer import Layer, RenderSession
@@ -176,3 +178,36 @@ def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> flo
             )
             steps[i] = cb.step
     return frame_packets_kbps(latents, steps, host.scene.fps)
+
+
+@dataclass(frozen=True)
+class MarginalPrices:
+    """Each asset's price where the mode's order hands it to the client."""
+
+    c_ms: dict[str, float]  # client render ms per frame it adds
+    kbps: dict[str, float]  # kbps its pixels add to a layer (what the server's saves)
+    order: tuple[str, ...]  # the order the chain added them in
+
+
+def marginal_prices(
+    host: SceneHost, session: RenderSession, frames: Sequence[int], mode: str, recipe: Recipe
+) -> MarginalPrices:
+    """Prices along the chain of the client's prefix sets P1 < P2 < ... of `mode`'s
+    order, each drawn as the client would (its shadow casters, the scene's sky with the
+    background): asset k costs t(Pk) - t(Pk-1) in time and kbps(Pk) - kbps(Pk-1) at
+    `recipe`'s CRF. Shared costs (the shadow pass, the frame itself), occlusion and the
+    room's shadows are then counted once, where an asset alone on grey counts them all
+    again; the prices of the first k add up to what the client's set of k costs."""
+    frames = list(frames)
+    sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
+    c_ms, rate = {}, {}
+    before_ms = before_kbps = 0.0
+    for k, asset in enumerate(sequence, start=1):
+        view = client_view(host, sequence[:k], sequence[k:])
+        layers = [render_client(session, f, view) for f in frames]
+        ms = 1000 * float(np.median([layer.seconds for layer in layers]))
+        rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)
+        # Timing noise can make a step negative; an asset never costs less than nothing.
+        c_ms[asset], rate[asset] = max(ms - before_ms, 0.0), max(rate_k - before_kbps, 0.0)
+        before_ms, before_kbps = max(ms, before_ms), max(rate_k, before_kbps)
+    return MarginalPrices(c_ms, rate, tuple(sequence))

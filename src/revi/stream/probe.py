@@ -2,10 +2,15 @@
 previous interval (the paper's "REVI w/o RF").
 
 A probe renders a few consecutive frames of an interval through the measurement core:
-each asset alone (its own shadows only, on the neutral grey, as the paper measures
-assets) and the whole scene, and prices each at the session's CRF in steady state (one
-keyframe per GOP). That is `kbps_at_crf`; the profiler's `kbps_alone` is another
-quantity, each asset's own visually-lossless kbps over the whole interval.
+the whole scene, and each asset's price, in one of two ways:
+- "marginal" (ours): what each asset adds where the session's mode hands it to the
+  client, measured along the chain of the client's prefix sets (`measure.split.
+  marginal_prices`), at the server layer's current CRF;
+- "alone" (the paper's): each asset alone, its own shadows only, on the neutral grey, at
+  the full scene's CRF.
+Both price video in steady state (one keyframe per GOP). That is `kbps_at_crf`; the
+profiler's `kbps_alone` is another quantity, each asset's own visually-lossless kbps over
+the whole interval.
 """
 
 from __future__ import annotations
@@ -17,9 +22,12 @@ import numpy as np
 
 from revi.codec.video import Recipe
 from revi.measure.layers import kbps_at_crf, render_alone, render_frames
+from revi.measure.split import marginal_prices
 from revi.render.layer import RenderSession
+from revi.scene.host import SceneHost
 
 PROBE_FRAMES = 8
+PRICES = ("marginal", "alone")
 
 
 @dataclass(frozen=True)
@@ -37,16 +45,24 @@ def probe_frames(start: int, end: int, count: int = PROBE_FRAMES) -> list[int]:
 
 def probe(
     session: RenderSession,
-    assets: Sequence[str],
+    host: SceneHost,
     frames: Sequence[int],
     recipe: Recipe,
-    fps: int,
-    alone: bool = True,
+    prices: str | None = "marginal",
+    mode: str = "client-background",
+    layer_crf: int | None = None,
 ) -> Probe:
-    """alone=False measures the whole scene only (a trained estimator gives the rest)."""
-    c_ms, kbps = {}, {}
-    for a in assets if alone else ():
+    """prices: "marginal" (along `mode`'s order, video at `layer_crf`), "alone", or None
+    for the whole scene only (a trained estimator gives the rest)."""
+    if prices not in (*PRICES, None):
+        raise ValueError(f"prices must be one of {PRICES}, got {prices!r}")
+    fps, c_ms, kbps = host.scene.fps, {}, {}
+    if prices == "marginal":
+        crf = recipe.crf if layer_crf is None else layer_crf
+        chain = marginal_prices(host, session, frames, mode, recipe.with_crf(crf))
+        c_ms, kbps = chain.c_ms, chain.kbps
+    for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)
         c_ms[a], kbps[a] = measured.ms, kbps_at_crf(measured.rgb, fps, recipe)
-    full = render_frames(session, frames, list(assets), list(assets))
+    full = render_frames(session, frames, host.ids, host.ids)
     return Probe(c_ms, kbps, full.ms, kbps_at_crf(full.rgb, fps, recipe), full.rgb)

@@ -42,7 +42,7 @@ from revi.stream.negotiation import (
     build_manifest,
     validate_request,
 )
-from revi.stream.probe import Probe, probe, probe_frames
+from revi.stream.probe import PRICES, Probe, probe, probe_frames
 from revi.stream.producer import FrameProducer
 from revi.stream.wire import Chunk, ChunkType
 
@@ -63,6 +63,9 @@ class StreamOptions:
     mask: str = "depth"  # compose by depth from poses, or "video": the coded mask stream
     mask_crf: int = MASK_CRF
     estimator: str | None = None  # a `revi estimate train` file: its b_vid and c
+    # Without an estimator, the probe's prices: "marginal" (along the mode's order, ours)
+    # or "alone" (each asset alone on grey, the paper's).
+    prices: str = "marginal"
 
 
 class ServerSession:
@@ -79,7 +82,7 @@ class ServerSession:
         recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
-            full = probe(self.renderer, host.ids, first, recipe, self.fps, alone=False)
+            full = probe(self.renderer, host, first, recipe, prices=None)
             target = options.target_vmaf + options.vmaf_margin
             crf = visually_lossless(full.full_frames, self.fps, target, recipe).crf
         self.recipe = recipe.with_crf(crf)
@@ -89,13 +92,15 @@ class ServerSession:
             from revi.estimate.models import Estimator
 
             self.estimator = Estimator.load(options.estimator)
+        self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
         self._probe = self._measure(first)
         if options.mask not in MASK_METHODS:
             raise ValueError(f"mask must be one of {MASK_METHODS}, got {options.mask!r}")
         if options.rate not in SERVER_RATES:
             raise ValueError(f"rate must be one of {SERVER_RATES}, got {options.rate!r}")
+        if options.prices not in PRICES:
+            raise ValueError(f"prices must be one of {PRICES}, got {options.prices!r}")
         self.producer = FrameProducer(host, self.renderer, self.recipe, options.mask_crf)
-        self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
@@ -167,15 +172,19 @@ class ServerSession:
         return self.manifest
 
     def _measure(self, frames: list[int]) -> Probe:
-        """The probe: whole scene always, assets alone unless an estimator predicts them."""
-        alone = self.estimator is None
-        return probe(self.renderer, self.host.ids, frames, self.recipe, self.fps, alone)
+        """The probe: the whole scene always, each asset's price unless an estimator
+        predicts them."""
+        prices = None if self.estimator is not None else self.options.prices
+        return probe(
+            self.renderer, self.host, frames, self.recipe, prices, self.mode, self.layer_crf
+        )
 
     def _estimates(self, index: int, p: Probe) -> Estimates:
         """The probe's prices, or the estimator's from the features of the frames before
         the interval (the paper's REVI w/ RF)."""
         if self.estimator is None:
-            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, "previous-interval")
+            source = f"previous-interval ({self.options.prices})"
+            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source)
         from revi.estimate.features import features_at, scene_features
 
         if not self._features:  # per-frame features of the whole clip, once per session
