@@ -35,10 +35,12 @@ from revi.scene.asset import Asset
 D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
 MAX_BITS = 16
-# One pixel at the nearest distance: with all 9 of the demo's characters decoded at it,
-# the frame scored VMAF 98.2-99.0 against the true poses (0.5 px: 99.5-99.8, 2 px:
-# 95.1-96.8), where the paper asks each asset for VMAF > 95.
-TOLERANCE_PX = 1.0
+# Three quarters of a pixel at the nearest distance. With all 9 of the demo's characters
+# decoded, the frame scored VMAF 99.5-99.8 against the true poses at 0.5 px, 98.2-99.0 at
+# 1 px and 95.1-96.8 at 2 px (the paper asks each asset for VMAF > 95); at 1 px the still
+# camera's client-foreground composite fell to a minimum of 88.1, at 0.5 px the nearest
+# character's weights cost 4.8 kbps.
+TOLERANCE_PX = 0.75
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24

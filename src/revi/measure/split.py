@@ -20,7 +20,7 @@ from revi.codec.bitrate import kbps
 from revi.codec.mask import encode_shown, mask_stream
 from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
-from revi.codec.weights import frame_packets_kbps
+from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf
 from revi.measure.rate import composite_quality, search_crf
@@ -76,16 +76,36 @@ def client_view(host: SceneHost, client, server, coded_mask: bool = False) -> Cl
     return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)
 
 
-def render_client(session: RenderSession, frame: int, view: ClientView) -> Layer | None:
-    """The client's layer of `view` (None: the client draws nothing)."""
+def render_client(
+    session: RenderSession, frame: int, view: ClientView, host: SceneHost | None = None, d=None
+) -> Layer | None:
+    """The client's layer of `view` (None: the client draws nothing); with `host`, posed
+    as the client poses it: from the decoded weights of its packets (at `d`, asset ->
+    latent size, default the offered d), not the scene's exact ones."""
     if not view.client:
         return None
+    poses = decoded_poses(host, (*view.client, *view.posed), frame, d) if host else None
     return session.render(
         frame,
         visible=view.client,
         shadow_casters=view.casters,
         background="scene" if view.background_on_client else None,
+        weights=poses,
     )
+
+
+def decoded_poses(host: SceneHost, assets, frame: int, d=None) -> dict[str, np.ndarray]:
+    """The control weights the client poses the dynamic ones among `assets` with at
+    `frame`: the latents at their d, quantised as a packet carries them, decoded."""
+    poses = {}
+    for a in assets:
+        cb = host.codebooks.get(a)
+        if cb is None:
+            continue
+        w = host.state.assets[a].weights[frame]
+        latents = cb.latents(host.scene.assets[a], w, (d or {}).get(a, cb.d))
+        poses[a] = cb.weights(round_trip(latents, cb.step))[0]
+    return poses
 
 
 def render_server(session: RenderSession, frame: int, view: ClientView) -> Layer:
@@ -121,12 +141,14 @@ def measure_split(
     fps: int,
     recipe: Recipe,
     rule: str = "composite",
+    host: SceneHost | None = None,
 ) -> SplitOutcome:
     """The split's measured costs and its composite's VMAF against `reference`; the
-    exact mask's bits (ours) or the coded mask's (the paper's) count in the server's."""
+    exact mask's bits (ours) or the coded mask's (the paper's) count in the server's.
+    With `host`, the client's layer is posed from decoded weights, as the client's is."""
     if rule not in RATE_RULES:
         raise ValueError(f"rate rule must be one of {RATE_RULES}, got {rule!r}")
-    client = [render_client(session, f, view) for f in frames]
+    client = [render_client(session, f, view, host) for f in frames]
     client_ms = [1000 * layer.seconds for layer in client if layer is not None]
     server_kbps, decoded = 0.0, [None] * len(frames)
     alphas: list = [None] * len(frames)

@@ -73,7 +73,7 @@ def _split(shard: Shard) -> SplitRow:
     seq = order_ids(host.distances(frames), shard.order)
     client, server = seq[: shard.k], seq[shard.k :]
     view = client_view(host, client, server)
-    outcome = measure_split(renderer, frames, view, full, host.scene.fps, _recipe(host))
+    outcome = measure_split(renderer, frames, view, full, host.scene.fps, _recipe(host), host=host)
     return SplitRow(
         clip=shard.clip,
         interval=shard.interval,

@@ -236,7 +236,8 @@ class ServerSession:
             return RateChoice(crf, 0.0, 0.0, 0, False)
         started = time.perf_counter()
         reference = [self.renderer.render(f).rgb for f in frames]
-        client = [render_client(self.renderer, f, view) for f in frames]
+        # The client's part as the client will draw it: posed from the decoded weights.
+        client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
         layers = [render_server(self.renderer, f, view) for f in frames]
         server, alphas = [x.rgb for x in layers], [server_alpha(x, view) for x in layers]
 
