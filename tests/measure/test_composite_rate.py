@@ -59,3 +59,27 @@ def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_
     assert good > bad and good_kbps > bad_kbps
     assert good >= 97
     session.close()
+
+
+def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny_scene):
+    """With the client's exact render the target stands; with a client layer drawn a frame
+    late (a stand-in for poses a little off), the composite cannot reach 99 whatever the
+    server's CRF, and the target becomes the uncompressed composite's VMAF less a margin."""
+    from revi.measure.rate import CEILING_MARGIN, reachable_target
+
+    session = render.open(_tiny_scene, (64, 36))
+    chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
+    frames = range(1, 6)
+    reference = [session.render(f).rgb for f in frames]
+    layers = [
+        session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
+        for f in frames
+    ]
+    server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
+    exact = [session.render(f, visible=["stage", chars[0]]) for f in frames]
+    late = [session.render(f - 1, visible=["stage", chars[0]]) for f in frames]
+    assert reachable_target(95.0, server, exact, alphas, reference, 30) == 95.0
+    lowered = reachable_target(99.0, server, late, alphas, reference, 30)
+    ceiling = lowered + CEILING_MARGIN
+    assert lowered < 99.0 and ceiling < 99.0 + CEILING_MARGIN
+    session.close()

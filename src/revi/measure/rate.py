@@ -17,6 +17,7 @@ from revi.render.layer import Layer
 
 CRF_RANGE = (0, 51)
 MAX_ENCODES = 6  # one interval's search: from the last CRF, then doubling steps, bisection
+CEILING_MARGIN = 1.5  # VMAF points the codec may take under the uncompressed composite
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,23 @@ def composite_quality(
     decoded = HevcDecoder().decode_all(units)
     shown = [composite(d, layer, a) for d, layer, a in zip(decoded, client, alphas, strict=True)]
     return vmaf(shown, list(reference), fps).mean, kbps(sum(u.size for u in units), len(units), fps)
+
+
+def reachable_target(
+    target: float,
+    server_rgb: Sequence[np.ndarray],
+    client: Sequence[Layer | None],
+    alphas: Sequence[np.ndarray | None],
+    reference: Sequence[np.ndarray],
+    fps: int,
+    margin: float = CEILING_MARGIN,
+) -> float:
+    """`target`, or less where the client's part alone keeps the composite under it (its
+    decoded poses are a little off): `margin` under the composite with the server layer
+    uncompressed. No CRF can buy back the client's error, and chasing it only burns the
+    server's bits at the lowest CRF tried."""
+    shown = [composite(s, layer, a) for s, layer, a in zip(server_rgb, client, alphas, strict=True)]
+    return min(target, vmaf(shown, list(reference), fps).mean - margin)
 
 
 def search_crf(

@@ -23,7 +23,7 @@ from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
 from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf
-from revi.measure.rate import composite_quality, search_crf
+from revi.measure.rate import composite_quality, reachable_target, search_crf
 from revi.render.compose import composite, mask_alpha, server_shows
 from revi.render.layer import Layer, RenderSession
 from revi.scene.host import SceneHost
@@ -166,11 +166,12 @@ def measure_split(
         if rule == "layer":
             crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
         else:
+            target = reachable_target(VMAF_TARGET, rgb, client, alphas, reference, fps)
             crf = search_crf(
                 lambda c: composite_quality(
                     rgb, client, alphas, reference, fps, recipe.with_crf(c)
                 ),
-                VMAF_TARGET,
+                target,
                 PROFILE_START_CRF,
                 PROFILE_ENCODES,
             ).crf

@@ -17,7 +17,7 @@ import numpy as np
 from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
-from revi.measure.rate import RateChoice, composite_quality, search_crf
+from revi.measure.rate import RateChoice, composite_quality, reachable_target, search_crf
 from revi.measure.split import (
     ClientView,
     client_view,
@@ -246,6 +246,7 @@ class ServerSession:
             return composite_quality(server, client, alphas, reference, self.fps, recipe)
 
         target = self.options.target_vmaf + self.options.vmaf_margin
+        target = reachable_target(target, server, client, alphas, reference, self.fps)
         choice = search_crf(score, target, self.layer_crf)
         return replace(choice, ms=1000 * (time.perf_counter() - started))
 
