@@ -10,7 +10,9 @@ from revi.stream.wire import Chunk, ChunkType, ProtocolError
 @pytest.fixture()
 def pair(stream_host):
     server = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
-    pipe = ClientPipeline(server.welcome(), stream_host.scene, PlayOptions("client-foreground"))
+    # A target no split exceeds: the client takes every character, whatever times it measures.
+    options = PlayOptions("client-foreground", target_time=10.0)
+    pipe = ClientPipeline(server.welcome(), stream_host.scene, options)
     for chunk in server.model_chunks():
         pipe.add_model(chunk)
     yield server, pipe
