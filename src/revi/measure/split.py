@@ -64,16 +64,43 @@ class ClientView:
         return both and (self.exact_mask or self.background_on_client)
 
 
-def client_view(host: SceneHost, client, server, coded_mask: bool = False) -> ClientView:
+def client_view(
+    host: SceneHost, client, server, coded_mask: bool = False, static_shadows: bool = True
+) -> ClientView:
     """The split: the server's characters' poses go to the client, whose
-    assets and floor their shadows fall on (cheap to cast: shadow proxies); static assets
-    are always known."""
+    assets and floor their shadows fall on (cheap to cast: shadow proxies). The static
+    assets (their geometry is on both sides) cast too, unless the client draws only
+    dynamic ones and `static_shadows` is False: no static shadow falls on those, and the
+    static shadow pass was about a third of what the nearest character costs."""
     background = host.background()
     on_client = bool(background & set(client))
     posed = tuple(a for a in server if client and a in host.codebooks)
-    known = set(client) | set(posed) | {a for a in host.ids if a not in host.codebooks}
+    static = {a for a in host.ids if a not in host.codebooks}
+    needed = static_shadows or bool(static & set(client))
+    known = set(client) | set(posed) | (static if needed else set())
     casters = tuple(a for a in host.ids if a in known)
     return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)
+
+
+STATIC_SHADOW_SAMPLES = 12  # frames the check looks at, spread over the clip
+STATIC_SHADOW_LEVEL = 2  # 8-bit levels: a change above this is a shadow, not rounding
+
+
+def static_shadows_reach(host: SceneHost, session: RenderSession) -> bool:
+    """Whether a static asset's shadow falls on a dynamic one anywhere in the clip: the
+    dynamic assets drawn with and without the static casters, on frames spread over the
+    clip, compared on their own pixels."""
+    dynamic = [a for a in host.ids if a in host.codebooks]
+    if not dynamic:
+        return False
+    frames = np.unique(np.linspace(0, host.scene.frames - 1, STATIC_SHADOW_SAMPLES).astype(int))
+    for f in frames:
+        lit = session.render(int(f), visible=dynamic, background=None)
+        alone = session.render(int(f), visible=dynamic, shadow_casters=dynamic, background=None)
+        diff = np.abs(lit.rgb.astype(np.int16) - alone.rgb.astype(np.int16)).max(axis=2)
+        if (diff[lit.mask > 0] > STATIC_SHADOW_LEVEL).any():
+            return True
+    return False
 
 
 def render_client(
@@ -213,7 +240,12 @@ class MarginalPrices:
 
 
 def marginal_prices(
-    host: SceneHost, session: RenderSession, frames: Sequence[int], mode: str, recipe: Recipe
+    host: SceneHost,
+    session: RenderSession,
+    frames: Sequence[int],
+    mode: str,
+    recipe: Recipe,
+    static_shadows: bool = True,
 ) -> MarginalPrices:
     """Prices along the chain of the client's prefix sets P1 < P2 < ... of `mode`'s
     order, each drawn as the client would (its shadow casters, the scene's sky with the
@@ -226,7 +258,7 @@ def marginal_prices(
     c_ms, rate = {}, {}
     before_ms = before_kbps = 0.0
     for k, asset in enumerate(sequence, start=1):
-        view = client_view(host, sequence[:k], sequence[k:])
+        view = client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
         layers = [render_client(session, f, view) for f in frames]
         ms = 1000 * float(np.median([layer.seconds for layer in layers]))
         rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)

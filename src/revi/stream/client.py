@@ -256,8 +256,11 @@ class ClientPipeline:
             raise ProtocolError(f"frame {frame}: the server set has no video")
         if not client:
             return self._last_server_rgb.copy(), 0.0
-        # Shadows: every asset whose pose this side knows (static ones always).
-        known = [a for a in self.ids if a in weights or a not in self.codebooks]
+        # Shadows: every asset whose pose this side knows; static ones unless the server
+        # found that their shadows fall on no dynamic asset and none is drawn here.
+        static = [a for a in self.ids if a not in self.codebooks]
+        cast_static = self.welcome.static_shadows or bool(set(static) & set(client))
+        known = [a for a in self.ids if a in weights or (cast_static and a in static)]
         layer = self.renderer.render(
             frame,
             visible=client,

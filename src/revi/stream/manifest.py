@@ -110,6 +110,11 @@ class Welcome(_Message):
         description="how the client composes: depth (holdouts from the poses it receives) "
         "or video (the server's coded mask stream, the paper's client-background)",
     )
+    static_shadows: bool = Field(
+        True,
+        description="whether static assets' shadows fall on dynamic ones in this clip; if "
+        "not, a client that draws no static asset does not cast them",
+    )
 
 
 class Request(_Message):

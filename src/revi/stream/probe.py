@@ -51,6 +51,7 @@ def probe(
     prices: str | None = "marginal",
     mode: str = "client-background",
     layer_crf: int | None = None,
+    static_shadows: bool = True,
 ) -> Probe:
     """prices: "marginal" (along `mode`'s order, video at `layer_crf`), "alone", or None
     for the whole scene only (a trained estimator gives the rest)."""
@@ -59,7 +60,7 @@ def probe(
     fps, c_ms, kbps = host.scene.fps, {}, {}
     if prices == "marginal":
         crf = recipe.crf if layer_crf is None else layer_crf
-        chain = marginal_prices(host, session, frames, mode, recipe.with_crf(crf))
+        chain = marginal_prices(host, session, frames, mode, recipe.with_crf(crf), static_shadows)
         c_ms, kbps = chain.c_ms, chain.kbps
     for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)

@@ -24,6 +24,7 @@ from revi.measure.split import (
     render_client,
     render_server,
     server_alpha,
+    static_shadows_reach,
 )
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
@@ -78,6 +79,7 @@ class ServerSession:
         self.fps = host.scene.fps
         self.renderer = render.open(host.scene)
         self.width, self.height = self.renderer.size
+        self.static_shadows = static_shadows_reach(host, self.renderer)
         first = probe_frames(*host.intervals()[0])
         recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
         crf = options.crf
@@ -104,7 +106,9 @@ class ServerSession:
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
-        full_cloud = client_view(host, (), tuple(host.ids), options.mask == "video")
+        full_cloud = client_view(
+            host, (), tuple(host.ids), options.mask == "video", self.static_shadows
+        )
         self.producer.start_interval(full_cloud, {}, self.layer_crf)
         self._requested = -1
         self.manifest: Manifest | None = None
@@ -134,6 +138,7 @@ class ServerSession:
             interval=spec.interval,
             mode=self.mode,
             mask=self.options.mask,
+            static_shadows=self.static_shadows,
             lights=[light.id for light in spec.lights],
             assets=[
                 AssetInfo(
@@ -176,7 +181,14 @@ class ServerSession:
         predicts them."""
         prices = None if self.estimator is not None else self.options.prices
         return probe(
-            self.renderer, self.host, frames, self.recipe, prices, self.mode, self.layer_crf
+            self.renderer,
+            self.host,
+            frames,
+            self.recipe,
+            prices,
+            self.mode,
+            self.layer_crf,
+            self.static_shadows,
         )
 
     def _estimates(self, index: int, p: Probe) -> Estimates:
@@ -212,7 +224,7 @@ class ServerSession:
         meets the target), and the message saying what the frames follow."""
         frames = self.host.interval_frames(index)
         split, coded = self.split, self.options.mask == "video"
-        view = client_view(self.host, split.client, split.server, coded)
+        view = client_view(self.host, split.client, split.server, coded, self.static_shadows)
         choice = self._layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
         self.layer_crf = choice.crf
         self.rate_log.append(choice)
