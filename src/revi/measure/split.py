@@ -38,6 +38,7 @@ class SplitOutcome:
     server_kbps: float  # the server set's video at its rule's CRF (+ the coded mask)
     client_ms: float  # mean client render ms per frame (0: no client set)
     composite_vmaf: float
+    crf: int | None = None  # the server layer's CRF (None: nothing on the server)
 
 
 @dataclass(frozen=True)
@@ -169,15 +170,18 @@ def measure_split(
     recipe: Recipe,
     rule: str = "composite",
     host: SceneHost | None = None,
+    start_crf: int = PROFILE_START_CRF,
 ) -> SplitOutcome:
     """The split's measured costs and its composite's VMAF against `reference`; the
     exact mask's bits (ours) or the coded mask's (the paper's) count in the server's.
-    With `host`, the client's layer is posed from decoded weights, as the client's is."""
+    With `host`, the client's layer is posed from decoded weights, as the client's is;
+    `start_crf` is where the composite rule's search starts (a neighbouring split's CRF
+    makes it short)."""
     if rule not in RATE_RULES:
         raise ValueError(f"rate rule must be one of {RATE_RULES}, got {rule!r}")
     client = [render_client(session, f, view, host) for f in frames]
     client_ms = [1000 * layer.seconds for layer in client if layer is not None]
-    server_kbps, decoded = 0.0, [None] * len(frames)
+    server_kbps, decoded, crf = 0.0, [None] * len(frames), None
     alphas: list = [None] * len(frames)
     if view.server:
         layers = [render_server(session, f, view) for f in frames]
@@ -199,7 +203,7 @@ def measure_split(
                     rgb, client, alphas, reference, fps, recipe.with_crf(c)
                 ),
                 target,
-                PROFILE_START_CRF,
+                start_crf,
                 PROFILE_ENCODES,
             ).crf
         units = HevcEncoder(*session.size, fps, recipe.with_crf(crf)).encode_all(rgb)
@@ -213,6 +217,7 @@ def measure_split(
         server_kbps,
         float(np.mean(client_ms)) if client_ms else 0.0,
         vmaf(shown_frames, list(reference), fps).mean,
+        crf,
     )
 
 
