@@ -9,7 +9,7 @@ from .conftest import STREAM_CLIP
 
 
 def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
-    plan = DemoPlan(STREAM_CLIP, runs=RUNS)
+    plan = DemoPlan(STREAM_CLIP, runs=RUNS)  # ours and the paper's, both cameras, Fig. 1
     result = run_demo(tmp_path, plan=plan)
     strip = np.asarray(Image.open(tmp_path / "preview.png"))
     assert strip.shape == (54, 3 * 96, 3) and strip.std() > 5  # a picture, not a blank
@@ -17,10 +17,20 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     assert {a["kind"] for a in report["assets"]} == {"background", "character"}
     page = (tmp_path / "report.html").read_text()
-    for name, mode, theta, _camera in RUNS:
+    for run in RUNS:
+        name = run.name
         summary = json.loads((tmp_path / name / "summary.json").read_text())
         assert summary == result["runs"][name]
-        assert (summary["mode"], summary["target_time"], summary["frames"]) == (mode, theta, 16)
+        assert (summary["mode"], summary["target_time"], summary["frames"]) == (
+            run.mode,
+            run.theta,
+            16,
+        )
         plot = np.asarray(Image.open(tmp_path / name / "report.png"))
         assert plot.std() > 5
         assert f"{name}/composite.mp4" in page and f"{name}/report.png" in page
+    assert "the paper's configuration" in page
+    for camera in ("orbit", "still"):
+        fig = np.asarray(Image.open(tmp_path / f"tradeoff-{camera}" / "fig1.png"))
+        assert fig.std() > 5 and f"tradeoff-{camera}/fig1.png" in page
+        assert (tmp_path / f"tradeoff-{camera}" / "tradeoff.csv").stat().st_size > 100

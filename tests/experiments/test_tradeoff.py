@@ -9,8 +9,9 @@ from revi.experiments.tradeoff import measure_tradeoff, plot_tradeoff, window, w
 def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     """Fig. 1 on the test scene: the full cloud, then for each mode every client set of
     its order (client-foreground: 1 .. all characters, the background stays on the
-    server; client-background: the background, then 1 .. all characters too); giving the client more costs it more time; the
-    composites stay close to the full render; the CSV and the plot are written."""
+    server; client-background: the background, then 1 .. all characters too); giving
+    the client more costs it more time; the composites stay close to the full render;
+    the CSV and the plot are written."""
     host = stream_host
     session = render.open(host.scene)
     try:

@@ -24,9 +24,7 @@ def test_static_shadows_are_checked_by_rendering_and_dropped_only_where_they_fal
     assert set(statics) <= set(with_bg.casters)
 
 
-def test_a_light_from_under_the_floor_makes_the_floor_shadow_the_characters(
-    stream_scene, tmp_path
-):
+def test_a_light_from_under_the_floor_makes_the_floor_shadow_the_characters(stream_scene, tmp_path):
     """The sun moved below the stage: the floor (static) now stands between it and every
     character, so the check must find static shadows on them."""
     import json

@@ -171,10 +171,11 @@ class WeightPacket:
         return len(self.data)
 
 
-def choose_step(Y: np.ndarray, bits: int = 10) -> float:
-    """A per-asset step: the range of the latents (99.9th percentile) in 2^bits levels."""
+def choose_step(Y: np.ndarray, bits: float = 10) -> float:
+    """A per-asset step: the range of the latents (99.9th percentile) in 2^bits levels
+    (bits need not be whole)."""
     spread = float(np.percentile(np.abs(Y), 99.9)) if Y.size else 1.0
-    return max(spread, 1e-9) / (1 << (bits - 1))
+    return max(spread, 1e-9) / 2.0 ** (bits - 1)
 
 
 def wire_step(step: float) -> float:

@@ -34,13 +34,15 @@ from revi.scene.asset import Asset
 
 D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
+BITS_STEP = 0.25
 MAX_BITS = 16
-# Three quarters of a pixel at the nearest distance. With all 9 of the demo's characters
-# decoded, the frame scored VMAF 99.5-99.8 against the true poses at 0.5 px, 98.2-99.0 at
-# 1 px and 95.1-96.8 at 2 px (the paper asks each asset for VMAF > 95); at 1 px the still
-# camera's client-foreground composite fell to a minimum of 88.1, at 0.5 px the nearest
-# character's weights cost 4.8 kbps.
-TOLERANCE_PX = 0.75
+# Half a pixel at the nearest distance. With all 9 of the demo's characters decoded, the
+# frame scored VMAF 99.5-99.8 against the true poses at 0.5 px, 98.2-99.0 at 1 px and
+# 95.1-96.8 at 2 px (the paper asks each asset for VMAF > 95). On the still camera's
+# client-foreground run, 1 px took the composite to a minimum of 88.1, and at 0.75 px the
+# layer's search, which sees the decoded poses, had to go to CRF 10-11 (15-16 before) to
+# make up for them: a near character's pose error costs far more video than weights.
+TOLERANCE_PX = 0.5
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24
@@ -129,8 +131,9 @@ def fit_codebook(
         )
 
     # The coarsest step that quantisation alone keeps within the tolerance at d_max (a
-    # root that walks metres needs more levels than a joint that turns a little).
-    for bits in range(BITS, MAX_BITS + 1):
+    # root that walks metres needs more levels than a joint that turns a little), in
+    # quarter-bit steps: a whole bit finer than needed costs a bit for every latent.
+    for bits in np.arange(BITS, MAX_BITS + BITS_STEP / 2, BITS_STEP):
         step = wire_step(choose_step(Y_train, bits))
         if close_enough(model.d_max, step):
             break

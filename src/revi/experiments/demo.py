@@ -2,10 +2,13 @@
 
 It generates a third-person scene (the kit's room, 9 characters, an orbiting camera) and
 the same cast under a still camera, serves each with `revi serve` on a free loopback port,
-runs `revi play` (client-background at Theta = 0.5 on the orbit, client-foreground at
-Theta = 0.4 on the still camera), and writes runs/demo/report.html with the per-interval
-plots, the composite videos and the headline numbers. QUICK=1 runs a
-smaller, shorter version of the same.
+and runs `revi play`: client-background at Theta = 0.5 on the orbit, client-foreground at
+Theta = 0.4 on the still camera, each twice, with our server and with the paper's
+configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of assets
+alone), so each gain can be attributed. Then it measures every prefix split of each scene
+in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws the runs on the
+same axes. runs/demo/report.html has the tables, the per-interval plots, the figures and
+the composite videos. QUICK=1 runs a smaller, shorter version of the same.
 """
 
 from __future__ import annotations
@@ -26,16 +29,29 @@ from revi.scene.state import SceneState, compute_state
 
 
 @dataclass(frozen=True)
+class DemoRun:
+    name: str
+    mode: str
+    theta: float
+    camera: str
+    paper: bool = False  # the server in the paper's configuration (`revi serve --paper`)
+
+
+@dataclass(frozen=True)
 class DemoPlan:
     clip: ClipSpec
-    runs: tuple[tuple[str, str, float, str], ...]  # (name, mode, Theta, camera)
+    runs: tuple[DemoRun, ...]
+    tradeoff: bool = True  # Fig. 1 of each camera's scene
 
 
 # Client-background on the orbiting camera; client-foreground where it pays: a still
-# camera, on which the characters, not the background, carry the bits.
+# camera, on which the characters, not the background, carry the bits. Each beside the
+# paper's configuration.
 RUNS = (
-    ("background-0.5", "client-background", 0.5, "orbit"),
-    ("foreground-0.4-still", "client-foreground", 0.4, "still"),
+    DemoRun("background-0.5", "client-background", 0.5, "orbit"),
+    DemoRun("background-0.5-paper", "client-background", 0.5, "orbit", paper=True),
+    DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
+    DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
 )
 # The embedded default: 16 s at 30 fps in 8 intervals of 2 s, 320x180.
 DEMO = DemoPlan(
@@ -139,11 +155,11 @@ def _revi(*args: str) -> list[str]:
     return [sys.executable, "-m", "revi.cli", *args]
 
 
-def start_server(scene_dir: Path) -> tuple[subprocess.Popen, str]:
-    """`revi serve` on a free loopback port; (process, its ws:// URL)."""
-    proc = subprocess.Popen(
-        _revi("serve", str(scene_dir), "--port", "0"), stdout=subprocess.PIPE, text=True
-    )
+def start_server(scene_dir: Path, paper: bool = False) -> tuple[subprocess.Popen, str]:
+    """`revi serve` (with `paper`, in the paper's configuration) on a free loopback port;
+    (process, its ws:// URL)."""
+    args = ["serve", str(scene_dir), "--port", "0", *(["--paper"] if paper else [])]
+    proc = subprocess.Popen(_revi(*args), stdout=subprocess.PIPE, text=True)
     line = proc.stdout.readline()
     if not line:
         proc.wait()
@@ -167,42 +183,77 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     )
     scenes = {clip.camera: scene_dir}
     summaries, folders = {}, {}
-    for name, mode, theta, camera in plan.runs:
-        if camera not in scenes:  # the same cast and motion, another camera
-            other = make_scene(clip.model_copy(update={"camera": camera}))
-            scenes[camera] = other.save(out / f"scene-{camera}")
-        folder = out / name
+    for run in plan.runs:
+        if run.camera not in scenes:  # the same cast and motion, another camera
+            other = make_scene(clip.model_copy(update={"camera": run.camera}))
+            scenes[run.camera] = other.save(out / f"scene-{run.camera}")
         t0 = time.perf_counter()
-        server, url = start_server(scenes[camera])
-        try:
-            cmd = _revi(
-                "play",
-                url,
-                "--scene",
-                str(scenes[camera]),
-                "--out",
-                str(folder),
-                "--mode",
-                mode,
-                "--target-time",
-                str(theta),
-                "--json",
-            )
-            result = subprocess.run(cmd, check=True, capture_output=True, text=True)
-        finally:
-            server.terminate()
-            server.wait(timeout=30)
-        summaries[name] = json.loads(result.stdout)
-        folders[name] = folder
-        plot_run(folder, f"{name}: {mode}, target {theta}, {camera} camera")
-        print(f"{name} ({time.perf_counter() - t0:.0f} s): {headline(summaries[name])}", flush=True)
+        summaries[run.name] = _play(scenes[run.camera], out / run.name, run)
+        folders[run.name] = out / run.name
+        server = "the paper's server" if run.paper else "our server"
+        plot_run(folders[run.name], f"{run.name}: {run.mode}, target {run.theta}, {server}")
+        took = time.perf_counter() - t0
+        print(f"{run.name} ({took:.0f} s): {headline(summaries[run.name])}", flush=True)
+    figures = {}
+    if plan.tradeoff:
+        for camera, folder in scenes.items():
+            t0 = time.perf_counter()
+            runs = {r.name: summaries[r.name] for r in plan.runs if r.camera == camera}
+            figures[camera] = _tradeoff(folder, out / f"tradeoff-{camera}", runs, camera)
+            print(f"Fig. 1, {camera} camera ({time.perf_counter() - t0:.0f} s)", flush=True)
     note = (
         f"Scene: the kit's {clip.background} with {clip.characters} characters, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
         f"of {clip.interval} frames; server and client on one machine (127.0.0.1), "
         "virtual time."
     )
-    write_html(out / "report.html", folders, note)
+    pairs = [(r.name, f"{r.name}-paper") for r in plan.runs if not r.paper]
+    write_html(out / "report.html", folders, note, pairs, figures)
     total = time.perf_counter() - started
     print(f"wrote {out / 'report.html'} in {total:.0f} s")
     return {"seconds": total, "runs": summaries}
+
+
+def _play(scene_dir: Path, folder: Path, run: DemoRun) -> dict:
+    """One `revi serve` + `revi play` run; its summary."""
+    server, url = start_server(scene_dir, run.paper)
+    try:
+        cmd = _revi(
+            "play",
+            url,
+            "--scene",
+            str(scene_dir),
+            "--out",
+            str(folder),
+            "--mode",
+            run.mode,
+            "--target-time",
+            str(run.theta),
+            "--json",
+        )
+        result = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
+    return json.loads(result.stdout)
+
+
+def _tradeoff(scene_dir: Path, out: Path, runs: dict[str, dict], camera: str) -> Path:
+    """Fig. 1 of one scene: tradeoff.csv and fig1.png (the runs as stars) under `out`."""
+    from revi import render
+    from revi.compaction.codebook import fit_codebook
+    from revi.experiments.tradeoff import measure_tradeoff, plot_tradeoff, window, write_csv
+    from revi.measure.split import static_shadows_reach
+    from revi.scene.host import SceneHost
+
+    out.mkdir(parents=True, exist_ok=True)
+    host = SceneHost.load(scene_dir, fit_codebook)
+    session = render.open(host.scene)
+    try:
+        frames = window(host)
+        points = measure_tradeoff(host, session, frames, static_shadows_reach(host, session))
+    finally:
+        session.close()
+    write_csv(points, out / "tradeoff.csv")
+    title = f"Every prefix split, {camera} camera, frames {frames[0]}-{frames[-1]} (Fig. 1)"
+    return plot_tradeoff(points, runs, out / "fig1.png", title)

@@ -81,9 +81,57 @@ def headline(s: dict) -> str:
     )
 
 
-def write_html(out: Path, runs: dict[str, Path], scene_note: str) -> Path:
-    """out/report.html over `runs` (name -> play folder, relative to out's folder)."""
+def _comparison(pairs, summaries: dict[str, dict]) -> str:
+    """Ours against the paper's configuration, run by run: where the bits went."""
+    head = (
+        "<tr><th>configuration</th><th>server</th><th>saving</th><th>client time</th>"
+        "<th>VMAF (min)</th><th>video</th><th>mask</th><th>poses</th><th>weights/char</th></tr>"
+    )
+    rows = []
+    for ours, paper in pairs:
+        for name, who in ((paper, "paper's"), (ours, "ours")):
+            if name not in summaries:
+                continue
+            s, streams = summaries[name], summaries[name]["kbps_by_stream"]
+            poses = streams.get("weights", 0) + streams.get("shadow", 0)
+            cells = (
+                ours,
+                who,
+                f"{100 * s['bitrate_saving']:.1f}%",
+                f"{s['mean_client_time']:.2f}",
+                f"{s['vmaf']:.1f} ({s['vmaf_min']:.1f})",
+                f"{streams.get('video', 0):.0f}",
+                f"{streams.get('mask', 0):.0f}",
+                f"{poses:.0f}",
+                f"{s['weights_kbps_per_client_character']:.2f}",
+            )
+            rows.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells))
+    return "<h2>Ours against the paper's configuration</h2><p>kbps by stream.</p>" + (
+        f"<table>{head}{''.join(rows)}</table>"
+    )
+
+
+def write_html(
+    out: Path,
+    runs: dict[str, Path],
+    scene_note: str,
+    pairs: list[tuple[str, str]] = (),
+    figures: dict[str, Path] | None = None,
+) -> Path:
+    """out/report.html over `runs` (name -> play folder, relative to out's folder);
+    `pairs` (ours, the paper's configuration) get a comparison table, `figures` (camera ->
+    Fig. 1 PNG) a section each."""
     rows, sections = [], []
+    summaries = {name: load_run(folder)[0] for name, folder in runs.items()}
+    comparison = _comparison(pairs, summaries) if pairs else ""
+    for camera, png in (figures or {}).items():
+        rel = png.relative_to(out.parent)
+        csv_rel = rel.parent / "tradeoff.csv"
+        comparison += f"""
+<h2>Every prefix split, {html.escape(camera)} camera (the paper's Fig. 1)</h2>
+<p>kbps received against client time, k (assets on the client) at each point; the runs
+as stars (whole clip). The numbers: <a href="{csv_rel}">{csv_rel.name}</a>.</p>
+<img src="{rel}" alt="Fig. 1 of the {html.escape(camera)} scene" width="70%">"""
     for name, folder in runs.items():
         s, _, _ = load_run(folder)
         rel = folder.relative_to(out.parent)
@@ -129,6 +177,7 @@ table{{border-collapse:collapse}}td,th{{border:1px solid #ccc;padding:3px 8px}}<
 <h1>REVI: render-video streaming demo</h1>
 <p>{html.escape(scene_note)}</p>
 <table>{head}{"".join(rows)}</table>
+{comparison}
 {"".join(sections)}
 </body></html>
 """
