@@ -77,6 +77,9 @@ def play(
     token: str | None = None,
     realtime: Annotated[bool, typer.Option(help="Pace at fps; late frames skipped.")] = False,
     tracker: str = "moving-average",
+    dither: Annotated[
+        bool, typer.Option(help="Alternate neighbouring splits to meet Theta on average.")
+    ] = False,
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
@@ -91,7 +94,7 @@ def play(
         raise typer.BadParameter("give --target-time or --target-kbps, not both")
     if target_time is None and target_kbps is None:
         target_time = 0.5
-    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker)
+    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker, dither)
     summary = run(url, scene, out, options, token)
     if as_json:
         print_json(summary)

@@ -34,6 +34,7 @@ class PlayOptions:
     target_kbps: float | None = None  # the dual scenario: a bitrate target instead
     realtime: bool = False
     tracker: str = "moving-average"
+    dither: bool = False  # alternate between neighbouring splits to meet theta on average
 
 
 @dataclass
@@ -93,6 +94,7 @@ class ClientPipeline:
             options.target_time if by_time else 1.0,
             budget="time" if by_time else "kbps",
             tracker=options.tracker,
+            dither=options.dither and by_time,
         )
         self.manifest: Manifest | None = None
         self.request: Request | None = None

@@ -242,9 +242,11 @@ class ServerSession:
 
     def _layer_rate(self, view: ClientView, frames: list[int]) -> RateChoice:
         """The server layer's CRF: searched on the composite from the last one, or (a
-        fixed CRF, the "scene" rule, or nothing on the server) the full scene's."""
+        fixed CRF, the "scene" rule, nothing on the server, or nothing on the client: the
+        layer is then the full cloud) the full scene's."""
         crf = int(self.recipe.crf)
-        if self.options.crf is not None or self.options.rate == "scene" or not view.server:
+        fixed = self.options.crf is not None or self.options.rate == "scene"
+        if fixed or not view.server or not view.client:
             return RateChoice(crf, 0.0, 0.0, 0, False)
         started = time.perf_counter()
         reference = [self.renderer.render(f).rgb for f in frames]
