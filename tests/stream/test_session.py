@@ -137,3 +137,22 @@ def test_the_client_follows_its_target(stream_host):
     assert all(rec.client == () for rec in pipe.intervals)
     assert np.all(np.array([f.client_ms for f in pipe.frames]) == 0)
     pipe.close()
+
+
+def test_the_evaluation_reuses_the_full_renders_of_another_run(stream_host, tmp_path):
+    """A second run of the same scene and frames scores against the renders the first
+    left in the cache, without rendering them again, and gets the same summary."""
+    from revi.stream.evaluate import evaluate
+
+    pipe = run_in_process(stream_host, PlayOptions(mode="client-background", target_time=0.5))
+    first, reference = evaluate(pipe, 1.0, tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 1
+
+    def no_render(*args, **kwargs):
+        raise AssertionError("rendered the reference again")
+
+    pipe.renderer.render = no_render
+    second, again = evaluate(pipe, 1.0, tmp_path)
+    assert second == first
+    assert all((a == b).all() for a, b in zip(reference, again, strict=True))
+    pipe.close()

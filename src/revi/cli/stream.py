@@ -80,6 +80,10 @@ def play(
     dither: Annotated[
         bool, typer.Option(help="Alternate neighbouring splits to meet Theta on average.")
     ] = False,
+    reference_cache: Annotated[
+        Path | None,
+        typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
+    ] = None,
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
@@ -95,7 +99,7 @@ def play(
     if target_time is None and target_kbps is None:
         target_time = 0.5
     options = PlayOptions(mode, target_time, target_kbps, realtime, tracker, dither)
-    summary = run(url, scene, out, options, token)
+    summary = run(url, scene, out, options, token, reference_cache)
     if as_json:
         print_json(summary)
     else:

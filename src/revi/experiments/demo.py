@@ -188,7 +188,7 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
             other = make_scene(clip.model_copy(update={"camera": run.camera}))
             scenes[run.camera] = other.save(out / f"scene-{run.camera}")
         t0 = time.perf_counter()
-        summaries[run.name] = _play(scenes[run.camera], out / run.name, run)
+        summaries[run.name] = _play(scenes[run.camera], out / run.name, run, out / "reference")
         folders[run.name] = out / run.name
         server = "the paper's server" if run.paper else "our server"
         plot_run(folders[run.name], f"{run.name}: {run.mode}, target {run.theta}, {server}")
@@ -214,8 +214,9 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     return {"seconds": total, "runs": summaries}
 
 
-def _play(scene_dir: Path, folder: Path, run: DemoRun) -> dict:
-    """One `revi serve` + `revi play` run; its summary."""
+def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict:
+    """One `revi serve` + `revi play` run; its summary (the full renders the evaluation
+    scores against are kept in `references` for the other runs of the scene)."""
     server, url = start_server(scene_dir, run.paper)
     try:
         cmd = _revi(
@@ -229,6 +230,8 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun) -> dict:
             run.mode,
             "--target-time",
             str(run.theta),
+            "--reference-cache",
+            str(references),
             "--json",
         )
         result = subprocess.run(cmd, check=True, capture_output=True, text=True)

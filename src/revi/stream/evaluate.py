@@ -22,15 +22,17 @@ from revi.codec.video import HevcEncoder, Recipe
 from revi.stream.client import ClientPipeline
 
 
-def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarray]]:
-    """(summary, the reference frames)."""
+def evaluate(
+    pipe: ClientPipeline, seconds: float, reference_cache: Path | None = None
+) -> tuple[dict, list[np.ndarray]]:
+    """(summary, the reference frames); `reference_cache`: a folder where the full renders
+    of the same scene and frames are kept and reused (several runs of one scene)."""
     frames = [f.frame for f in pipe.frames]
     if not frames:
         raise ValueError("the session delivered no frames")
     m = pipe.manifest
     fps = pipe.welcome.fps
-    reference = [pipe.renderer.render(f) for f in frames]
-    ref_rgb = [layer.rgb for layer in reference]
+    ref_rgb, ref_ms = _reference(pipe, frames, reference_cache)
     recipe = Recipe(preset=m.video.preset, crf=m.video.crf, gop=m.video.gop)
     units = HevcEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(ref_rgb)
     full_bytes = sum(u.size for u in units)
@@ -44,7 +46,7 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
         n = sum(1 for f in frames if f // interval == rec.interval)
         if n:
             rec.full_cloud_kbps_measured = kbps(per_interval_full[rec.interval], n, fps)
-    full_ms = 1000 * float(np.median([layer.seconds for layer in reference]))
+    full_ms = 1000 * float(np.median(ref_ms))
     shown = [f for f in pipe.frames if not f.late]
     rel = [
         f.client_ms / i.full_render_ms
@@ -77,6 +79,27 @@ def evaluate(pipe: ClientPipeline, seconds: float) -> tuple[dict, list[np.ndarra
         "crf": m.video.crf,
         "wall_seconds": seconds,
     }, ref_rgb
+
+
+def _reference(
+    pipe: ClientPipeline, frames: list[int], cache: Path | None
+) -> tuple[list[np.ndarray], np.ndarray]:
+    """The full render of `frames` and its seconds per frame, from `cache` when a run of
+    the same scene (content hash), size and frames left them there."""
+    w = pipe.welcome
+    path = None
+    if cache is not None:
+        key = f"{w.scene_hash[:16]}-{w.width}x{w.height}-{frames[0]}-{frames[-1]}-{len(frames)}"
+        path = Path(cache) / f"{key}.npz"
+        if path.exists():
+            with np.load(path) as z:
+                return list(z["rgb"]), z["seconds"]
+    layers = [pipe.renderer.render(f) for f in frames]
+    rgb, seconds = [x.rgb for x in layers], np.array([x.seconds for x in layers])
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, rgb=np.stack(rgb), seconds=seconds)
+    return rgb, seconds
 
 
 def _weights_per_character(pipe: ClientPipeline, fps: int) -> float:

@@ -29,15 +29,25 @@ RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
 
 
 def play(
-    url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions, token: str | None = None
+    url: str,
+    scene_dir: str | Path,
+    out: str | Path,
+    options: PlayOptions,
+    token: str | None = None,
+    reference_cache: Path | None = None,
 ) -> dict:
     """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
-    and return the summary."""
-    return asyncio.run(play_async(url, scene_dir, out, options, token))
+    and return the summary (`reference_cache`: see `evaluate`)."""
+    return asyncio.run(play_async(url, scene_dir, out, options, token, reference_cache))
 
 
 async def play_async(
-    url: str, scene_dir: str | Path, out: str | Path, options: PlayOptions, token: str | None = None
+    url: str,
+    scene_dir: str | Path,
+    out: str | Path,
+    options: PlayOptions,
+    token: str | None = None,
+    reference_cache: Path | None = None,
 ) -> dict:
     scene_dir = Path(scene_dir)
     from revi import render
@@ -72,7 +82,7 @@ async def play_async(
             finally:
                 await ws.close()
     try:
-        summary, reference = evaluate(pipe, time.perf_counter() - started)
+        summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
         summary["errors"] = [e.model_dump() for e in pipe.errors]
         write_outputs(pipe, summary, reference, Path(out))
     finally:
