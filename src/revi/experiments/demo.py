@@ -53,7 +53,8 @@ RUNS = (
     DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
     DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
 )
-# The embedded default: 16 s at 30 fps in 8 intervals of 2 s, 320x180.
+# The embedded default: 10 s at 30 fps in 5 intervals of 2 s, 320x180 (four runs and two
+# Fig. 1s within `make demo`'s 10 minutes here).
 DEMO = DemoPlan(
     ClipSpec(
         name="demo",
@@ -61,7 +62,7 @@ DEMO = DemoPlan(
         background="room",
         camera="orbit",
         characters=9,
-        seconds=16.0,
+        seconds=10.0,
         fps=30,
         width=320,
         height=180,
@@ -232,6 +233,10 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict
             str(run.theta),
             "--reference-cache",
             str(references),
+            # Both servers' runs take the same client: AIMD and water-filling, dithered
+            # between neighbouring splits so that a theta just under the next asset's
+            # price does not drop whole intervals to the full cloud.
+            "--dither",
             "--json",
         )
         result = subprocess.run(cmd, check=True, capture_output=True, text=True)
