@@ -30,7 +30,6 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
         assert plot.std() > 5
         assert f"{name}/composite.mp4" in page and f"{name}/report.png" in page
     assert "the paper's configuration" in page
-    for camera in ("orbit", "still"):
-        fig = np.asarray(Image.open(tmp_path / f"tradeoff-{camera}" / "fig1.png"))
-        assert fig.std() > 5 and f"tradeoff-{camera}/fig1.png" in page
-        assert (tmp_path / f"tradeoff-{camera}" / "tradeoff.csv").stat().st_size > 100
+    fig = np.asarray(Image.open(tmp_path / "tradeoff-orbit" / "fig1.png"))
+    assert fig.std() > 5 and "tradeoff-orbit/fig1.png" in page
+    assert (tmp_path / "tradeoff-orbit" / "tradeoff.csv").stat().st_size > 100

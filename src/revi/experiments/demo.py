@@ -5,9 +5,9 @@ the same cast under a still camera, serves each with `revi serve` on a free loop
 and runs `revi play`: client-background at Theta = 0.5 on the orbit, client-foreground at
 Theta = 0.4 on the still camera, each twice, with our server and with the paper's
 configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of assets
-alone), so each gain can be attributed. Then it measures every prefix split of each scene
-in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws the runs on the
-same axes. runs/demo/report.html has the tables, the per-interval plots, the figures and
+alone), so each gain can be attributed. Then it measures every prefix split of the orbit
+scene in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws its runs
+on the same axes. runs/demo/report.html has the tables, the per-interval plots, the figures and
 the composite videos. QUICK=1 runs a smaller, shorter version of the same.
 """
 
@@ -41,7 +41,7 @@ class DemoRun:
 class DemoPlan:
     clip: ClipSpec
     runs: tuple[DemoRun, ...]
-    tradeoff: bool = True  # Fig. 1 of each camera's scene
+    tradeoff: bool = True  # Fig. 1 of the demo scene
 
 
 # Client-background on the orbiting camera; client-foreground where it pays: a still
@@ -54,7 +54,7 @@ RUNS = (
     DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
 )
 # The embedded default: 10 s at 30 fps in 5 intervals of 2 s, 320x180 (four runs and two
-# Fig. 1s within `make demo`'s 10 minutes here).
+# Fig. 1 within `make demo`'s 10 minutes here).
 DEMO = DemoPlan(
     ClipSpec(
         name="demo",
@@ -196,12 +196,11 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         took = time.perf_counter() - t0
         print(f"{run.name} ({took:.0f} s): {headline(summaries[run.name])}", flush=True)
     figures = {}
-    if plan.tradeoff:
-        for camera, folder in scenes.items():
-            t0 = time.perf_counter()
-            runs = {r.name: summaries[r.name] for r in plan.runs if r.camera == camera}
-            figures[camera] = _tradeoff(folder, out / f"tradeoff-{camera}", runs, camera)
-            print(f"Fig. 1, {camera} camera ({time.perf_counter() - t0:.0f} s)", flush=True)
+    if plan.tradeoff:  # the demo scene's (a minute here; the still one's would be another)
+        t0, camera = time.perf_counter(), clip.camera
+        runs = {r.name: summaries[r.name] for r in plan.runs if r.camera == camera}
+        figures[camera] = _tradeoff(scene_dir, out / f"tradeoff-{camera}", runs, camera)
+        print(f"Fig. 1, {camera} camera ({time.perf_counter() - t0:.0f} s)", flush=True)
     note = (
         f"Scene: the kit's {clip.background} with {clip.characters} characters, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
@@ -233,10 +232,6 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict
             str(run.theta),
             "--reference-cache",
             str(references),
-            # Both servers' runs take the same client: AIMD and water-filling, dithered
-            # between neighbouring splits so that a theta just under the next asset's
-            # price does not drop whole intervals to the full cloud.
-            "--dither",
             "--json",
         )
         result = subprocess.run(cmd, check=True, capture_output=True, text=True)
