@@ -82,4 +82,6 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
     lowered = reachable_target(99.0, server, late, alphas, reference, 30)
     ceiling = lowered + CEILING_MARGIN
     assert lowered < 99.0 and ceiling < 99.0 + CEILING_MARGIN
+    # With a floor (the nominal target under a margin), never below it.
+    assert reachable_target(99.0, server, late, alphas, reference, 30, floor=98.5) >= 98.5
     session.close()

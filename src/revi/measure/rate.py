@@ -17,7 +17,9 @@ from revi.render.layer import Layer
 
 CRF_RANGE = (0, 51)
 MAX_ENCODES = 6  # one interval's search: from the last CRF, then doubling steps, bisection
-CEILING_MARGIN = 1.5  # VMAF points the codec may take under the uncompressed composite
+# VMAF points the layer's codec may take under the uncompressed composite: about what the
+# full cloud's codec takes at its own visually-lossless CRF (99.2 -> 96 on the demo).
+CEILING_MARGIN = 3.0
 
 
 @dataclass(frozen=True)
@@ -55,14 +57,18 @@ def reachable_target(
     alphas: Sequence[np.ndarray | None],
     reference: Sequence[np.ndarray],
     fps: int,
+    floor: float | None = None,
     margin: float = CEILING_MARGIN,
 ) -> float:
-    """`target`, or less where the client's part alone keeps the composite under it (its
-    decoded poses are a little off): `margin` under the composite with the server layer
-    uncompressed. No CRF can buy back the client's error, and chasing it only burns the
-    server's bits at the lowest CRF tried."""
+    """`target`, or less where the client's part already costs quality (its decoded
+    poses are a little off): at most `margin` under the composite with the server layer
+    uncompressed, but never under `floor` (the nominal target, when `target` carries a
+    safety margin). VMAF losses do not add: where the client's part costs 1.3 points, a
+    layer that keeps the composite at the full cloud's score must be near-lossless (CRF 10
+    where the full cloud takes 14 on the still camera), and no CRF buys the error back."""
     shown = [composite(s, layer, a) for s, layer, a in zip(server_rgb, client, alphas, strict=True)]
-    return min(target, vmaf(shown, list(reference), fps).mean - margin)
+    ceiling = vmaf(shown, list(reference), fps).mean - margin
+    return min(target, max(ceiling, floor) if floor is not None else ceiling)
 
 
 def search_crf(

@@ -260,7 +260,8 @@ class ServerSession:
             return composite_quality(server, client, alphas, reference, self.fps, recipe)
 
         target = self.options.target_vmaf + self.options.vmaf_margin
-        target = reachable_target(target, server, client, alphas, reference, self.fps)
+        floor = self.options.target_vmaf
+        target = reachable_target(target, server, client, alphas, reference, self.fps, floor)
         choice = search_crf(score, target, self.layer_crf)
         return replace(choice, ms=1000 * (time.perf_counter() - started))
 
