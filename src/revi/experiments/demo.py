@@ -53,8 +53,8 @@ RUNS = (
     DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
     DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
 )
-# The embedded default: 8 s at 30 fps in 5 intervals of 1.6 s, 320x180 (four runs and a
-# Fig. 1 within `make demo`'s 10 minutes here: at 10 s they took 606 s).
+# The embedded default: 6 s at 30 fps in 5 intervals of 1.2 s, 320x180 (four runs and a
+# Fig. 1 within `make demo`'s 10 minutes here: at 10 s they took 606 s, at 8 s 623 s).
 DEMO = DemoPlan(
     ClipSpec(
         name="demo",
@@ -62,12 +62,12 @@ DEMO = DemoPlan(
         background="room",
         camera="orbit",
         characters=9,
-        seconds=8.0,
+        seconds=6.0,
         fps=30,
         width=320,
         height=180,
         seed=7,
-        interval=48,
+        interval=36,
     ),
     runs=RUNS,
 )

@@ -26,7 +26,7 @@ from revi.measure.split import PROFILE_START_CRF, client_view, measure_split, we
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 
-WINDOW = 8  # frames, in the middle of the clip (20 splits a scene: about a minute here)
+WINDOW = 6  # frames, in the middle of the clip (20 splits a scene: about a minute here)
 
 
 @dataclass(frozen=True)

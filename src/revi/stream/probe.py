@@ -27,6 +27,7 @@ from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 
 PROBE_FRAMES = 8
+CHAIN_FRAMES = 4  # the marginal chain renders every prefix set: on the first 4 frames
 PRICES = ("marginal", "alone")
 
 
@@ -60,7 +61,9 @@ def probe(
     fps, c_ms, kbps = host.scene.fps, {}, {}
     if prices == "marginal":
         crf = recipe.crf if layer_crf is None else layer_crf
-        chain = marginal_prices(host, session, frames, mode, recipe.with_crf(crf), static_shadows)
+        chain = marginal_prices(
+            host, session, frames[:CHAIN_FRAMES], mode, recipe.with_crf(crf), static_shadows
+        )
         c_ms, kbps = chain.c_ms, chain.kbps
     for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)
