@@ -34,6 +34,8 @@ def test_manifest_describes_every_asset(session):
     chars = [a for a in m.assets if a.kind == "character"]
     assert all(a.b_vid >= 0 and a.b_enc > 0 and a.c >= 0 and 1 <= a.d <= a.d_max for a in chars)
     assert sum(a.c for a in chars) > 0 and sum(a.b_vid for a in chars) > 0
+    # Marginal prices: every asset on the client is the full render, timed in one chain.
+    assert sum(a.c for a in m.assets) == pytest.approx(1.0)
     background = next(a for a in m.assets if a.kind == "background")
     assert (background.b_enc, background.d) == (0.0, 0)
     assert m.full_render_ms > 0 and m.full_cloud_kbps > 0

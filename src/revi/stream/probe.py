@@ -59,14 +59,20 @@ def probe(
     if prices not in (*PRICES, None):
         raise ValueError(f"prices must be one of {PRICES}, got {prices!r}")
     fps, c_ms, kbps = host.scene.fps, {}, {}
+    full = render_frames(session, frames, host.ids, host.ids)
+    full_ms = full.ms
     if prices == "marginal":
         crf = recipe.crf if layer_crf is None else layer_crf
         chain = marginal_prices(
             host, session, frames[:CHAIN_FRAMES], mode, recipe.with_crf(crf), static_shadows
         )
         c_ms, kbps = chain.c_ms, chain.kbps
+        # The chain ends with every asset on the client: the full render, timed with the
+        # rest of the chain. Normalising by it keeps the prices' ratios free of the
+        # machine's speed between two sets of renders (a slow spell during the separate
+        # full render had priced the whole scene at 0.66 of itself).
+        full_ms = sum(c_ms.values())
     for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)
         c_ms[a], kbps[a] = measured.ms, kbps_at_crf(measured.rgb, fps, recipe)
-    full = render_frames(session, frames, host.ids, host.ids)
-    return Probe(c_ms, kbps, full.ms, kbps_at_crf(full.rgb, fps, recipe), full.rgb)
+    return Probe(c_ms, kbps, full_ms, kbps_at_crf(full.rgb, fps, recipe), full.rgb)
