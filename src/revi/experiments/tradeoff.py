@@ -4,8 +4,9 @@ the measurement core on a window of frames, and REVI's runs on the same axes.
 A point is a split: the client renders its set (k = how many assets, the background
 counted), and the viewer receives the server layer at the composite rule's CRF, the
 exact map of what it shows, and the pose packets (the client set's weights and the server
-characters' poses). Client time is normalised by the full render's over the window. The
-full cloud (k = 0) is the whole scene at its own visually-lossless CRF.
+characters' poses). Client time is normalised by the full render's over the window, timed
+beside each split. The full cloud (k = 0) is the whole scene at its own visually-lossless
+CRF.
 """
 
 from __future__ import annotations
@@ -63,6 +64,10 @@ def measure_tradeoff(
             if not client:
                 continue  # the full cloud
             view = client_view(host, client, server, static_shadows=static_shadows)
+            # The full render timed again beside each split: this machine's speed drifts
+            # over a minute (everything on the client once read 0.67 of a full render
+            # timed at the start).
+            full_ms = render_frames(session, frames).ms
             outcome = measure_split(
                 session, frames, view, full.rgb, fps, recipe, host=host, start_crf=crf
             )
@@ -73,7 +78,7 @@ def measure_tradeoff(
                     mode,
                     len(client),
                     outcome.server_kbps + poses,
-                    outcome.client_ms / full.ms,
+                    outcome.client_ms / full_ms,
                     outcome.composite_vmaf,
                 )
             )
