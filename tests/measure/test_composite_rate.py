@@ -65,7 +65,7 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
     """With the client's exact render the target stands; with a client layer drawn a frame
     late (a stand-in for poses a little off), the composite cannot reach 99 whatever the
     server's CRF, and the target becomes the uncompressed composite's VMAF less a margin."""
-    from revi.measure.rate import CEILING_MARGIN, reachable_target
+    from revi.measure.rate import CEILING_MARGIN, MIN_HEADROOM, reachable_target
 
     session = render.open(_tiny_scene, (64, 36))
     chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
@@ -82,6 +82,13 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
     lowered = reachable_target(99.0, server, late, alphas, reference, 30)
     ceiling = lowered + CEILING_MARGIN
     assert lowered < 99.0 and ceiling < 99.0 + CEILING_MARGIN
-    # With a floor (the nominal target under a margin), never below it.
-    assert reachable_target(99.0, server, late, alphas, reference, 30, floor=98.5) >= 98.5
+    # With a floor (the nominal target under a margin), not below it while it can be
+    # reached; where it cannot, just under what can.
+    best = lowered + CEILING_MARGIN
+    floor = best - 1.0
+    assert reachable_target(99.0, server, late, alphas, reference, 30, floor) == pytest.approx(
+        floor
+    )
+    beyond = reachable_target(99.0, server, late, alphas, reference, 30, floor=best + 1)
+    assert beyond == pytest.approx(best - MIN_HEADROOM)
     session.close()

@@ -20,6 +20,7 @@ MAX_ENCODES = 6  # one interval's search: from the last CRF, then doubling steps
 # VMAF points the layer's codec may take under the uncompressed composite: about what the
 # full cloud's codec takes at its own visually-lossless CRF (99.2 -> 96 on the demo).
 CEILING_MARGIN = 3.0
+MIN_HEADROOM = 0.5  # VMAF points a target always leaves under the uncompressed composite
 
 
 @dataclass(frozen=True)
@@ -67,8 +68,12 @@ def reachable_target(
     layer that keeps the composite at the full cloud's score must be near-lossless (CRF 10
     where the full cloud takes 14 on the still camera), and no CRF buys the error back."""
     shown = [composite(s, layer, a) for s, layer, a in zip(server_rgb, client, alphas, strict=True)]
-    ceiling = vmaf(shown, list(reference), fps).mean - margin
-    return min(target, max(ceiling, floor) if floor is not None else ceiling)
+    best = vmaf(shown, list(reference), fps).mean
+    aim = min(target, max(best - margin, floor) if floor is not None else best - margin)
+    # Where even the floor is out of reach (five near characters decoded), aim just under
+    # what is reachable: a search for the unreachable ends at CRF 0 (3,999 kbps, against
+    # the full cloud's 2,828).
+    return min(aim, best - MIN_HEADROOM)
 
 
 def search_crf(
