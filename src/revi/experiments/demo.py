@@ -207,7 +207,12 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         f"of {clip.interval} frames; server and client on one machine (127.0.0.1), "
         "virtual time."
     )
-    pairs = [(r.name, f"{r.name}-paper") for r in plan.runs if not r.paper]
+    pairs = [
+        (r.name, p.name)
+        for r in plan.runs
+        for p in plan.runs
+        if not r.paper and p.paper and (r.mode, r.theta, r.camera) == (p.mode, p.theta, p.camera)
+    ]
     write_html(out / "report.html", folders, note, pairs, figures)
     total = time.perf_counter() - started
     print(f"wrote {out / 'report.html'} in {total:.0f} s")

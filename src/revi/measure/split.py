@@ -59,27 +59,36 @@ class ClientView:
 
     @property
     def masked(self) -> bool:
-        """Whether a mask stream goes out: ours always (both sides drawing), the
-        paper's coded one when the client draws the background."""
-        both = bool(self.client) and bool(self.server)
-        return both and (self.exact_mask or self.background_on_client)
+        return mask_sent(self.client, self.server, self.exact_mask, self.background_on_client)
+
+
+def mask_sent(client, server, exact_mask: bool, background_on_client: bool) -> bool:
+    """Whether a mask stream goes out: ours always (both sides drawing), the paper's
+    coded one when the client draws the background."""
+    both = bool(client) and bool(server)
+    return both and (exact_mask or background_on_client)
+
+
+def shadow_casters(ids, dynamic, drawn, posed, static_shadows: bool = True) -> tuple[str, ...]:
+    """Who casts shadows on a side that draws `drawn` and has the poses of `posed` too:
+    those, and the static assets (their geometry is on both sides), unless it draws only
+    dynamic ones and `static_shadows` is False: no static shadow falls on those, and the
+    static shadow pass was about a third of what the nearest character costs."""
+    static = {a for a in ids if a not in dynamic}
+    needed = static_shadows or bool(static & set(drawn))
+    known = set(drawn) | set(posed) | (static if needed else set())
+    return tuple(a for a in ids if a in known)
 
 
 def client_view(
     host: SceneHost, client, server, coded_mask: bool = False, static_shadows: bool = True
 ) -> ClientView:
     """The split: the server's characters' poses go to the client, whose
-    assets and floor their shadows fall on (cheap to cast: shadow proxies). The static
-    assets (their geometry is on both sides) cast too, unless the client draws only
-    dynamic ones and `static_shadows` is False: no static shadow falls on those, and the
-    static shadow pass was about a third of what the nearest character costs."""
-    background = host.background()
-    on_client = bool(background & set(client))
+    assets and floor their shadows fall on (cheap to cast: shadow proxies); the casters
+    are `shadow_casters`'."""
+    on_client = bool(host.background() & set(client))
     posed = tuple(a for a in server if client and a in host.codebooks)
-    static = {a for a in host.ids if a not in host.codebooks}
-    needed = static_shadows or bool(static & set(client))
-    known = set(client) | set(posed) | (static if needed else set())
-    casters = tuple(a for a in host.ids if a in known)
+    casters = shadow_casters(host.ids, host.codebooks, client, posed, static_shadows)
     return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)
 
 
@@ -122,17 +131,22 @@ def render_client(
     )
 
 
+def latents(host: SceneHost, asset: str, frames, d: int | None = None) -> np.ndarray:
+    """A dynamic asset's latents at `frames` (F, d), at `d` (default: the offered d)."""
+    cb = host.codebooks[asset]
+    w = host.state.assets[asset].weights[frames]
+    return cb.latents(host.scene.assets[asset], w, d or cb.d)
+
+
 def decoded_poses(host: SceneHost, assets, frame: int, d=None) -> dict[str, np.ndarray]:
     """The control weights the client poses the dynamic ones among `assets` with at
     `frame`: the latents at their d, quantised as a packet carries them, decoded."""
     poses = {}
     for a in assets:
-        cb = host.codebooks.get(a)
-        if cb is None:
-            continue
-        w = host.state.assets[a].weights[frame]
-        latents = cb.latents(host.scene.assets[a], w, (d or {}).get(a, cb.d))
-        poses[a] = cb.weights(round_trip(latents, cb.step))[0]
+        if a in host.codebooks:
+            cb = host.codebooks[a]
+            y = latents(host, a, frame, (d or {}).get(a))
+            poses[a] = cb.weights(round_trip(y, cb.step))[0]
     return poses
 
 
@@ -224,15 +238,10 @@ def measure_split(
 def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> float:
     """kbps of the pose packets that carry the dynamic assets among `ids` over `frames`,
     each at its codebook's offered d (one packet per frame for all of them)."""
-    latents, steps = {}, {}
-    for a in ids:
-        if a in host.codebooks:
-            cb, i = host.codebooks[a], host.ids.index(a)
-            latents[i] = cb.latents(
-                host.scene.assets[a], host.state.assets[a].weights[frames], cb.d
-            )
-            steps[i] = cb.step
-    return frame_packets_kbps(latents, steps, host.scene.fps)
+    dynamic = [a for a in ids if a in host.codebooks]
+    tracks = {host.ids.index(a): latents(host, a, frames) for a in dynamic}
+    steps = {host.ids.index(a): host.codebooks[a].step for a in dynamic}
+    return frame_packets_kbps(tracks, steps, host.scene.fps)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from revi.codec.weights import FrameDecoder, WeightDecoder
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate
+from revi.measure.split import mask_sent, shadow_casters
 from revi.render.compose import composite, mask_alpha
 from revi.scene.scene import Scene
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
@@ -260,19 +261,19 @@ class ClientPipeline:
             return self._last_server_rgb.copy(), 0.0
         # Shadows: every asset whose pose this side knows; static ones unless the server
         # found that their shadows fall on no dynamic asset and none is drawn here.
-        static = [a for a in self.ids if a not in self.codebooks]
-        cast_static = self.welcome.static_shadows or bool(set(static) & set(client))
-        known = [a for a in self.ids if a in weights or (cast_static and a in static)]
+        casters = shadow_casters(
+            self.ids, self.codebooks, client, weights, self.welcome.static_shadows
+        )
         layer = self.renderer.render(
             frame,
             visible=client,
-            shadow_casters=known,
+            shadow_casters=casters,
             background="scene" if bg_here else None,
             weights=weights,
             camera=camera,
             lights=dict(zip(self.welcome.lights, lights, strict=True)),
         )
-        masked = bool(server) and (self.welcome.mask == "depth" or bg_here)
+        masked = mask_sent(client, server, self.welcome.mask == "depth", bg_here)
         if masked and self._last_mask is None:
             raise ProtocolError(f"frame {frame}: the split needs the mask stream")
         alpha = self._last_mask if masked else None

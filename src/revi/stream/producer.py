@@ -10,7 +10,7 @@ from dataclasses import replace
 from revi.codec.mask import encode_shown, mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import FrameEncoder, WeightEncoder
-from revi.measure.split import ClientView, render_server
+from revi.measure.split import ClientView, latents, render_server
 from revi.render.compose import server_shows
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
@@ -64,14 +64,11 @@ class FrameProducer:
 
     def _latents(self, assets, frame: int) -> dict[int, object]:
         """Stream id -> latent at the client's d (the offered d for the others)."""
-        out = {}
-        for a in assets:
-            if a in self.host.codebooks:
-                cb = self.host.codebooks[a]
-                w = self.host.state.assets[a].weights[frame]
-                d = self.d.get(a, cb.d)
-                out[self.host.ids.index(a)] = cb.latents(self.host.scene.assets[a], w, d)[0]
-        return out
+        return {
+            self.host.ids.index(a): latents(self.host, a, frame, self.d.get(a))[0]
+            for a in assets
+            if a in self.host.codebooks
+        }
 
     def _state_chunk(self, frame: int) -> Chunk:
         lights = [self.host.state.lights[light.id][frame] for light in self.host.scene.spec.lights]

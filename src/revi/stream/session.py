@@ -75,6 +75,13 @@ class ServerSession:
         loop: revi.stream.server does)."""
         from revi import render
 
+        for name, value, allowed in (
+            ("mask", options.mask, MASK_METHODS),
+            ("rate", options.rate, SERVER_RATES),
+            ("prices", options.prices, PRICES),
+        ):  # before seconds of rendering
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
         self.fps = host.scene.fps
         self.renderer = render.open(host.scene)
@@ -96,12 +103,6 @@ class ServerSession:
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
         self._probe = self._measure(first)
-        if options.mask not in MASK_METHODS:
-            raise ValueError(f"mask must be one of {MASK_METHODS}, got {options.mask!r}")
-        if options.rate not in SERVER_RATES:
-            raise ValueError(f"rate must be one of {SERVER_RATES}, got {options.rate!r}")
-        if options.prices not in PRICES:
-            raise ValueError(f"prices must be one of {PRICES}, got {options.prices!r}")
         self.producer = FrameProducer(host, self.renderer, self.recipe, options.mask_crf)
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
