@@ -1,6 +1,8 @@
 import numpy as np
+import pytest
 
-from revi.codec.mask import MASK_CRF, mask_stream
+from revi.codec.errors import CodecError
+from revi.codec.mask import DEPTH_HEADER, MASK_CRF, decode_shown, encode_shown, mask_stream
 from revi.codec.quality import _SEARCH_CACHE, encoded_quality, visually_lossless
 from revi.codec.video import Recipe
 
@@ -39,3 +41,29 @@ def test_mask_stream_within_one_percent_at_its_setting(renders):
     assert report.pixel_error < 0.01
     assert report.kbps > 0 and len(report.decoded) == len(masks)
     assert report.decoded[0].dtype == np.uint8 and report.decoded[0].shape == masks[0].shape
+
+
+def test_exact_map_packets_round_trip_and_refuse_damage():
+    """The exact map is lossless; a map with nothing set is its header and a flag byte;
+    a packet cut short, padded or flipped is a clear error, never a silent map."""
+    rng = np.random.default_rng(0)
+    shown = rng.random((36, 64)) < 0.3
+    packet = encode_shown(shown, 7)
+    frame, got = decode_shown(packet, (36, 64))
+    assert frame == 7
+    np.testing.assert_array_equal(got, shown)
+    empty = encode_shown(np.zeros((36, 64), bool), 8)
+    assert len(empty) == DEPTH_HEADER.size
+    assert not decode_shown(empty, (36, 64))[1].any()
+    for bad, match in (
+        (packet[:-3], "corrupt"),
+        (packet[: DEPTH_HEADER.size], "corrupt"),
+        (empty + b"\x00", "bad flag or length"),
+        (empty[:-1] + b"\x05", "bad flag or length"),
+        (packet[:5], "truncated"),
+        (b"XX" + packet[2:], "not a REVI mask"),
+    ):
+        with pytest.raises(CodecError, match=match):
+            decode_shown(bad, (36, 64))
+    with pytest.raises(CodecError, match="the stream is"):
+        decode_shown(packet, (18, 32))

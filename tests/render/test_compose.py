@@ -6,7 +6,14 @@ import pytest
 from revi import render
 from revi.codec.quality import psnr, vmaf
 from revi.control.split import MODES, mode_split
-from revi.render.compose import client_background, compose, composite, mask_alpha, server_shows
+from revi.render.compose import (
+    client_background,
+    compose,
+    composite,
+    mask_alpha,
+    server_map,
+    video_alpha,
+)
 from revi.scene.state import compute_state
 
 FRAMES = (0, 3, 6)
@@ -82,9 +89,27 @@ def test_holdouts_compose_by_depth_exactly(session, _tiny_scene):
         client = session.render(f, visible=chars[:1], background=None)
         server = session.render(f, visible=["stage", *chars[1:]], holdouts=chars[:1])
         assert server.holdout.any() and not (server.holdout & server.mask).any()
-        shows = server_shows(server, False).astype(np.float32)
+        sent = server_map(server, client.mask, False)
+        shows = video_alpha(sent, client.mask, False)
         np.testing.assert_array_equal(composite(server.rgb, client, shows), full)
         client = session.render(f, visible=["stage", chars[0]])
         server = session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
-        shows = server_shows(server, True).astype(np.float32)
+        shows = video_alpha(server_map(server, client.mask, True), client.mask, True)
         np.testing.assert_array_equal(composite(server.rgb, client, shows), full)
+
+
+def test_the_map_marks_where_a_server_asset_hides_a_client_one(session, _tiny_scene):
+    """Client-foreground: the map is the part of the client's coverage where it is not
+    the nearest surface, and nothing outside it; where the client's own coverage is a
+    pixel off (decoded poses), the video fills the gap instead of a hole."""
+    chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
+    f = FRAMES[1]
+    client = session.render(f, visible=chars[:1], background=None)
+    server = session.render(f, visible=["stage", *chars[1:]], holdouts=chars[:1])
+    hidden = server_map(server, client.mask, False)
+    assert not (hidden & ~client.mask).any()  # only inside the client's coverage
+    np.testing.assert_array_equal(hidden, client.mask & ~server.holdout)
+    # The client's coverage a pixel off (decoded poses): the video fills the gap.
+    shifted = np.roll(client.mask, 1, axis=1)
+    alpha = video_alpha(hidden, shifted, False)
+    assert (alpha[~shifted] == 1).all() and (alpha[shifted & ~hidden] == 0).all()

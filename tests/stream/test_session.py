@@ -98,8 +98,9 @@ def _posed(session, chunks, kind) -> set[str]:
 
 def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host):
     """The server knows per pixel where the client's character is in front (it draws it
-    as a holdout): the map yields to it only there. The server characters' poses go too:
-    their shadows fall on the client's character."""
+    as a holdout): the map marks only where a server asset hides it, so the silhouettes
+    cost no bits. The server characters' poses go too: their shadows fall on the client's
+    character."""
     s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
     try:
         s.make_manifest(0)
@@ -113,9 +114,10 @@ def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host)
         s.close()
     assert _posed(s, chunks, ChunkType.SHADOW) == set(chars[1:])
     (packet,) = [c.payload for c in chunks if c.type == ChunkType.MASK]
-    frame, shows = decode_shown(packet, (54, 96))
-    assert frame == 0 and (~shows).sum() > 0
-    assert not (~shows & ~alone.mask).any()  # the video yields only to the client's asset
+    frame, hidden = decode_shown(packet, (54, 96))
+    assert frame == 0 and alone.mask.any()
+    assert not (hidden & ~alone.mask).any()  # only pixels the client's asset covers
+    assert hidden.sum() < alone.mask.sum()  # the character is in view, not all hidden
 
 
 @pytest.mark.parametrize("mode", ["client-foreground", "client-background"])

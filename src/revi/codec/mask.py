@@ -58,27 +58,36 @@ def mask_stream(
 # pixel whose surface is nearest. That bit plane goes out packed and deflated: exact at
 # every edge, and on the demo's room about a third of what the luma stream cost (measured:
 # 329 kbps against 1,054 at 320x180). Corruption is a CodecError (zlib's own checksum).
+# A map with nothing set (client-foreground's usual frame: nothing hides the client's
+# assets) is its header and one byte.
 DEPTH_MAGIC = b"RM"
-DEPTH_HEADER = struct.Struct("<2sBIHH")  # magic, version, frame, height, width
-DEPTH_VERSION = 1
+DEPTH_HEADER = struct.Struct("<2sBIHHB")  # magic, version, frame, height, width, set
+DEPTH_VERSION = 2
 
 
 def encode_shown(shown: np.ndarray, frame: int) -> bytes:
-    """The boolean (H, W) map of the pixels the server's video shows, as one packet."""
+    """The boolean (H, W) exact map of a frame as one packet."""
     h, w = shown.shape
-    body = zlib.compress(np.packbits(np.asarray(shown, bool)).tobytes(), 6)
-    return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, frame, h, w) + body
+    shown = np.asarray(shown, bool)
+    if not shown.any():
+        return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, frame, h, w, 0)
+    body = zlib.compress(np.packbits(shown).tobytes(), 6)
+    return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, frame, h, w, 1) + body
 
 
 def decode_shown(packet: bytes, shape: tuple[int, int]) -> tuple[int, np.ndarray]:
     """(frame, the boolean map) of a packet; CodecError when it is not one of `shape`."""
     if len(packet) < DEPTH_HEADER.size:
         raise CodecError(f"mask packet truncated: {len(packet)} bytes")
-    magic, version, frame, h, w = DEPTH_HEADER.unpack_from(packet)
+    magic, version, frame, h, w, anything = DEPTH_HEADER.unpack_from(packet)
     if magic != DEPTH_MAGIC or version != DEPTH_VERSION:
         raise CodecError("not a REVI mask packet (bad magic or version)")
     if (h, w) != tuple(shape):
         raise CodecError(f"mask packet of {w}x{h}, the stream is {shape[1]}x{shape[0]}")
+    if anything not in (0, 1) or (anything == 0 and len(packet) != DEPTH_HEADER.size):
+        raise CodecError(f"mask packet for frame {frame} is corrupt (bad flag or length)")
+    if not anything:
+        return frame, np.zeros((h, w), bool)
     try:
         bits = np.frombuffer(zlib.decompress(packet[DEPTH_HEADER.size :]), np.uint8)
     except zlib.error as err:

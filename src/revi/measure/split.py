@@ -12,7 +12,7 @@ at its own visually-lossless CRF.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -24,7 +24,7 @@ from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf
 from revi.measure.rate import composite_quality, reachable_target, search_crf
-from revi.render.compose import composite, mask_alpha, server_shows
+from revi.render.compose import composite, mask_alpha, server_map, video_alpha
 from revi.render.layer import Layer, RenderSession
 from revi.scene.host import SceneHost
 
@@ -150,28 +150,42 @@ def decoded_poses(host: SceneHost, assets, frame: int, d=None) -> dict[str, np.n
     return poses
 
 
-def render_server(session: RenderSession, frame: int, view: ClientView) -> Layer:
-    """The server's layer; its `holdout` marks where the client's assets are nearest."""
+@dataclass(frozen=True)
+class ServerFrame:
+    """The server's part of a frame: the layer its video carries and, with the exact map,
+    the map it sends (`revi.render.compose.server_map`; None: no map)."""
+
+    layer: Layer
+    sent: np.ndarray | None
+
+
+def render_server(session: RenderSession, frame: int, view: ClientView) -> ServerFrame:
+    """The server's layer and the exact map it sends with it."""
     background = None if view.background_on_client else "scene"
     layer = session.render(
         frame, visible=view.server, background=background, holdouts=view.server_holdouts
     )
-    if view.server_holdouts and not view.background_on_client:
-        # Client-foreground: the video keeps what lies behind the client's assets (holes
-        # would cost the encoder their edges); the map comes from the pass with holdouts.
-        drawn = session.render(frame, visible=view.server, background=background)
-        return replace(drawn, holdout=layer.holdout)
-    return layer
+    if not (view.masked and view.exact_mask):
+        return ServerFrame(layer, None)
+    if view.background_on_client:
+        return ServerFrame(layer, server_map(layer, layer.mask, True))
+    # Client-foreground: the video keeps what lies behind the client's assets (holes
+    # would cost the encoder their edges); the map needs where they are, drawn alone.
+    drawn = session.render(frame, visible=view.server, background=background)
+    coverage = session.render(frame, visible=view.client, shadow_casters=(), background=None)
+    return ServerFrame(drawn, server_map(layer, coverage.mask, False))
 
 
-def server_alpha(layer: Layer, view: ClientView, coded: np.ndarray | None = None):
-    """Where the composite shows the server's video, as alpha: the exact map (ours), the
-    decoded coded mask's soft alpha (the paper's), or None (the client's assets over the
-    server's frame)."""
-    if not view.masked:
+def server_alpha(
+    server: ServerFrame, view: ClientView, client: Layer | None, coded: np.ndarray | None = None
+):
+    """Where the composite shows the server's video, as alpha: from the exact map and
+    the client's own coverage (ours), the decoded coded mask's soft alpha (the paper's),
+    or None (the client's assets over the server's frame)."""
+    if not view.masked or client is None:
         return None
     if view.exact_mask:
-        return server_shows(layer, view.background_on_client).astype(np.float32)
+        return video_alpha(server.sent, client.mask, view.background_on_client)
     return mask_alpha(coded)
 
 
@@ -198,16 +212,19 @@ def measure_split(
     server_kbps, decoded, crf = 0.0, [None] * len(frames), None
     alphas: list = [None] * len(frames)
     if view.server:
-        layers = [render_server(session, f, view) for f in frames]
-        rgb = [layer.rgb for layer in layers]
+        parts = [render_server(session, f, view) for f in frames]
+        rgb = [part.layer.rgb for part in parts]
         if view.masked and view.exact_mask:
-            alphas = [server_alpha(layer, view) for layer in layers]
-            packets = [encode_shown(a > 0, i) for i, a in enumerate(alphas)]
+            alphas = [server_alpha(x, view, c) for x, c in zip(parts, client, strict=True)]
+            packets = [encode_shown(x.sent, i) for i, x in enumerate(parts)]
             server_kbps += kbps(sum(len(p) for p in packets), len(frames), fps)
         elif view.masked:
-            report = mask_stream([layer.mask for layer in layers], fps)
+            report = mask_stream([part.layer.mask for part in parts], fps)
             server_kbps += report.kbps
-            alphas = [server_alpha(x, view, m) for x, m in zip(layers, report.decoded, strict=True)]
+            alphas = [
+                server_alpha(x, view, c, m)
+                for x, c, m in zip(parts, client, report.decoded, strict=True)
+            ]
         if rule == "layer":
             crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
         else:

@@ -2,9 +2,15 @@
 revi.control.split.mode_split).
 
 By depth (the default): the server draws the client's assets into its depth as holdouts,
-so it knows per pixel whose surface is nearest, and sends that map exactly. The viewer
-sees the decoded video where a server asset is nearest and the client's render elsewhere:
-exact in both modes, whatever passes in front of what, walls included.
+so it knows per pixel whose surface is nearest, and sends an exact map (`server_map`).
+With the background on the client, the map is where a server asset is nearest: the
+viewer sees the video there and the client's render elsewhere. With the background on
+the server, the map is only where a server asset hides a client asset (a table's edge in
+front of a leg, a character passing in front): the client's render shows wherever it
+covers, except there. Its coverage is its own, from the poses it decoded, so a silhouette
+half a pixel off shows the server's background, not a hole, and the map carries no
+silhouettes (146 kbps on the still camera's client-foreground run, now a few bytes).
+Exact in both modes, whatever passes in front of what, walls included.
 
 Through a coded mask (the paper's client-background): the server also streams its
 foreground's coverage, and the client lays the decoded video over its own frame through it.
@@ -65,11 +71,23 @@ def composite(
     return client_foreground(server_rgb, client)
 
 
-def server_shows(server: Layer, background_on_client: bool) -> np.ndarray:
-    """The pixels the server's video shows, from its layer drawn with the client's assets
-    as holdouts: where a server asset is the nearest surface (the client draws the
-    background), or everywhere but where a client asset is (the server draws it)."""
-    return server.mask if background_on_client else ~server.holdout
+def server_map(server: Layer, client_coverage: np.ndarray, background_on_client: bool):
+    """The exact map the server sends, from its layer drawn with the client's assets as
+    holdouts: where a server asset is the nearest surface (the client draws the
+    background), or where one hides a client asset, whose `client_coverage` the server
+    draws without its own (the server draws the background)."""
+    if background_on_client:
+        return server.mask
+    return client_coverage & ~server.holdout
+
+
+def video_alpha(sent: np.ndarray, client_mask: np.ndarray, background_on_client: bool):
+    """Where the composite shows the server's video (float alpha) from the map it sent
+    and the client's own coverage: the map itself (the client draws the background), or
+    everywhere but where the client covers and the map says nothing hides it."""
+    if background_on_client:
+        return sent.astype(np.float32)
+    return (~client_mask | sent).astype(np.float32)
 
 
 @dataclass
@@ -96,5 +114,6 @@ def compose(
         frame, visible=server, background="scene" if on_server else None, holdouts=client
     )
     client_layer = session.render(frame, visible=client, background=None if on_server else "scene")
-    shows = server_shows(server_layer, not on_server).astype(np.float32)
+    sent = server_map(server_layer, client_layer.mask, not on_server)
+    shows = video_alpha(sent, client_layer.mask, not on_server)
     return Composite(composite(server_layer.rgb, client_layer, shows), server_layer, client_layer)

@@ -22,7 +22,7 @@ from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate
 from revi.measure.split import mask_sent, shadow_casters
-from revi.render.compose import composite, mask_alpha
+from revi.render.compose import composite, mask_alpha, video_alpha
 from revi.scene.scene import Scene
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
 from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
@@ -276,13 +276,16 @@ class ClientPipeline:
         masked = mask_sent(client, server, self.welcome.mask == "depth", bg_here)
         if masked and self._last_mask is None:
             raise ProtocolError(f"frame {frame}: the split needs the mask stream")
-        alpha = self._last_mask if masked else None
+        alpha = None
+        if masked:  # the exact map (ours) with the client's own coverage, or a coded alpha
+            exact = self.welcome.mask == "depth"
+            alpha = video_alpha(self._last_mask, layer.mask, bg_here) if exact else self._last_mask
         out = composite(self._last_server_rgb if server else None, layer, alpha)
         return out, layer.seconds * 1000
 
     def _mask(self, chunk: Chunk) -> np.ndarray:
-        """Where the composite shows the video: the exact map (ours), or the coded mask's
-        soft alpha (the paper's)."""
+        """The exact map (ours: `revi.render.compose.server_map`), or the coded mask's soft
+        alpha (the paper's)."""
         if self.welcome.mask == "video":
             return mask_alpha(self._decode(self.mask, chunk))
         try:
@@ -291,7 +294,7 @@ class ClientPipeline:
             raise ProtocolError(f"mask: {err}") from None
         if frame != chunk.frame:
             raise ProtocolError(f"mask: packet of frame {frame} in chunk of {chunk.frame}")
-        return shown.astype(np.float32)
+        return shown
 
     def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:
         image = decoder.decode(AccessUnit(chunk.payload, chunk.frame, False))

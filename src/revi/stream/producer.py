@@ -11,7 +11,6 @@ from revi.codec.mask import encode_shown, mask_recipe, to_luma
 from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import FrameEncoder, WeightEncoder
 from revi.measure.split import ClientView, latents, render_server
-from revi.render.compose import server_shows
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
@@ -46,12 +45,12 @@ class FrameProducer:
         view = self.view
         chunks = [self._state_chunk(frame)]
         if view.server:
-            layer = render_server(self.renderer, frame, view)
+            part = render_server(self.renderer, frame, view)
+            layer = part.layer
             self.render_seconds.append(layer.seconds)
             chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
-            if view.masked and view.exact_mask:
-                shown = server_shows(layer, view.background_on_client)
-                chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(shown, frame)))
+            if part.sent is not None:
+                chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(part.sent, frame)))
             elif view.masked:
                 unit = self.mask.encode(to_luma(layer.mask))
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))

@@ -253,8 +253,9 @@ class ServerSession:
         reference = [self.renderer.render(f).rgb for f in frames]
         # The client's part as the client will draw it: posed from the decoded weights.
         client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
-        layers = [render_server(self.renderer, f, view) for f in frames]
-        server, alphas = [x.rgb for x in layers], [server_alpha(x, view) for x in layers]
+        parts = [render_server(self.renderer, f, view) for f in frames]
+        server = [x.layer.rgb for x in parts]
+        alphas = [server_alpha(x, view, c) for x, c in zip(parts, client, strict=True)]
 
         def score(c: int) -> tuple[float, float]:
             recipe = self.recipe.with_crf(c)
