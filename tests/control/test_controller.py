@@ -67,12 +67,14 @@ def test_an_unknown_tracker_is_an_error_in_the_simulator_too():
         simulate(synthetic_trace(0, clips=1, intervals=2), "revi-norf", 0.5, tracker="median")
 
 
-def test_the_live_client_decides_what_the_simulator_replays(tiny_scene):
+@pytest.mark.parametrize("ceiling", [False, True])
+def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling):
     """The same manifests (a trace's previous-interval measurements) and the same
     measured client times in: the client's pipeline and the simulator pick the same k
-    in every interval, resource adapter included."""
+    in every interval, resource adapter included. (The traces hold prefix splits, the
+    paper's family: the client picks among them too when the mask is the coded one.)"""
     trace = synthetic_trace(seed=1, clips=1, intervals=12, characters=5)
-    simulated = simulate(trace, "revi-norf", 0.4, "nearest-first", adapt=True)
+    simulated = simulate(trace, "revi-norf", 0.4, "nearest-first", adapt=True, ceiling=ceiling)
     assets, splits = trace.index()
     (clip,) = trace.clips()
     ids = [r.asset for r in assets[(clip, 0)]]
@@ -88,9 +90,11 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene):
         assets=[AssetInfo(id=a, kind="character", dims=0) for a in ids],
         lights=[],
         mode="client-foreground",
+        mask="video",
     )
     renderer = render.open(tiny_scene)
-    pipe = ClientPipeline(welcome, tiny_scene, PlayOptions("client-foreground", 0.4), renderer)
+    options = PlayOptions("client-foreground", 0.4, ceiling=ceiling)
+    pipe = ClientPipeline(welcome, tiny_scene, options, renderer)
     video = VideoRepresentation(
         codec="libx265",
         width=64,
@@ -156,3 +160,32 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene):
     finally:
         renderer.close()
     assert len({s.k for s in simulated.steps}) > 1  # the decisions moved: a real test
+
+
+def test_the_ceiling_keeps_theta_at_the_target():
+    """Under the target theta stays at it; over, it falls as the paper's AIMD does."""
+    control = Controller("nearest-first", 0.5, adapt=False, ceiling=True)
+    for _ in range(3):
+        control.observe(0.3, 0.5)
+    assert control.theta == pytest.approx(0.5)
+    control.observe(2.0, 0.5)  # the moving average (0.725) is over
+    assert control.theta == pytest.approx(0.45)
+    assert Controller("nearest-first", 0.5, adapt=False).observe(0.3, 0.5) == pytest.approx(0.6)
+
+
+def test_an_interval_with_nothing_drawn_stays_out_of_the_tracker():
+    control = Controller("nearest-first", 0.3, adapt=False)
+    control.observe(0.0, 0.5)  # nothing drawn: theta grows, the tracker learns nothing
+    assert control.theta == pytest.approx(0.4) and control.track.value == 0.0
+    control.observe(0.6, 0.5)  # the first real measurement is the whole average
+    assert control.track.value == pytest.approx(0.6) and control.theta == pytest.approx(0.36)
+
+
+def test_any_set_needs_a_time_budget():
+    with pytest.raises(ValueError, match="time budget only"):
+        Controller("nearest-first", 0.5, budget="kbps", sets="any")
+    with pytest.raises(ValueError, match="sets must be one of"):
+        Controller("nearest-first", 0.5, sets="some")
+    control = Controller("nearest-first", 0.4, adapt=False, sets="any")
+    split = control.decide(_estimates([0.4, 0.2, 0.15]))
+    assert set(split.client_ids) == {"a1", "a2"}  # the prefix rule would take a0 alone

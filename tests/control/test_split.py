@@ -1,5 +1,6 @@
 """Splits: water-filling, the exact optimum, the dual, fixed k (property tests)."""
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -10,6 +11,7 @@ from revi.control import (
     best_split,
     dual_split,
     fixed_k,
+    subset_split,
     waterfill,
 )
 from revi.control.split import all_prefixes, ordered
@@ -98,3 +100,35 @@ def test_violated_requirement_is_reported():
     assert not best.waterfill_is_optimal and best.violations == ("a",)
     assert best.split.client_ids == ()  # taking "a" costs more than it saves
     assert waterfill(es, 1.0).client_ids == ("a", "b")
+
+
+def test_any_set_skips_a_costly_near_asset_the_prefixes_must_take():
+    """The still camera's case: the nearest character costs most to draw and saves least;
+    the depth map composes any set, so the client takes the two behind it instead."""
+    es = [
+        AssetEstimate("room", 9.0, 0.30, 500.0, 0.0, background=True),
+        AssetEstimate("edge", 1.0, 0.40, 150.0, 3.0),
+        AssetEstimate("big", 2.0, 0.20, 700.0, 3.0),
+        AssetEstimate("mid", 3.0, 0.15, 500.0, 3.0),
+    ]
+    prefix = waterfill(es, 0.4, "nearest-first")
+    assert prefix.client_ids == ("edge",)
+    fg = subset_split(es, 0.4, "nearest-first")
+    assert set(fg.client_ids) == {"big", "mid"} and fg.predicted_c == pytest.approx(0.35)
+    assert fg.predicted_kbps == pytest.approx(6 + 650)  # the room and "edge" stay as video
+    assert "room" not in subset_split(es, 2.0, "nearest-first").client_ids  # never in fg
+    bg = subset_split(es, 0.47, "farthest-first")
+    assert bg.client_ids == ("room", "mid")  # the background first, then what fits
+    assert subset_split(es, 0.2, "farthest-first").k == 0  # the background does not fit
+    # The optimum over every set is never worse than the best prefix.
+    for theta in np.linspace(0, 1.2, 13):
+        for order in ORDERS:
+            best = best_split(es, theta, order).split
+            if order == "farthest-first" or "room" not in best.client_ids:
+                assert subset_split(es, theta, order).predicted_kbps <= best.predicted_kbps + 1e-9
+
+
+def test_any_set_falls_back_to_value_order_beyond_enumeration():
+    many = [AssetEstimate(f"a{i:02d}", float(i), 0.05, 100.0 + i, 1.0) for i in range(20)]
+    split = subset_split(many, 0.26, "nearest-first")
+    assert split.k == 5 and set(split.client_ids) == {f"a{i}" for i in range(15, 20)}

@@ -80,6 +80,9 @@ def play(
     dither: Annotated[
         bool, typer.Option(help="Alternate neighbouring splits to meet Theta on average.")
     ] = False,
+    ceiling: Annotated[
+        bool, typer.Option(help="Theta never above the target (off: the paper's AIMD).")
+    ] = True,
     reference_cache: Annotated[
         Path | None,
         typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
@@ -98,7 +101,7 @@ def play(
         raise typer.BadParameter("give --target-time or --target-kbps, not both")
     if target_time is None and target_kbps is None:
         target_time = 0.5
-    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker, dither)
+    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker, dither, ceiling)
     summary = run(url, scene, out, options, token, reference_cache)
     if as_json:
         print_json(summary)

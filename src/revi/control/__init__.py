@@ -19,6 +19,7 @@ from revi.control.split import (
     fixed_k,
     mode_split,
     order_ids,
+    subset_split,
     waterfill,
 )
 from revi.control.trackers import TRACKERS, Kalman, MovingAverage, make_tracker
@@ -43,5 +44,6 @@ __all__ = [
     "make_tracker",
     "mode_split",
     "order_ids",
+    "subset_split",
     "waterfill",
 ]

@@ -14,10 +14,11 @@ from dataclasses import dataclass, field
 from revi.control.adapter import ResourceAdapter
 from revi.control.aimd import Aimd, AimdBitrate
 from revi.control.extras import Dither
-from revi.control.split import ORDERS, AssetEstimate, Split, dual_split, waterfill
+from revi.control.split import ORDERS, AssetEstimate, Split, dual_split, subset_split, waterfill
 from revi.control.trackers import Kalman, MovingAverage, make_tracker
 
 BUDGETS = ("time", "kbps")
+SETS = ("prefixes", "any")
 
 
 @dataclass
@@ -28,6 +29,14 @@ class Controller:
     budget "kbps": the dual, theta is a kbps budget as a fraction of the full cloud's.
     adapt: correct the manifest's client times by the learned device factor.
     dither: alternate between neighbouring splits to meet theta on average (time only).
+    sets: "prefixes" of the order (the paper's occlusion rule; what the profiler's traces
+    hold), or "any" set the depth map composes (`subset_split`; time only).
+    ceiling: theta never rises above the target. With the adapter, a split predicted
+    over the target is one the client already expects to be too slow; the paper's AIMD
+    probes there whenever the discrete splits leave it under (modelled on the orbit's
+    chain of prices, 5 intervals: 24-34% of runs averaged over 0.55 against 0.5
+    without the ceiling, none with it). It still falls below the target when
+    measurements come in over it.
     """
 
     order: str
@@ -36,6 +45,8 @@ class Controller:
     tracker: str = "moving-average"
     adapt: bool = True
     dither: bool = False
+    sets: str = "prefixes"
+    ceiling: bool = False
     aimd: Aimd = field(init=False)
     track: MovingAverage | Kalman = field(init=False)
     adapter: ResourceAdapter = field(init=False)
@@ -46,9 +57,13 @@ class Controller:
             raise ValueError(f"order must be one of {ORDERS}, got {self.order!r}")
         if self.budget not in BUDGETS:
             raise ValueError(f"budget must be one of {BUDGETS}, got {self.budget!r}")
-        if self.dither and self.budget != "time":
-            raise ValueError("dithering is defined for a time budget only")
+        if self.sets not in SETS:
+            raise ValueError(f"sets must be one of {SETS}, got {self.sets!r}")
+        if (self.dither or self.sets == "any") and self.budget != "time":
+            raise ValueError("dithering and any-set splits are defined for a time budget only")
         self.aimd = (Aimd if self.budget == "time" else AimdBitrate)(theta0=self.theta0)
+        if self.ceiling:
+            self.aimd.theta_max = self.aimd.theta
         self.track = make_tracker(self.tracker)
         self.adapter = ResourceAdapter()
         self.ditherer = Dither() if self.dither else None
@@ -63,6 +78,8 @@ class Controller:
         corrected = self.adapter.correct(estimates) if self.adapt else list(estimates)
         if self.budget == "kbps":
             return dual_split(corrected, self.aimd.theta * full_cloud_kbps, self.order)
+        if self.sets == "any":
+            return subset_split(corrected, self.aimd.theta, self.order)
         if self.ditherer is not None:
             return self.ditherer.choose(corrected, self.aimd.theta, self.order)
         return waterfill(corrected, self.aimd.theta, self.order)
@@ -72,8 +89,19 @@ class Controller:
     ) -> float:
         """Feed back an interval: `measured` and `target` in the budget's unit (normalised
         client time, or kbps over the full cloud's); `predicted_c` is the manifest's
-        client time of the client set, `measured_c` what it took. Returns theta."""
-        self.aimd.update(self.track.update(measured), target)
+        client time of the client set, `measured_c` what it took. Returns theta.
+
+        An interval in which the client drew nothing (time 0) raises theta, as any time
+        under the target does, but stays out of the tracker: it says nothing of what the
+        client's renders cost, and a 0 in the moving average kept raising theta for
+        three more intervals while the client was over its target (the orbit's run
+        climbed to 0.9 and measured 0.58 against 0.5)."""
+        if self.ceiling:
+            self.aimd.theta_max = max(target, self.aimd.theta_min)
+        if self.budget == "time" and measured == 0:
+            self.aimd.update(0.0, target)
+        else:
+            self.aimd.update(self.track.update(measured), target)
         if self.adapt:
             self.adapter.update(predicted_c, measured_c)
         return self.aimd.theta

@@ -2,10 +2,12 @@
 
 Assets are ordered by distance to the camera, nearest first for client-foreground or
 farthest first for client-background, and the client renders a prefix of that order (the
-paper's occlusion rule makes the prefixes the feasible family). Costs: `c` is the
-client's render time of an asset (normalised by the server's full-scene time), `b_vid`
-its video kbps if the server renders it, `b_enc` its control-weight kbps if the client
-does.
+paper's occlusion rule makes the prefixes the feasible family). Composed by the exact
+depth map, any set composes, so `subset_split` picks among all of them: the client draws
+the background first or never, as its mode says, and any of the other assets. Costs: `c`
+is the client's render time of an asset (normalised by the server's full-scene time),
+`b_vid` its video kbps if the server renders it, `b_enc` its control-weight kbps if the
+client does.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ class AssetEstimate:
     c: float  # client render time (normalised)
     b_vid: float  # kbps as server-rendered video
     b_enc: float  # kbps as control weights
+    background: bool = False  # first in client-background, never in client-foreground
 
 
 @dataclass(frozen=True)
@@ -166,3 +169,60 @@ def fixed_k(estimates: Sequence[AssetEstimate], k: int, order: str = "nearest-fi
     """The non-adaptive baseline: the client always renders the k first assets."""
     sequence = ordered(estimates, order)
     return prefix_split(sequence, min(max(k, 0), len(sequence)), order)
+
+
+SUBSET_LIMIT = 16  # 2^16 client sets, vectorised; more movable assets: greedy by value
+
+
+def subset_split(estimates: Sequence[AssetEstimate], theta: float, order: str) -> Split:
+    """Least kbps with client time <= theta over every client set the depth map composes
+    (ties: less client time). In client-background ("farthest-first") the client draws
+    the background before anything else; in client-foreground ("nearest-first") never.
+    The paper's prefixes are among these sets: where the nearest character is the
+    costliest to draw and the cheapest in bits (the still camera's, at the frame's edge:
+    0.41 of the full render for 7% of its bits), the prefixes cannot skip it."""
+    sequence = ordered(estimates, order)
+    background = [e for e in sequence if e.background] if order == "farthest-first" else []
+    movable = [e for e in sequence if not e.background]
+    budget = theta - sum(e.c for e in background)
+    if budget < 0:  # the background does not fit: nothing goes to the client
+        return prefix_split(sequence, 0, order)
+    enumerable = len(movable) <= SUBSET_LIMIT
+    take = _best_set(movable, budget) if enumerable else _greedy_set(movable, budget)
+    client = [*background, *(e for e, taken in zip(movable, take, strict=True) if taken)]
+    server = [e for e in sequence if e not in client]
+    return Split(
+        client_ids=tuple(e.id for e in client),
+        server_ids=tuple(e.id for e in server),
+        predicted_c=sum(e.c for e in client),
+        predicted_kbps=sum(e.b_enc for e in client) + sum(e.b_vid for e in server),
+        order=order,
+    )
+
+
+def _best_set(movable: Sequence[AssetEstimate], budget: float) -> list[bool]:
+    """Which movable assets the client takes: the least-kbps set within `budget`, by
+    enumeration of all 2^n (kbps saved = b_vid - b_enc of each taken)."""
+    n = len(movable)
+    sets = (np.arange(1 << n)[:, None] >> np.arange(n)) & 1  # (2^n, n) membership
+    c = sets @ np.array([e.c for e in movable], float)
+    saved = sets @ np.array([e.b_vid - e.b_enc for e in movable], float)
+    fits = c <= budget
+    best = _pick(-saved, c, fits) if fits.any() else 0
+    return [bool(x) for x in sets[best]]
+
+
+def _greedy_set(movable: Sequence[AssetEstimate], budget: float) -> list[bool]:
+    """Too many to enumerate: by kbps saved per unit of client time, taking each that
+    still fits."""
+    rank = sorted(range(len(movable)), key=lambda i: -_value(movable[i]))
+    take, spent = [False] * len(movable), 0.0
+    for i in rank:
+        e = movable[i]
+        if e.b_vid > e.b_enc and spent + e.c <= budget:
+            take[i], spent = True, spent + e.c
+    return take
+
+
+def _value(e: AssetEstimate) -> float:
+    return (e.b_vid - e.b_enc) / max(e.c, 1e-9)

@@ -87,9 +87,11 @@ def simulate(
     tracker: str = "moving-average",
     dither: bool = False,
     adapt: bool = False,
+    ceiling: bool = False,
 ) -> Summary:
     """adapt: the resource adapter corrects the estimates' client times, as the live
-    client does (off by default: the paper's policies have no adapter)."""
+    client does; ceiling: theta never above the target, as the live client's is (both
+    off by default: the paper's policies have neither)."""
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
     if order not in ORDERS:
@@ -99,7 +101,9 @@ def simulate(
     for clip in trace.clips():
         intervals = trace.intervals(clip)
         targets = target_series(target, len(intervals))
-        control = Controller(order, float(targets[0]), tracker=tracker, adapt=adapt, dither=dither)
+        control = Controller(
+            order, float(targets[0]), tracker=tracker, adapt=adapt, dither=dither, ceiling=ceiling
+        )
         previous: list[AssetRow] | None = None
         for t, interval in enumerate(intervals):
             rows = assets[(clip, interval)]

@@ -36,6 +36,7 @@ class PlayOptions:
     realtime: bool = False
     tracker: str = "moving-average"
     dither: bool = False  # alternate between neighbouring splits to meet theta on average
+    ceiling: bool = True  # theta never above the target (off: the paper's AIMD)
 
 
 @dataclass
@@ -90,12 +91,17 @@ class ClientPipeline:
         self.pose_decoders: dict[ChunkType, FrameDecoder] = {}  # once the models are in
         self.state_decoder = WeightDecoder()
         by_time = options.target_kbps is None
+        # The exact depth map composes any client set; the coded mask (the paper's) only
+        # the prefixes of the occlusion order.
+        any_set = by_time and welcome.mask == "depth" and not options.dither
         self.control = Controller(
             MODE_ORDER[options.mode],
             options.target_time if by_time else 1.0,
             budget="time" if by_time else "kbps",
             tracker=options.tracker,
             dither=options.dither and by_time,
+            sets="any" if any_set else "prefixes",
+            ceiling=options.ceiling,
         )
         self.manifest: Manifest | None = None
         self.request: Request | None = None
@@ -120,7 +126,10 @@ class ClientPipeline:
     # ---- per interval: the decision ----
     def on_manifest(self, m: Manifest) -> Request:
         self.manifest = m
-        estimates = [AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc) for a in m.assets]
+        estimates = [
+            AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc, a.kind == "background")
+            for a in m.assets
+        ]
         split = self.control.decide(estimates, m.full_cloud_kbps)
         raw_c = sum(a.c for a in m.assets if a.id in split.client_ids)
         self.intervals.append(
