@@ -5,7 +5,7 @@ from revi import render
 from revi.codec.video import Recipe
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf
-from revi.measure.split import client_view, marginal_prices, render_client
+from revi.measure.split import chain_costs, client_view, marginal_prices, render_client
 
 
 @pytest.mark.parametrize("mode", ["client-background", "client-foreground"])
@@ -37,3 +37,20 @@ def test_marginal_prices_add_up_to_what_the_clients_set_costs(stream_host, mode)
             assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:])
     finally:
         session.close()
+
+
+def test_chain_costs_price_by_the_fitted_model_not_by_noisy_steps():
+    """A chain timed with 20% noise: each asset's price comes from the fitted fixed,
+    per-triangle and per-pixel costs, so no asset is priced at the whim of its step."""
+    rng = np.random.default_rng(0)
+    triangles = [3000, 33000, 12000, 5000, 9000, 17000, 3800, 3600, 10700]
+    covered = np.cumsum([57600, 0, 0, 0, 0, 0, 0, 0, 0]).astype(float)  # the room first
+    truth = 6.0 + 1e-3 * np.cumsum(triangles) + 3e-4 * covered
+    ms = truth * rng.uniform(0.8, 1.2, len(truth))
+    prices = chain_costs(ms, triangles, covered)
+    assert min(prices) >= 0 and len(prices) == len(triangles)
+    per_asset = np.array(prices[1:]) / np.array(triangles[1:])
+    assert np.allclose(per_asset, per_asset[0])  # by triangles, not by each step's noise
+    assert per_asset[0] == pytest.approx(1e-3, rel=0.3)
+    assert sum(prices) == pytest.approx(truth[-1], rel=0.15)
+    assert prices[0] == pytest.approx(truth[0], rel=0.3)  # the fixed cost goes first

@@ -36,13 +36,16 @@ D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
 BITS_STEP = 0.25
 MAX_BITS = 16
-# Half a pixel at the nearest distance. With all 9 of the demo's characters decoded, the
-# frame scored VMAF 99.5-99.8 against the true poses at 0.5 px, 98.2-99.0 at 1 px and
-# 95.1-96.8 at 2 px (the paper asks each asset for VMAF > 95). On the still camera's
-# client-foreground run, 1 px took the composite to a minimum of 88.1, and at 0.75 px the
-# layer's search, which sees the decoded poses, had to go to CRF 10-11 (15-16 before) to
-# make up for them: a near character's pose error costs far more video than weights.
-TOLERANCE_PX = 0.5
+# A quarter of a pixel at the nearest distance. With all 9 of the demo's characters
+# decoded, the orbit's frame scored VMAF 99.5-99.8 against the true poses at 0.5 px,
+# 98.2-99.0 at 1 px and 95.1-96.8 at 2 px. The still camera's characters stand nearer and
+# a client-foreground composite holds several: with the layer uncompressed, 3, 6 and 8 of
+# them decoded scored 98.58, 96.57 and 95.95 at 0.5 px, 99.11, 97.82 and 97.44 at
+# 0.35 px, and 99.46, 98.46 and 98.15 at 0.25 px, for 2.0, 1.56 and 1.42 kbps a
+# character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. A composite at 96 leaves
+# the layer no room (its search went to CRF 2-8, above the full cloud's bits); the
+# weights cost a few hundred bits a second more.
+TOLERANCE_PX = 0.25
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24

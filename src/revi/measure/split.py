@@ -280,20 +280,46 @@ def marginal_prices(
 ) -> MarginalPrices:
     """Prices along the chain of the client's prefix sets P1 < P2 < ... of `mode`'s
     order, each drawn as the client would (its shadow casters, the scene's sky with the
-    background): asset k costs t(Pk) - t(Pk-1) in time and kbps(Pk) - kbps(Pk-1) at
-    `recipe`'s CRF. Shared costs (the shadow pass, the frame itself), occlusion and the
-    room's shadows are then counted once, where an asset alone on grey counts them all
-    again; the prices of the first k add up to what the client's set of k costs."""
+    background): asset k adds kbps(Pk) - kbps(Pk-1) at `recipe`'s CRF, and the time the
+    chain's fitted cost model gives it (`chain_costs`). Shared costs (the shadow pass,
+    occlusion, the room's shadows) are then counted once, where an asset alone on grey
+    counts them all again; the prices of the first k add up to what the client's set of
+    k costs."""
     frames = list(frames)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
-    c_ms, rate = {}, {}
-    before_ms = before_kbps = 0.0
+    rate, ms, covered = {}, [], []
+    before_kbps = 0.0
     for k, asset in enumerate(sequence, start=1):
         view = client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
         layers = [render_client(session, f, view) for f in frames]
-        ms = 1000 * float(np.median([layer.seconds for layer in layers]))
+        ms.append(1000 * float(np.median([layer.seconds for layer in layers])))
+        covered.append(float(np.mean([layer.mask.sum() for layer in layers])))
         rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)
-        # Timing noise can make a step negative; an asset never costs less than nothing.
-        c_ms[asset], rate[asset] = max(ms - before_ms, 0.0), max(rate_k - before_kbps, 0.0)
-        before_ms, before_kbps = max(ms, before_ms), max(rate_k, before_kbps)
+        # Codec noise can make a step negative; an asset never saves less than nothing.
+        rate[asset] = max(rate_k - before_kbps, 0.0)
+        before_kbps = max(rate_k, before_kbps)
+    triangles = [host.scene.assets[a].triangle_count for a in sequence]
+    c_ms = dict(zip(sequence, chain_costs(ms, triangles, covered), strict=True))
     return MarginalPrices(c_ms, rate, tuple(sequence))
+
+
+def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence[float]):
+    """Each chain step's time, from a cost model fitted to the whole chain: a set's time
+    = a fixed cost + b per triangle + c per covered pixel (a GPU is bound by one or the
+    other; lavapipe by triangles), non-negative least squares over the chain's sets.
+    Time differences alone priced the still camera's 8 characters behind the nearest at
+    0.40 where they took 0.59: a step's noise (this machine's timings swing 20%) is its
+    asset's whole price, and a client free to pick any set picks the underpriced. The
+    first step also carries the fixed cost; ms: each prefix set's median time,
+    `triangles` each step's asset's, `covered` each set's covered pixels."""
+    from scipy.optimize import nnls
+
+    n = len(ms)
+    tris = np.cumsum(np.asarray(triangles, float))
+    pixels = np.maximum.accumulate(np.asarray(covered, float))
+    scale = np.array([1.0, max(tris[-1], 1.0), max(pixels[-1], 1.0)])  # conditioning
+    design = np.column_stack([np.ones(n), tris, pixels]) / scale
+    fixed, per_triangle, per_pixel = nnls(design, np.asarray(ms, float))[0] / scale
+    steps = per_triangle * np.diff(tris, prepend=0.0) + per_pixel * np.diff(pixels, prepend=0.0)
+    steps[0] += fixed
+    return [float(x) for x in steps]
