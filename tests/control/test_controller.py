@@ -189,3 +189,17 @@ def test_any_set_needs_a_time_budget():
     control = Controller("nearest-first", 0.4, adapt=False, sets="any")
     split = control.decide(_estimates([0.4, 0.2, 0.15]))
     assert set(split.client_ids) == {"a1", "a2"}  # the prefix rule would take a0 alone
+
+
+def test_client_background_keeps_the_background_while_it_fits_the_target():
+    room = AssetEstimate("room", 9.0, 0.42, 2000.0, 0.0, background=True)
+    chars = [AssetEstimate("a", 1.0, 0.05, 100.0, 2.0)]
+    control = Controller("farthest-first", 0.5, adapt=False, ceiling=True, sets="any")
+    control.observe(0.6, 0.5)  # over: theta 0.45
+    control.observe(0.6, 0.5)  # over: theta 0.405, under the background's 0.42
+    assert control.theta < 0.42
+    assert control.decide([room, *chars]).client_ids == ("room",)
+    paper = Controller("farthest-first", 0.405, adapt=False, sets="any")
+    assert paper.decide([room, *chars]).k == 0  # without the ceiling: nothing fits
+    too_dear = AssetEstimate("room", 9.0, 0.6, 2000.0, 0.0, background=True)
+    assert control.decide([too_dear, *chars]).k == 0  # over the target itself

@@ -11,6 +11,7 @@ from revi.control import (
     best_split,
     dual_split,
     fixed_k,
+    set_time,
     subset_split,
     waterfill,
 )
@@ -132,3 +133,19 @@ def test_any_set_falls_back_to_value_order_beyond_enumeration():
     many = [AssetEstimate(f"a{i:02d}", float(i), 0.05, 100.0 + i, 1.0) for i in range(20)]
     split = subset_split(many, 0.26, "nearest-first")
     assert split.k == 5 and set(split.client_ids) == {f"a{i}" for i in range(15, 20)}
+
+
+def test_every_set_pays_the_fixed_cost_once():
+    """The chain puts the cost of drawing anything at all into its first asset's price;
+    a set without that asset still pays it, once."""
+    es = [
+        AssetEstimate("edge", 1.0, 0.40, 150.0, 3.0),  # 0.1 of it is the fixed cost
+        AssetEstimate("big", 2.0, 0.20, 700.0, 3.0),
+        AssetEstimate("mid", 3.0, 0.15, 500.0, 3.0),
+    ]
+    assert set_time(es, ["big", "mid"], "nearest-first", 0.1) == pytest.approx(0.45)
+    assert set_time(es, ["edge", "big"], "nearest-first", 0.1) == pytest.approx(0.6)
+    assert set_time(es, [], "nearest-first", 0.1) == 0.0
+    split = subset_split(es, 0.4, "nearest-first", fixed=0.1)
+    assert split.client_ids == ("big",) and split.predicted_c == pytest.approx(0.3)
+    assert subset_split(es, 0.09, "nearest-first", fixed=0.1).k == 0

@@ -11,7 +11,8 @@ from revi.measure.split import chain_costs, client_view, marginal_prices, render
 @pytest.mark.parametrize("mode", ["client-background", "client-foreground"])
 def test_marginal_prices_add_up_to_what_the_clients_set_costs(stream_host, mode):
     """Along the mode's order, the first k assets' kbps add up to the client's set of k
-    encoded directly; every asset gets a price, none negative; client-background's chain
+    encoded directly (both posed from the decoded weights, as the client poses them);
+    every asset gets a price, none negative; client-background's chain
     starts with the background, which then carries the frame's fixed cost. (A set that
     costs less than a smaller one, from timing or codec noise, prices its asset at zero:
     the sums then follow the largest so far.)"""
@@ -28,7 +29,7 @@ def test_marginal_prices_add_up_to_what_the_clients_set_costs(stream_host, mode)
         direct = []
         for k in (1, 2, 3):
             view = client_view(host, order[:k], order[k:])
-            rgb = [render_client(session, f, view).rgb for f in frames]
+            rgb = [render_client(session, f, view, host).rgb for f in frames]
             direct.append(kbps_at_crf(rgb, host.scene.fps, recipe))
             chained = sum(prices.kbps[a] for a in order[:k])
             assert chained == pytest.approx(max(direct), rel=1e-9)
@@ -47,10 +48,11 @@ def test_chain_costs_price_by_the_fitted_model_not_by_noisy_steps():
     covered = np.cumsum([57600, 0, 0, 0, 0, 0, 0, 0, 0]).astype(float)  # the room first
     truth = 6.0 + 1e-3 * np.cumsum(triangles) + 3e-4 * covered
     ms = truth * rng.uniform(0.8, 1.2, len(truth))
-    prices = chain_costs(ms, triangles, covered)
+    prices, fixed = chain_costs(ms, triangles, covered)
     assert min(prices) >= 0 and len(prices) == len(triangles)
     per_asset = np.array(prices[1:]) / np.array(triangles[1:])
     assert np.allclose(per_asset, per_asset[0])  # by triangles, not by each step's noise
     assert per_asset[0] == pytest.approx(1e-3, rel=0.3)
     assert sum(prices) == pytest.approx(truth[-1], rel=0.15)
     assert prices[0] == pytest.approx(truth[0], rel=0.3)  # the fixed cost goes first
+    assert 0 < fixed < prices[0]

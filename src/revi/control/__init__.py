@@ -19,6 +19,7 @@ from revi.control.split import (
     fixed_k,
     mode_split,
     order_ids,
+    set_time,
     subset_split,
     waterfill,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "make_tracker",
     "mode_split",
     "order_ids",
+    "set_time",
     "subset_split",
     "waterfill",
 ]

@@ -14,7 +14,15 @@ from dataclasses import dataclass, field
 from revi.control.adapter import ResourceAdapter
 from revi.control.aimd import Aimd, AimdBitrate
 from revi.control.extras import Dither
-from revi.control.split import ORDERS, AssetEstimate, Split, dual_split, subset_split, waterfill
+from revi.control.split import (
+    ORDERS,
+    AssetEstimate,
+    Split,
+    dual_split,
+    set_split,
+    subset_split,
+    waterfill,
+)
 from revi.control.trackers import Kalman, MovingAverage, make_tracker
 
 BUDGETS = ("time", "kbps")
@@ -72,17 +80,33 @@ class Controller:
     def theta(self) -> float:
         return self.aimd.theta
 
-    def decide(self, estimates: Sequence[AssetEstimate], full_cloud_kbps: float = 0.0) -> Split:
+    def decide(
+        self, estimates: Sequence[AssetEstimate], full_cloud_kbps: float = 0.0, fixed: float = 0.0
+    ) -> Split:
         """The split of the coming interval from the server's estimates (the kbps budget
-        needs the full cloud's kbps)."""
+        needs the full cloud's kbps; `fixed`: the part of the order's first asset's c that
+        any client set pays, which only an any-set split needs to know)."""
         corrected = self.adapter.correct(estimates) if self.adapt else list(estimates)
         if self.budget == "kbps":
             return dual_split(corrected, self.aimd.theta * full_cloud_kbps, self.order)
         if self.sets == "any":
-            return subset_split(corrected, self.aimd.theta, self.order)
+            return self._any_set(corrected, fixed * (self.adapter.factor if self.adapt else 1.0))
         if self.ditherer is not None:
             return self.ditherer.choose(corrected, self.aimd.theta, self.order)
         return waterfill(corrected, self.aimd.theta, self.order)
+
+    def _any_set(self, estimates: list[AssetEstimate], fixed: float) -> Split:
+        """The any-set split at theta. With the ceiling, a client-background client that
+        cannot afford a character at theta still draws the background when that alone
+        is within the target: theta under the target is AIMD bringing the mean back,
+        and falling to the full cloud for an interval cost the orbit's run 12 points of
+        saving each time, where the background alone then measured 0.42 against 0.5."""
+        split = subset_split(estimates, self.aimd.theta, self.order, fixed)
+        background = [e.id for e in estimates if e.background]
+        if split.client_ids or not self.ceiling or self.order != "farthest-first":
+            return split
+        alone = set_split(estimates, background, self.order, fixed)
+        return alone if background and alone.predicted_c <= self.aimd.theta_max else split
 
     def observe(
         self, measured: float, target: float, predicted_c: float = 0.0, measured_c: float = 0.0

@@ -13,7 +13,7 @@ client does.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -171,30 +171,58 @@ def fixed_k(estimates: Sequence[AssetEstimate], k: int, order: str = "nearest-fi
     return prefix_split(sequence, min(max(k, 0), len(sequence)), order)
 
 
+def set_time(
+    estimates: Sequence[AssetEstimate], client_ids, order: str, fixed: float = 0.0
+) -> float:
+    """The predicted client time of any client set: its assets' c, the first asset's
+    (in `order`) less the fixed cost, and the fixed cost once if the set holds anything."""
+    client = set(client_ids)
+    if not client:
+        return 0.0
+    first = ordered(estimates, order)[0].id
+    return fixed + sum(e.c - (fixed if e.id == first else 0.0) for e in estimates if e.id in client)
+
+
 SUBSET_LIMIT = 16  # 2^16 client sets, vectorised; more movable assets: greedy by value
 
 
-def subset_split(estimates: Sequence[AssetEstimate], theta: float, order: str) -> Split:
+def subset_split(
+    estimates: Sequence[AssetEstimate], theta: float, order: str, fixed: float = 0.0
+) -> Split:
     """Least kbps with client time <= theta over every client set the depth map composes
     (ties: less client time). In client-background ("farthest-first") the client draws
     the background before anything else; in client-foreground ("nearest-first") never.
+    `fixed`: the part of the first asset's c (in `order`) that is the cost of drawing
+    anything at all; any nonempty set pays it, whichever assets it holds.
     The paper's prefixes are among these sets: where the nearest character is the
     costliest to draw and the cheapest in bits (the still camera's, at the frame's edge:
     0.41 of the full render for 7% of its bits), the prefixes cannot skip it."""
     sequence = ordered(estimates, order)
+    if sequence and fixed > 0:  # the first asset's own price, the fixed cost apart
+        first = sequence[0]
+        sequence[0] = replace(first, c=max(first.c - fixed, 0.0))
     background = [e for e in sequence if e.background] if order == "farthest-first" else []
     movable = [e for e in sequence if not e.background]
-    budget = theta - sum(e.c for e in background)
-    if budget < 0:  # the background does not fit: nothing goes to the client
+    budget = theta - fixed - sum(e.c for e in background)
+    if budget < 0:  # the background (or anything at all) does not fit
         return prefix_split(sequence, 0, order)
     enumerable = len(movable) <= SUBSET_LIMIT
     take = _best_set(movable, budget) if enumerable else _greedy_set(movable, budget)
     client = [*background, *(e for e, taken in zip(movable, take, strict=True) if taken)]
-    server = [e for e in sequence if e not in client]
+    return set_split(estimates, [e.id for e in client], order, fixed)
+
+
+def set_split(
+    estimates: Sequence[AssetEstimate], client_ids, order: str, fixed: float = 0.0
+) -> Split:
+    """The split in which the client draws `client_ids` (in `order`), priced."""
+    sequence = ordered(estimates, order)
+    client = [e for e in sequence if e.id in set(client_ids)]
+    server = [e for e in sequence if e.id not in set(client_ids)]
     return Split(
         client_ids=tuple(e.id for e in client),
         server_ids=tuple(e.id for e in server),
-        predicted_c=sum(e.c for e in client),
+        predicted_c=set_time(estimates, client_ids, order, fixed),
         predicted_kbps=sum(e.b_enc for e in client) + sum(e.b_vid for e in server),
         order=order,
     )

@@ -268,6 +268,7 @@ class MarginalPrices:
     c_ms: dict[str, float]  # client render ms per frame it adds
     kbps: dict[str, float]  # kbps its pixels add to a layer (what the server's saves)
     order: tuple[str, ...]  # the order the chain added them in
+    fixed_ms: float = 0.0  # the part of the first asset's c_ms any client set pays
 
 
 def marginal_prices(
@@ -287,11 +288,20 @@ def marginal_prices(
     k costs."""
     frames = list(frames)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
+    views = [
+        client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
+        for k in range(1, len(sequence) + 1)
+    ]
+    # Frame by frame, every set in turn: a slow spell of the machine (the client still
+    # drawing the last interval beside the server) then slows every set alike, where set
+    # after set it had priced the background, first in the chain, at 0.50-0.55 of the
+    # full render in one interval and 0.20 in the next. Posed from the decoded weights, as
+    # the client poses them: every set pays for posing all of its assets.
+    drawn = [[render_client(session, f, view, host) for view in views] for f in frames]
     rate, ms, covered = {}, [], []
     before_kbps = 0.0
-    for k, asset in enumerate(sequence, start=1):
-        view = client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
-        layers = [render_client(session, f, view) for f in frames]
+    for k, asset in enumerate(sequence):
+        layers = [row[k] for row in drawn]
         ms.append(1000 * float(np.median([layer.seconds for layer in layers])))
         covered.append(float(np.mean([layer.mask.sum() for layer in layers])))
         rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)
@@ -299,8 +309,9 @@ def marginal_prices(
         rate[asset] = max(rate_k - before_kbps, 0.0)
         before_kbps = max(rate_k, before_kbps)
     triangles = [host.scene.assets[a].triangle_count for a in sequence]
-    c_ms = dict(zip(sequence, chain_costs(ms, triangles, covered), strict=True))
-    return MarginalPrices(c_ms, rate, tuple(sequence))
+    steps, fixed = chain_costs(ms, triangles, covered)
+    c_ms = dict(zip(sequence, steps, strict=True))
+    return MarginalPrices(c_ms, rate, tuple(sequence), fixed)
 
 
 def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence[float]):
@@ -310,8 +321,9 @@ def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence
     Time differences alone priced the still camera's 8 characters behind the nearest at
     0.40 where they took 0.59: a step's noise (this machine's timings swing 20%) is its
     asset's whole price, and a client free to pick any set picks the underpriced. The
-    first step also carries the fixed cost; ms: each prefix set's median time,
-    `triangles` each step's asset's, `covered` each set's covered pixels."""
+    first step also carries the fixed cost. (steps, the fixed cost); ms: each prefix
+    set's median time, `triangles` each step's asset's, `covered` each set's covered
+    pixels."""
     from scipy.optimize import nnls
 
     n = len(ms)
@@ -322,4 +334,4 @@ def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence
     fixed, per_triangle, per_pixel = nnls(design, np.asarray(ms, float))[0] / scale
     steps = per_triangle * np.diff(tris, prepend=0.0) + per_pixel * np.diff(pixels, prepend=0.0)
     steps[0] += fixed
-    return [float(x) for x in steps]
+    return [float(x) for x in steps], float(fixed)

@@ -20,7 +20,7 @@ from revi.codec.video import AccessUnit, HevcDecoder
 from revi.codec.weights import FrameDecoder, WeightDecoder
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
-from revi.control.split import MODE_ORDER, AssetEstimate
+from revi.control.split import MODE_ORDER, AssetEstimate, set_time
 from revi.measure.split import mask_sent, shadow_casters
 from revi.render.compose import composite, mask_alpha, video_alpha
 from revi.scene.scene import Scene
@@ -65,6 +65,8 @@ class IntervalRecord:
     measured_kbps: float = 0.0
     full_cloud_kbps_measured: float = 0.0  # filled in by the evaluation
     b_enc_offered: dict[str, float] = field(default_factory=dict)
+    c_offered: dict[str, float] = field(default_factory=dict)  # the manifest's, every asset
+    device_factor: float = 1.0  # the adapter's measured / predicted when it decided
     weights_kbps: float = 0.0  # the client set's pose packets, measured
     layer_crf: int | None = None  # the server layer's CRF (the server's composite search)
     rate_encodes: int = 0
@@ -124,14 +126,18 @@ class ClientPipeline:
             raise ProtocolError(f"model of {self.ids[chunk.stream]}: {err}") from None
 
     # ---- per interval: the decision ----
-    def on_manifest(self, m: Manifest) -> Request:
-        self.manifest = m
-        estimates = [
+    @staticmethod
+    def _estimates(m: Manifest) -> list[AssetEstimate]:
+        return [
             AssetEstimate(a.id, a.distance, a.c, a.b_vid, a.b_enc, a.kind == "background")
             for a in m.assets
         ]
-        split = self.control.decide(estimates, m.full_cloud_kbps)
-        raw_c = sum(a.c for a in m.assets if a.id in split.client_ids)
+
+    def on_manifest(self, m: Manifest) -> Request:
+        self.manifest = m
+        estimates = self._estimates(m)
+        split = self.control.decide(estimates, m.full_cloud_kbps, m.c_fixed)
+        raw_c = set_time(estimates, split.client_ids, self.control.order, m.c_fixed)
         self.intervals.append(
             IntervalRecord(
                 m.interval,
@@ -143,6 +149,8 @@ class ClientPipeline:
                 m.full_cloud_kbps,
                 m.full_render_ms,
                 b_enc_offered={a.id: a.b_enc for a in m.assets if a.id in split.client_ids},
+                c_offered={a.id: a.c for a in m.assets},
+                device_factor=self.control.adapter.factor,
             )
         )
         self.request = Request(
@@ -178,9 +186,13 @@ class ClientPipeline:
             accepted.rate_ms,
         )
         if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
-            c = {a.id: a.c for a in self.manifest.assets}
             rec.client, rec.server = tuple(accepted.client), tuple(accepted.server)
-            rec.predicted_c = sum(c.get(a, 0.0) for a in rec.client)
+            rec.predicted_c = set_time(
+                self._estimates(self.manifest),
+                rec.client,
+                self.control.order,
+                self.manifest.c_fixed,
+            )
 
     def on_interval_end(self) -> None:
         """Feed the interval's measurements back to the controller."""

@@ -74,6 +74,12 @@ class Manifest(_Message):
     assets: list[AssetOffer]
     full_cloud_kbps: float = Field(ge=0, description="kbps of the whole scene as video")
     full_render_ms: float = Field(gt=0, description="server render time of the whole scene")
+    c_fixed: float = Field(
+        0.0,
+        ge=0,
+        description="normalised per-frame cost any client set pays (drawing anything at all); "
+        "included in the c of the first asset in the mode's order",
+    )
     estimator: str = Field(description="where b_vid and c come from, e.g. previous-interval")
     refresh: int = Field(gt=0, description="intervals until the next manifest")
 

@@ -29,6 +29,7 @@ class Estimates:
     full_ms: float
     full_kbps: float
     source: str  # "previous-interval" (the probe) or an estimator's kind
+    fixed_ms: float = 0.0  # of the first asset's c_ms in the mode's order, what any set pays
 
 
 @dataclass(frozen=True)
@@ -85,6 +86,7 @@ def build_manifest(
         assets=offers,
         full_cloud_kbps=estimates.full_kbps,
         full_render_ms=estimates.full_ms,
+        c_fixed=estimates.fixed_ms / estimates.full_ms,
         estimator=estimates.source,
         refresh=refresh,
     )

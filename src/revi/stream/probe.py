@@ -38,6 +38,7 @@ class Probe:
     full_ms: float  # the whole scene, median ms per frame
     full_kbps: float  # the whole scene at the session's CRF
     full_frames: tuple[np.ndarray, ...]  # the whole scene's renders (for the CRF search)
+    fixed_ms: float = 0.0  # of the first asset's c_ms in the chain, what any client set pays
 
 
 def probe_frames(start: int, end: int, count: int = PROBE_FRAMES) -> list[int]:
@@ -58,7 +59,7 @@ def probe(
     for the whole scene only (a trained estimator gives the rest)."""
     if prices not in (*PRICES, None):
         raise ValueError(f"prices must be one of {PRICES}, got {prices!r}")
-    fps, c_ms, kbps = host.scene.fps, {}, {}
+    fps, c_ms, kbps, fixed_ms = host.scene.fps, {}, {}, 0.0
     full = render_frames(session, frames, host.ids, host.ids)
     full_ms = full.ms
     if prices == "marginal":
@@ -66,7 +67,7 @@ def probe(
         chain = marginal_prices(
             host, session, frames[:CHAIN_FRAMES], mode, recipe.with_crf(crf), static_shadows
         )
-        c_ms, kbps = chain.c_ms, chain.kbps
+        c_ms, kbps, fixed_ms = chain.c_ms, chain.kbps, chain.fixed_ms
         # The chain ends with every asset on the client: the full render, timed with the
         # rest of the chain. Normalising by it keeps the prices' ratios free of the
         # machine's speed between two sets of renders (a slow spell during the separate
@@ -75,4 +76,5 @@ def probe(
     for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)
         c_ms[a], kbps[a] = measured.ms, kbps_at_crf(measured.rgb, fps, recipe)
-    return Probe(c_ms, kbps, full_ms, kbps_at_crf(full.rgb, fps, recipe), full.rgb)
+    full_kbps = kbps_at_crf(full.rgb, fps, recipe)
+    return Probe(c_ms, kbps, full_ms, full_kbps, full.rgb, fixed_ms)

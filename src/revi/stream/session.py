@@ -197,7 +197,7 @@ class ServerSession:
         the interval (the paper's REVI w/ RF)."""
         if self.estimator is None:
             source = f"previous-interval ({self.options.prices})"
-            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source)
+            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source, p.fixed_ms)
         from revi.estimate.features import features_at, scene_features
 
         if not self._features:  # per-frame features of the whole clip, once per session
