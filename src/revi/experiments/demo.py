@@ -5,7 +5,8 @@ the same cast under a still camera, serves each with `revi serve` on a free loop
 and runs `revi play`: client-background at Theta = 0.5 on the orbit, client-foreground at
 Theta = 0.4 on the still camera, each twice, with our server and with the paper's
 configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of assets
-alone), so each gain can be attributed. Then it measures every prefix split of the orbit
+alone; `revi play --no-ceiling`: the paper's AIMD, and with the coded mask the prefix
+splits), so each gain can be attributed. Then it measures every prefix split of the orbit
 scene in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws its runs
 on the same axes. runs/demo/report.html has the tables, the per-interval plots, the figures and
 the composite videos. QUICK=1 runs a smaller, shorter version of the same.
@@ -34,7 +35,7 @@ class DemoRun:
     mode: str
     theta: float
     camera: str
-    paper: bool = False  # the server in the paper's configuration (`revi serve --paper`)
+    paper: bool = False  # the paper's configuration (`serve --paper`, `play --no-ceiling`)
 
 
 @dataclass(frozen=True)
@@ -191,7 +192,7 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         t0 = time.perf_counter()
         summaries[run.name] = _play(scenes[run.camera], out / run.name, run, out / "reference")
         folders[run.name] = out / run.name
-        server = "the paper's server" if run.paper else "our server"
+        server = "the paper's configuration" if run.paper else "ours"
         plot_run(folders[run.name], f"{run.name}: {run.mode}, target {run.theta}, {server}")
         took = time.perf_counter() - t0
         print(f"{run.name} ({took:.0f} s): {headline(summaries[run.name])}", flush=True)
@@ -238,6 +239,7 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict
             "--reference-cache",
             str(references),
             "--json",
+            *(["--no-ceiling"] if run.paper else []),
         )
         result = subprocess.run(cmd, check=True, capture_output=True, text=True)
     finally:
