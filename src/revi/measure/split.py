@@ -29,6 +29,7 @@ from revi.render.layer import Layer, RenderSession
 from revi.scene.host import SceneHost
 
 RATE_RULES = ("composite", "layer")
+CALIBRATION_SETS = 3  # the lightest assets' first prefixes, timed beside the chain
 PROFILE_START_CRF = 28
 PROFILE_ENCODES = 10  # enough for the search to converge from any start
 
@@ -292,29 +293,46 @@ def marginal_prices(
         client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
         for k in range(1, len(sequence) + 1)
     ]
+    # More sets for the fit only, the lightest assets' first CALIBRATION_SETS prefixes:
+    # they pin the fixed cost, which a chain that starts with its heaviest asset (the
+    # still camera's nearest) leaves to extrapolation (fitted at 17 ms, where small sets
+    # measured 3-6 ms under their prices).
+    triangles = [host.scene.assets[a].triangle_count for a in sequence]
+    lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
+    for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1):
+        views.append(client_view(host, lightest[:k], lightest[k:], static_shadows=static_shadows))
     # Frame by frame, every set in turn: a slow spell of the machine (the client still
     # drawing the last interval beside the server) then slows every set alike, where set
     # after set it had priced the background, first in the chain, at 0.50-0.55 of the
     # full render in one interval and 0.20 in the next. Posed from the decoded weights, as
     # the client poses them: every set pays for posing all of its assets.
     drawn = [[render_client(session, f, view, host) for view in views] for f in frames]
-    rate, ms, covered = {}, [], []
-    before_kbps = 0.0
+    ms = [1000 * float(np.median([row[k].seconds for row in drawn])) for k in range(len(views))]
+    covered = [float(np.mean([row[k].mask.sum() for row in drawn])) for k in range(len(views))]
+    rate, before_kbps = {}, 0.0
     for k, asset in enumerate(sequence):
         layers = [row[k] for row in drawn]
-        ms.append(1000 * float(np.median([layer.seconds for layer in layers])))
-        covered.append(float(np.mean([layer.mask.sum() for layer in layers])))
         rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)
         # Codec noise can make a step negative; an asset never saves less than nothing.
         rate[asset] = max(rate_k - before_kbps, 0.0)
         before_kbps = max(rate_k, before_kbps)
-    triangles = [host.scene.assets[a].triangle_count for a in sequence]
-    steps, fixed = chain_costs(ms, triangles, covered)
+    n = len(sequence)
+    by_name = dict(zip(sequence, triangles, strict=True))
+    calibration = [
+        (ms[n + k], sum(by_name[a] for a in lightest[: k + 1]), covered[n + k])
+        for k in range(len(ms) - n)
+    ]
+    steps, fixed = chain_costs(ms[:n], triangles, covered[:n], calibration)
     c_ms = dict(zip(sequence, steps, strict=True))
     return MarginalPrices(c_ms, rate, tuple(sequence), fixed)
 
 
-def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence[float]):
+def chain_costs(
+    ms: Sequence[float],
+    triangles: Sequence[int],
+    covered: Sequence[float],
+    calibration: Sequence[tuple[float, float, float]] = (),
+):
     """Each chain step's time, from a cost model fitted to the whole chain: a set's time
     = a fixed cost + b per triangle + c per covered pixel (a GPU is bound by one or the
     other; lavapipe by triangles), non-negative least squares over the chain's sets.
@@ -323,15 +341,17 @@ def chain_costs(ms: Sequence[float], triangles: Sequence[int], covered: Sequence
     asset's whole price, and a client free to pick any set picks the underpriced. The
     first step also carries the fixed cost. (steps, the fixed cost); ms: each prefix
     set's median time, `triangles` each step's asset's, `covered` each set's covered
-    pixels."""
+    pixels; `calibration`: more sets' (ms, triangles, covered pixels), for the fit
+    only."""
     from scipy.optimize import nnls
 
-    n = len(ms)
     tris = np.cumsum(np.asarray(triangles, float))
     pixels = np.maximum.accumulate(np.asarray(covered, float))
+    points = np.column_stack([np.ones(len(ms)), tris, pixels, ms])
+    for set_ms, set_triangles, set_pixels in calibration:
+        points = np.vstack([points, [1.0, set_triangles, set_pixels, set_ms]])
     scale = np.array([1.0, max(tris[-1], 1.0), max(pixels[-1], 1.0)])  # conditioning
-    design = np.column_stack([np.ones(n), tris, pixels]) / scale
-    fixed, per_triangle, per_pixel = nnls(design, np.asarray(ms, float))[0] / scale
+    fixed, per_triangle, per_pixel = nnls(points[:, :3] / scale, points[:, 3])[0] / scale
     steps = per_triangle * np.diff(tris, prepend=0.0) + per_pixel * np.diff(pixels, prepend=0.0)
     steps[0] += fixed
     return [float(x) for x in steps], float(fixed)
