@@ -201,5 +201,7 @@ def test_client_background_keeps_the_background_while_it_fits_the_target():
     assert control.decide([room, *chars]).client_ids == ("room",)
     paper = Controller("farthest-first", 0.405, adapt=False, sets="any")
     assert paper.decide([room, *chars]).k == 0  # without the ceiling: nothing fits
+    near = AssetEstimate("room", 9.0, 0.55, 2000.0, 0.0, background=True)
+    assert control.decide([near, *chars]).client_ids == ("room",)  # within 0.5 / 0.9
     too_dear = AssetEstimate("room", 9.0, 0.6, 2000.0, 0.0, background=True)
     assert control.decide([too_dear, *chars]).k == 0  # over the target itself

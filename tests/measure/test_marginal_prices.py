@@ -5,17 +5,16 @@ from revi import render
 from revi.codec.video import Recipe
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf
-from revi.measure.split import chain_costs, client_view, marginal_prices, render_client
+from revi.measure.split import chain_costs, marginal_prices
 
 
 @pytest.mark.parametrize("mode", ["client-background", "client-foreground"])
-def test_marginal_prices_add_up_to_what_the_clients_set_costs(stream_host, mode):
-    """Along the mode's order, the first k assets' kbps add up to the client's set of k
-    encoded directly (both posed from the decoded weights, as the client poses them);
-    every asset gets a price, none negative; client-background's chain
-    starts with the background, which then carries the frame's fixed cost. (A set that
-    costs less than a smaller one, from timing or codec noise, prices its asset at zero:
-    the sums then follow the largest so far.)"""
+def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mode):
+    """Along the mode's order, the first k assets' kbps add up to what the server's layer
+    saves when they move (the whole scene against the rest, each encoded directly);
+    every asset gets a price, none negative; client-background's chain starts with the
+    background, which saves the most. (A step that saves less than nothing, from codec
+    noise, prices its asset at zero: the sums then follow the least so far.)"""
     host = stream_host
     frames = list(range(4))
     recipe = Recipe(gop=host.scene.spec.interval).with_crf(24)
@@ -26,13 +25,18 @@ def test_marginal_prices_add_up_to_what_the_clients_set_costs(stream_host, mode)
         assert prices.order == tuple(order)
         assert set(prices.c_ms) == set(prices.kbps) == set(host.ids)
         assert min(prices.c_ms.values()) >= 0 and min(prices.kbps.values()) >= 0
-        direct = []
+        full = kbps_at_crf([session.render(f).rgb for f in frames], host.scene.fps, recipe)
+        rest = [full]
         for k in (1, 2, 3):
-            view = client_view(host, order[:k], order[k:])
-            rgb = [render_client(session, f, view, host).rgb for f in frames]
-            direct.append(kbps_at_crf(rgb, host.scene.fps, recipe))
+            on_client = bool(host.background() & set(order[:k]))
+            rgb = [
+                session.render(f, visible=order[k:], background=None if on_client else "scene").rgb
+                for f in frames
+            ]
+            rest.append(kbps_at_crf(rgb, host.scene.fps, recipe))
             chained = sum(prices.kbps[a] for a in order[:k])
-            assert chained == pytest.approx(max(direct), rel=1e-9)
+            assert chained == pytest.approx(full - min(rest), rel=1e-9)
+        assert sum(prices.kbps.values()) == pytest.approx(full, rel=1e-9)
         if mode == "client-background":
             assert order[0] in host.background()
             assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:])

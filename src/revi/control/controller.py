@@ -97,16 +97,19 @@ class Controller:
 
     def _any_set(self, estimates: list[AssetEstimate], fixed: float) -> Split:
         """The any-set split at theta. With the ceiling, a client-background client that
-        cannot afford a character at theta still draws the background when that alone
-        is within the target: theta under the target is AIMD bringing the mean back,
-        and falling to the full cloud for an interval cost the orbit's run 12 points of
-        saving each time, where the background alone then measured 0.42 against 0.5."""
+        cannot afford a character at theta still draws the background while that alone
+        is predicted within one AIMD step (1 / beta) of the target: theta under the
+        target is AIMD bringing the mean back, the background alone is the least this
+        mode draws, and falling to the full cloud for an interval cost the orbit's run
+        12-14 points of saving each time (the background alone, priced at 0.49-0.55
+        with the device factor, measured 0.42-0.48 against 0.5)."""
         split = subset_split(estimates, self.aimd.theta, self.order, fixed)
         background = [e.id for e in estimates if e.background]
         if split.client_ids or not self.ceiling or self.order != "farthest-first":
             return split
         alone = set_split(estimates, background, self.order, fixed)
-        return alone if background and alone.predicted_c <= self.aimd.theta_max else split
+        within = alone.predicted_c <= self.aimd.theta_max / self.aimd.beta
+        return alone if background and within else split
 
     def observe(
         self, measured: float, target: float, predicted_c: float = 0.0, measured_c: float = 0.0

@@ -282,11 +282,12 @@ def marginal_prices(
 ) -> MarginalPrices:
     """Prices along the chain of the client's prefix sets P1 < P2 < ... of `mode`'s
     order, each drawn as the client would (its shadow casters, the scene's sky with the
-    background): asset k adds kbps(Pk) - kbps(Pk-1) at `recipe`'s CRF, and the time the
-    chain's fitted cost model gives it (`chain_costs`). Shared costs (the shadow pass,
-    occlusion, the room's shadows) are then counted once, where an asset alone on grey
-    counts them all again; the prices of the first k add up to what the client's set of
-    k costs."""
+    background): asset k saves the server's layer kbps(Sk-1) - kbps(Sk) at `recipe`'s
+    CRF, Sk being all but Pk (`server_chain_kbps`), and takes the time the chain's fitted
+    cost model gives it (`chain_costs`). Shared costs (the shadow pass, occlusion, the
+    room's shadows) are then counted once, where an asset alone on grey counts them all
+    again; the prices of the first k add up to what the client's set of k costs and what
+    the server's layer saves."""
     frames = list(frames)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
     views = [
@@ -309,13 +310,7 @@ def marginal_prices(
     drawn = [[render_client(session, f, view, host) for view in views] for f in frames]
     ms = [1000 * float(np.median([row[k].seconds for row in drawn])) for k in range(len(views))]
     covered = [float(np.mean([row[k].mask.sum() for row in drawn])) for k in range(len(views))]
-    rate, before_kbps = {}, 0.0
-    for k, asset in enumerate(sequence):
-        layers = [row[k] for row in drawn]
-        rate_k = kbps_at_crf([layer.rgb for layer in layers], host.scene.fps, recipe)
-        # Codec noise can make a step negative; an asset never saves less than nothing.
-        rate[asset] = max(rate_k - before_kbps, 0.0)
-        before_kbps = max(rate_k, before_kbps)
+    rate = server_chain_kbps(host, session, frames, sequence, recipe)
     n = len(sequence)
     by_name = dict(zip(sequence, triangles, strict=True))
     calibration = [
@@ -325,6 +320,33 @@ def marginal_prices(
     steps, fixed = chain_costs(ms[:n], triangles, covered[:n], calibration)
     c_ms = dict(zip(sequence, steps, strict=True))
     return MarginalPrices(c_ms, rate, tuple(sequence), fixed)
+
+
+def server_chain_kbps(
+    host: SceneHost, session: RenderSession, frames: Sequence[int], sequence, recipe: Recipe
+) -> dict[str, float]:
+    """What each asset of the chain saves the server's layer at `recipe`'s CRF when it
+    moves to the client after the ones before it: kbps(Sk-1) - kbps(Sk), Sk all but the
+    first k, drawn as the server draws its layer. What an asset adds to the client's
+    layer is not what the server's saves: on the still camera the nearest character,
+    half out of the frame, cost a black layer its whole bits, where the server's layer,
+    which draws the room behind it instead, saved 7%."""
+    background = host.background()
+    before = kbps_at_crf(
+        [session.render(f).rgb for f in frames], host.scene.fps, recipe
+    )  # S0: the whole scene
+    saved = {}
+    for k, asset in enumerate(sequence, start=1):
+        server, on_client = sequence[k:], bool(background & set(sequence[:k]))
+        rgb = [
+            session.render(f, visible=server, background=None if on_client else "scene").rgb
+            for f in frames
+        ]
+        now = kbps_at_crf(rgb, host.scene.fps, recipe) if server else 0.0
+        # Codec noise can make a step negative; an asset never saves less than nothing.
+        saved[asset] = max(before - now, 0.0)
+        before = min(before, now)
+    return saved
 
 
 def chain_costs(

@@ -49,8 +49,9 @@ class AssetOffer(_Message):
     order: int = Field(ge=0, description="rank by distance, nearest first")
     b_vid: float = Field(
         ge=0,
-        description="kbps if the server renders it, alone on grey: at this session's CRF "
-        "over the previous interval's probe, or an estimator's prediction",
+        description="kbps if the server renders it: what it saves the server's layer along "
+        "the mode's chain (marginal prices) or alone on grey (alone prices), over the "
+        "previous interval's probe, or an estimator's prediction",
     )
     b_enc: float = Field(ge=0, description="kbps of its control weights at d")
     c: float = Field(ge=0, description="client render time, normalised by full_render_ms")

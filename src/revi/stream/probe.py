@@ -3,9 +3,9 @@ previous interval (the paper's "REVI w/o RF").
 
 A probe renders a few consecutive frames of an interval through the measurement core:
 the whole scene, and each asset's price, in one of two ways:
-- "marginal" (ours): what each asset adds where the session's mode hands it to the
-  client, measured along the chain of the client's prefix sets (`measure.split.
-  marginal_prices`), at the server layer's current CRF;
+- "marginal" (ours): what each asset costs the client and saves the server's layer where
+  the session's mode hands it to the client, measured along the chain of the client's
+  prefix sets (`measure.split.marginal_prices`), at the server layer's current CRF;
 - "alone" (the paper's): each asset alone, its own shadows only, on the neutral grey, at
   the full scene's CRF.
 Both price video in steady state (one keyframe per GOP). That is `kbps_at_crf`; the
