@@ -48,3 +48,22 @@ def test_resource_adapter_learns_a_slower_client():
     assert corrected.c == pytest.approx(0.2, rel=1e-3)
     adapter.update(0.0, 1.0)  # a zero prediction carries no information
     assert math.isfinite(adapter.factor)
+
+
+def test_the_deadline_margin_shrinks_over_the_target_and_creeps_back():
+    from revi.control.aimd import Deadline
+
+    d = Deadline()
+    d.target = 0.5
+    assert d.theta == pytest.approx(0.4)  # starts at 0.8 of the target
+    d.update(0.6, 0.5)  # over: margin x 0.8
+    assert d.margin == pytest.approx(0.64)
+    d.update(0.3, 0.5)  # under: + 0.01
+    assert d.margin == pytest.approx(0.65)
+    d.target = 0.2  # a new target takes effect at once
+    assert d.theta == pytest.approx(0.13)
+    for _ in range(100):
+        d.update(0.0, 0.5)
+    assert d.margin == 1.0  # never above the target itself
+    with pytest.raises(ValueError, match="Deadline needs"):
+        Deadline(decrease=1.0)

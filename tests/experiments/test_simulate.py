@@ -5,7 +5,14 @@ import sys
 import numpy as np
 import pytest
 
-from revi.experiments.simulate import POLICIES, simulate, sweep, synthetic_trace, target_series
+from revi.experiments.simulate import (
+    POLICIES,
+    TARGET_SHAPES,
+    simulate,
+    sweep,
+    synthetic_trace,
+    target_series,
+)
 from revi.profile.trace import Trace
 
 
@@ -68,3 +75,14 @@ def test_cli_simulate_sweep_json():
     rows = json.loads(out.stdout)
     assert [r["target"] for r in rows] == [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.65, 0.75, 0.85]
     assert set(rows[0]) == {"target", *POLICIES}
+
+
+@pytest.mark.parametrize("target", [0.5, *TARGET_SHAPES])
+def test_the_deadline_mode_holds_nearly_every_interval_under_the_target(target):
+    """On Fig. 6's target shapes: at most 5% of intervals over, where AIMD on the mean
+    runs over in about half of them; the price is saving."""
+    trace = synthetic_trace(seed=3, clips=8, intervals=60)
+    held = simulate(trace, "revi-norf", target, adapt=True, budget="deadline")
+    mean = simulate(trace, "revi-norf", target, adapt=True)
+    assert held.over_target <= 0.05 < mean.over_target
+    assert held.bitrate_saving < mean.bitrate_saving

@@ -83,6 +83,9 @@ def play(
     ceiling: Annotated[
         bool, typer.Option(help="Theta never above the target (off: the paper's AIMD).")
     ] = True,
+    deadline: Annotated[
+        bool, typer.Option(help="Hold Theta per interval (<= 5% over), not on average.")
+    ] = False,
     reference_cache: Annotated[
         Path | None,
         typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
@@ -101,7 +104,9 @@ def play(
         raise typer.BadParameter("give --target-time or --target-kbps, not both")
     if target_time is None and target_kbps is None:
         target_time = 0.5
-    options = PlayOptions(mode, target_time, target_kbps, realtime, tracker, dither, ceiling)
+    options = PlayOptions(
+        mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline
+    )
     summary = run(url, scene, out, options, token, reference_cache)
     if as_json:
         print_json(summary)

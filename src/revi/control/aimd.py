@@ -40,3 +40,37 @@ class AimdBitrate(Aimd):
     """The dual scenario: a kbps budget (normalised by the full-cloud kbps) that grows
     additively while the tracked bitrate is under its target and shrinks multiplicatively
     when it is over."""
+
+
+@dataclass
+class Deadline:
+    """The hard-deadline mode (the paper's future work): theta = margin x the target, and
+    AIMD moves the margin, not theta. An interval over the target shrinks the margin
+    multiplicatively, one under it grows the margin additively, so the share of intervals
+    over the target settles near `increase / (increase + margin * -ln(decrease))`: about
+    5% with these defaults. A target that changes takes effect at once, where AIMD on
+    theta needs many intervals to come down a step (0.9 a time)."""
+
+    margin0: float = 0.8
+    increase: float = 0.01
+    decrease: float = 0.8
+    floor: float = 0.05
+    margin: float = field(init=False)
+    target: float = field(init=False, default=0.0)
+
+    def __post_init__(self) -> None:
+        if not (self.increase > 0 and 0 < self.decrease < 1 and 0 < self.floor <= 1):
+            raise ValueError("Deadline needs increase > 0, 0 < decrease < 1, 0 < floor <= 1")
+        self.margin = min(max(self.margin0, self.floor), 1.0)
+
+    @property
+    def theta(self) -> float:
+        return self.margin * self.target
+
+    def update(self, measured: float, target: float) -> float:
+        if measured > target:
+            self.margin *= self.decrease
+        else:
+            self.margin += self.increase
+        self.margin = min(max(self.margin, self.floor), 1.0)
+        return self.margin

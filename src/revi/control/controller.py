@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from revi.control.adapter import ResourceAdapter
-from revi.control.aimd import Aimd, AimdBitrate
+from revi.control.aimd import Aimd, AimdBitrate, Deadline
 from revi.control.extras import Dither
 from revi.control.split import (
     ORDERS,
@@ -25,7 +25,7 @@ from revi.control.split import (
 )
 from revi.control.trackers import Kalman, MovingAverage, make_tracker
 
-BUDGETS = ("time", "kbps")
+BUDGETS = ("time", "kbps", "deadline")
 SETS = ("prefixes", "any")
 
 
@@ -35,6 +35,8 @@ class Controller:
 
     budget "time": theta bounds the normalised client time, the paper's problem (2);
     budget "kbps": the dual, theta is a kbps budget as a fraction of the full cloud's.
+    budget "deadline": a time budget held per interval, not on average (`Deadline`:
+    theta = a learned margin x the current target, set by `aim`).
     adapt: correct the manifest's client times by the learned device factor.
     dither: alternate between neighbouring splits to meet theta on average (time only).
     sets: "prefixes" of the order (the paper's occlusion rule; what the profiler's traces
@@ -55,7 +57,7 @@ class Controller:
     dither: bool = False
     sets: str = "prefixes"
     ceiling: bool = False
-    aimd: Aimd = field(init=False)
+    aimd: Aimd | Deadline = field(init=False)
     track: MovingAverage | Kalman = field(init=False)
     adapter: ResourceAdapter = field(init=False)
     ditherer: Dither | None = field(init=False)
@@ -67,9 +69,15 @@ class Controller:
             raise ValueError(f"budget must be one of {BUDGETS}, got {self.budget!r}")
         if self.sets not in SETS:
             raise ValueError(f"sets must be one of {SETS}, got {self.sets!r}")
-        if (self.dither or self.sets == "any") and self.budget != "time":
+        if (self.dither or self.ceiling) and self.budget == "deadline":
+            raise ValueError("the deadline mode holds its own margin: no dither or ceiling")
+        if (self.dither or self.sets == "any") and self.budget == "kbps":
             raise ValueError("dithering and any-set splits are defined for a time budget only")
-        self.aimd = (Aimd if self.budget == "time" else AimdBitrate)(theta0=self.theta0)
+        if self.budget == "deadline":
+            self.aimd = Deadline()
+            self.aimd.target = self.theta0
+        else:
+            self.aimd = (Aimd if self.budget == "time" else AimdBitrate)(theta0=self.theta0)
         if self.ceiling:
             self.aimd.theta_max = self.aimd.theta
         self.track = make_tracker(self.tracker)
@@ -94,6 +102,12 @@ class Controller:
         if self.ditherer is not None:
             return self.ditherer.choose(corrected, self.aimd.theta, self.order)
         return waterfill(corrected, self.aimd.theta, self.order)
+
+    def aim(self, target: float) -> None:
+        """The coming interval's target, for a policy that plans against it directly
+        (the deadline mode; AIMD on theta learns targets through `observe`)."""
+        if isinstance(self.aimd, Deadline):
+            self.aimd.target = target
 
     def _any_set(self, estimates: list[AssetEstimate], fixed: float) -> Split:
         """The any-set split at theta. With the ceiling, a client-background client that
@@ -125,7 +139,9 @@ class Controller:
         climbed to 0.9 and measured 0.58 against 0.5)."""
         if self.ceiling:
             self.aimd.theta_max = max(target, self.aimd.theta_min)
-        if self.budget == "time" and measured == 0:
+        if self.budget == "deadline":  # each interval against its own target, untracked
+            self.aimd.update(measured, target)
+        elif self.budget == "time" and measured == 0:
             self.aimd.update(0.0, target)
         else:
             self.aimd.update(self.track.update(measured), target)

@@ -62,6 +62,7 @@ class Summary:
     bitrate_saving: float  # 1 - sum(kbps) / sum(full-cloud kbps)
     mean_client_c: float
     tracking_error: float  # mean |client_c - target|
+    over_target: float  # share of intervals whose client time was over the target
     steps: tuple[Step, ...]
 
 
@@ -88,10 +89,12 @@ def simulate(
     dither: bool = False,
     adapt: bool = False,
     ceiling: bool = False,
+    budget: str = "time",
 ) -> Summary:
     """adapt: the resource adapter corrects the estimates' client times, as the live
     client does; ceiling: theta never above the target, as the live client's is (both
-    off by default: the paper's policies have neither)."""
+    off by default: the paper's policies have neither); budget: "time" (AIMD on theta,
+    the paper's) or "deadline" (`revi.control.aimd.Deadline`)."""
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
     if order not in ORDERS:
@@ -102,7 +105,13 @@ def simulate(
         intervals = trace.intervals(clip)
         targets = target_series(target, len(intervals))
         control = Controller(
-            order, float(targets[0]), tracker=tracker, adapt=adapt, dither=dither, ceiling=ceiling
+            order,
+            float(targets[0]),
+            budget=budget,
+            tracker=tracker,
+            adapt=adapt,
+            dither=dither,
+            ceiling=ceiling,
         )
         previous: list[AssetRow] | None = None
         for t, interval in enumerate(intervals):
@@ -129,6 +138,7 @@ def simulate(
         bitrate_saving=1 - sum(s.kbps for s in steps) / total if total else 0.0,
         mean_client_c=float(np.mean([s.client_c for s in steps])),
         tracking_error=float(np.mean([abs(s.client_c - s.target) for s in steps])),
+        over_target=float(np.mean([s.client_c > s.target for s in steps])),
         steps=tuple(steps),
     )
 
@@ -162,6 +172,7 @@ def _choose(
             )
             for r in rows
         ]
+    control.aim(target)
     split = control.decide(estimates)
     c = {e.id: e.c for e in estimates}
     return options[split.k], sum(c[a] for a in split.client_ids)
@@ -332,6 +343,7 @@ def policy_reports(
             "bitrate_saving": round(r.bitrate_saving, 4),
             "mean_client_c": round(r.mean_client_c, 4),
             "tracking_error": round(r.tracking_error, 4),
+            "over_target": round(r.over_target, 4),
         }
         for r in results
     ]

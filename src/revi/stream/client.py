@@ -37,6 +37,7 @@ class PlayOptions:
     tracker: str = "moving-average"
     dither: bool = False  # alternate between neighbouring splits to meet theta on average
     ceiling: bool = True  # theta never above the target (off: the paper's AIMD)
+    deadline: bool = False  # hold the target per interval, not on average (Deadline)
 
 
 @dataclass
@@ -96,14 +97,15 @@ class ClientPipeline:
         # The exact depth map composes any client set; the coded mask (the paper's) only
         # the prefixes of the occlusion order.
         any_set = by_time and welcome.mask == "depth" and not options.dither
+        deadline = by_time and options.deadline
         self.control = Controller(
             MODE_ORDER[options.mode],
             options.target_time if by_time else 1.0,
-            budget="time" if by_time else "kbps",
+            budget="deadline" if deadline else "time" if by_time else "kbps",
             tracker=options.tracker,
-            dither=options.dither and by_time,
+            dither=options.dither and by_time and not deadline,
             sets="any" if any_set else "prefixes",
-            ceiling=options.ceiling,
+            ceiling=options.ceiling and not deadline,
         )
         self.manifest: Manifest | None = None
         self.request: Request | None = None
