@@ -52,3 +52,54 @@ def kbps_at_crf(rgb: Sequence[np.ndarray], fps: int, recipe: Recipe) -> float:
     h, w = rgb[0].shape[:2]
     units = HevcEncoder(w, h, fps, recipe).encode_all(list(rgb))
     return steady_kbps([u.size for u in units], fps, recipe.gop)
+
+
+@dataclass(frozen=True)
+class AssetLayers:
+    """One frame's assets, each drawn alone with every shadow caster present: its colour
+    and its depth (1 where it is absent). Any set's layer is their depth composite, exact
+    for this renderer (binary coverage, no transparency, lighting local to each surface),
+    so a profiler renders each asset once per frame instead of every set."""
+
+    ids: tuple[str, ...]
+    rgb: np.ndarray  # (N, H, W, 3) uint8
+    depth: np.ndarray  # (N, H, W) float32
+    sky: tuple  # the scene's background colour, RGB in 0..1
+
+    def layer(
+        self, visible, background: tuple | str | None = SCENE_BACKGROUND, holdouts=()
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(rgb, coverage) of `visible` as the renderer draws it: over the sky
+        ("scene"), a colour, or transparent black (None); `holdouts` hide what lies
+        behind them and leave their own pixels transparent."""
+        drawn = [self.ids.index(a) for a in visible]
+        held = [self.ids.index(a) for a in holdouts if a not in set(visible)]
+        h, w = self.depth.shape[1:]
+        rgb = np.zeros((h, w, 3), np.uint8)
+        mask = np.zeros((h, w), bool)
+        if drawn:
+            both = drawn + held
+            nearest = np.argmin(self.depth[both], axis=0)
+            near_depth = np.take_along_axis(self.depth[both], nearest[None], 0)[0]
+            mask = (near_depth < 1.0) & (nearest < len(drawn))
+            chosen = np.asarray(drawn)[np.minimum(nearest, len(drawn) - 1)]
+            picked = np.take_along_axis(self.rgb, chosen[None, ..., None], 0)[0]
+            rgb[mask] = picked[mask]
+        if background is not None:
+            colour = self.sky if background == SCENE_BACKGROUND else tuple(background)
+            fill = np.round(np.asarray(colour[:3], float) * 255).astype(np.uint8)
+            rgb[~mask] = fill
+        return rgb, mask
+
+
+def render_assets(session: RenderSession, frame: int) -> AssetLayers:
+    """Every asset of the scene drawn alone at `frame`, every shadow caster present."""
+    ids = tuple(a.id for a in session.scene.spec.assets)
+    layers = [session.render(frame, visible=[a], background=None, depth=True) for a in ids]
+    sky = tuple(session.scene.spec.environment.sky_color)
+    return AssetLayers(
+        ids,
+        np.stack([x.rgb for x in layers]),
+        np.stack([x.depth for x in layers]),
+        sky,
+    )

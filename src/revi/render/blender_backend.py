@@ -133,8 +133,10 @@ class BlenderSession(RenderSession):
         raise RuntimeError("the Blender worker closed its output")
 
     def _draw(self, r: DrawRequest) -> Layer:
-        if r.holdouts:
-            raise NotImplementedError("the Blender backend draws no holdouts yet (use pygfx)")
+        if r.holdouts or r.depth:
+            raise NotImplementedError(
+                "the Blender backend draws no holdouts and reads no depth yet (use pygfx)"
+            )
         frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
         poses = {}
         for entry in self.scene.spec.assets:

@@ -23,6 +23,7 @@ class Layer:
     mask: np.ndarray  # (H, W) bool: pixels where a drawn asset is the nearest surface
     seconds: float  # posing + draw + read-back of this frame, warm-up excluded
     holdout: np.ndarray  # (H, W) bool: pixels where a holdout is the nearest surface
+    depth: np.ndarray | None = None  # (H, W) float32 in [0, 1] (1: nothing), when asked
 
     @property
     def rgb(self) -> np.ndarray:
@@ -48,6 +49,7 @@ class DrawRequest:
     background: tuple | str | None
     weights: dict[str, np.ndarray]
     view: FrameView
+    depth: bool = False  # read the depth buffer back too
 
 
 class RenderSession(ABC):
@@ -69,6 +71,7 @@ class RenderSession(ABC):
         camera: np.ndarray | None = None,
         lights: dict[str, np.ndarray] | None = None,
         holdouts: Iterable[str] | None = None,
+        depth: bool = False,
     ) -> Layer:
         """Draw `visible` assets (default: all) at `frame`.
 
@@ -82,6 +85,8 @@ class RenderSession(ABC):
         holdouts: assets drawn into depth only: they hide what is behind them, and the
         pixels where one is the nearest surface are `Layer.holdout` (transparent in the
         layer) - the client's coverage and depth order against the other side's assets.
+        depth: also read back the depth buffer (`Layer.depth`; measurement only, outside
+        the timed draw).
         """
         ids = {a.id for a in self.scene.spec.assets}
         drawn = ids if visible is None else set(visible)
@@ -107,6 +112,7 @@ class RenderSession(ABC):
             background,
             weights or {},
             view,
+            depth,
         )
         return self._draw(request)
 

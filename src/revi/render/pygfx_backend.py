@@ -290,7 +290,8 @@ class PygfxSession(RenderSession):
             w, h = self.size
             rgba = over_background(np.zeros((h, w, 4), np.uint8), r.background, self.sky)
             nothing = np.zeros((h, w), bool)
-            return Layer(rgba, nothing, time.perf_counter() - start, nothing)
+            far = np.ones((h, w), np.float32) if r.depth else None
+            return Layer(rgba, nothing, time.perf_counter() - start, nothing, far)
         for asset_id, parts in self.parts.items():
             drawn, casts, held = asset_id in visible, asset_id in casters, asset_id in r.holdouts
             proxied = asset_id in self.proxies
@@ -318,7 +319,19 @@ class PygfxSession(RenderSession):
         holdout = (alpha > 0) & ~mask
         rgba[holdout] = 0
         rgba = over_background(rgba, r.background, self.sky)
-        return Layer(rgba, mask, time.perf_counter() - start, holdout)
+        seconds = time.perf_counter() - start
+        return Layer(rgba, mask, seconds, holdout, self._depth() if r.depth else None)
+
+    def _depth(self) -> np.ndarray:
+        """The last draw's depth buffer (depth32float), read back."""
+        texture = self.renderer._blender.get_texture("depth")
+        w, h = texture.size[:2]
+        data = self.renderer._device.queue.read_texture(
+            {"texture": texture, "mip_level": 0, "origin": (0, 0, 0), "aspect": "depth-only"},
+            {"offset": 0, "bytes_per_row": 4 * w, "rows_per_image": h},
+            texture.size,
+        )
+        return np.frombuffer(data, np.float32).reshape(h, w).copy()
 
     def close(self) -> None:
         self.canvas.close()
