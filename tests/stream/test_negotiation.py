@@ -85,3 +85,25 @@ def test_a_huge_repeated_request_is_checked_in_linear_time(stream_host, priced):
     with pytest.raises(RequestError, match=rf"repeated \['{hero}'\]") as err:
         validate_request(m, _request(m, [hero] * 150_000))
     assert err.value.code == "bad-split"
+
+
+def test_errors_quote_a_few_short_peer_names_only(stream_host, priced):
+    """A megabyte name, or thousands of U+0085 names, come back as a few dozen characters
+    each (they came back whole, 2.5x larger as JSON escapes)."""
+    m = build_manifest("s", 0, stream_host, priced, VIDEO, refresh=1)
+    hero = next(a.id for a in m.assets if a.d_max)
+    for names in (["x" * (1 << 20)], ["\u0085" * 50 + str(i) for i in range(5000)]):
+        with pytest.raises(RequestError) as err:
+            validate_request(m, _request(m, [hero, *names]))
+        assert err.value.code == "unknown-asset" and len(str(err.value)) < 450
+    assert "(1,048,576 characters)" in str(
+        pytest.raises(RequestError, validate_request, m, _request(m, ["y" * (1 << 20)])).value
+    )
+
+
+def test_a_d_for_a_static_asset_is_refused(stream_host, priced):
+    m = build_manifest("s", 0, stream_host, priced, VIDEO, refresh=1)
+    static = next(a.id for a in m.assets if not a.d_max)
+    with pytest.raises(RequestError, match="is static: it takes no d") as err:
+        validate_request(m, _request(m, [static], d={static: 3}))
+    assert err.value.code == "bad-d"

@@ -55,3 +55,29 @@ def test_a_client_is_answered_while_another_session_is_set_up(stream_scene):
     assert r["setup_s"] > 1.0, r  # the setup took long enough to block a loop visibly
     # The second client's answer came during the first one's setup, not after it.
     assert r["lead_s"] > 0.5, r
+
+
+async def _oversized(scene_dir) -> tuple[object, object]:
+    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30)))
+    runner = web.AppRunner(server.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
+    try:
+        async with aiohttp.ClientSession() as http:
+            ws = await http.ws_connect(url)
+            await ws.send_str('{"type": "hello", "mode": "' + "x" * (2 << 20) + '"}')
+            msg = await ws.receive(timeout=30)
+            await ws.close()
+    finally:
+        await runner.cleanup()
+        server.worker.close()
+    return msg.type, ws.close_code
+
+
+def test_a_message_larger_than_the_protocol_needs_closes_the_connection(stream_scene):
+    """2 MiB of hello: closed as too big (1009) before it is parsed or echoed."""
+    kind, code = asyncio.run(_oversized(stream_scene))
+    assert kind in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED)
+    assert code == aiohttp.WSCloseCode.MESSAGE_TOO_BIG

@@ -92,6 +92,24 @@ def build_manifest(
     )
 
 
+PEER_NAME_CHARS = 40  # of a name the peer sent, at most, in an error sent back
+PEER_NAMES = 5  # names the peer sent, at most, in an error sent back
+
+
+def peer_names(names) -> str:
+    """Names a peer sent, as an error quotes them: a few, each cut short, never the
+    megabytes a hostile request can carry (a 16 MiB name came back whole)."""
+    names = sorted(names)
+    shown = []
+    for name in names[:PEER_NAMES]:
+        quoted = ascii(name)  # escapes count: U+0085 is 4 characters quoted
+        if len(quoted) > PEER_NAME_CHARS:
+            quoted = f"{quoted[:PEER_NAME_CHARS]}... ({len(name):,} characters)"
+        shown.append(quoted)
+    more = f" and {len(names) - PEER_NAMES:,} more" if len(names) > PEER_NAMES else ""
+    return "[" + ", ".join(shown) + "]" + more
+
+
 def validate_request(m: Manifest | None, request: Request) -> RequestedSplit:
     """The request as a checked split; RequestError if it does not fit manifest `m`."""
     if m is None or request.interval != m.interval:
@@ -104,14 +122,19 @@ def validate_request(m: Manifest | None, request: Request) -> RequestedSplit:
     named = Counter(request.client) + Counter(request.server)
     unknown = sorted(set(named) - set(offered))
     if unknown:
-        raise RequestError("unknown-asset", f"assets not in the manifest: {unknown}")
+        raise RequestError("unknown-asset", f"assets not in the manifest: {peer_names(unknown)}")
     twice = sorted(a for a, n in named.items() if n > 1)
     missing = sorted(set(offered) - set(named))
     if twice or missing:
-        raise RequestError("bad-split", f"every asset once: repeated {twice}, missing {missing}")
+        raise RequestError(
+            "bad-split",
+            f"every asset once: repeated {peer_names(twice)}, missing {peer_names(missing)}",
+        )
     d = {}
     for a in request.client:
         offer = offered[a]
+        if not offer.d_max and a in request.d:
+            raise RequestError("bad-d", f"{a} is static: it takes no d")
         want = request.d.get(a, offer.d)
         if offer.d_max and not 1 <= want <= offer.d_max:
             raise RequestError("bad-d", f"{a}: d must be within 1..{offer.d_max}, got {want}")
@@ -121,6 +144,6 @@ def validate_request(m: Manifest | None, request: Request) -> RequestedSplit:
         raise RequestError(
             "bad-d",
             "d given for assets the client does not render: "
-            f"{sorted(set(request.d) - set(request.client))}",
+            f"{peer_names(set(request.d) - set(request.client))}",
         )
     return RequestedSplit(tuple(request.client), tuple(request.server), d)

@@ -32,6 +32,10 @@ from revi.stream.wire import ProtocolError
 
 REQUEST_TIMEOUT = 30.0
 SILENCE_TIMEOUT = 120.0  # a client silent this long after a frame is gone
+# A client sends hellos, requests, acks and pings: a request naming 10,000 assets of 40
+# characters is 0.5 MB. Larger messages close the connection (1009, message too big)
+# before they are parsed; it was 64 MiB, and a 16 MiB name came back in the error.
+MAX_CLIENT_MESSAGE = 1 << 20
 log = logging.getLogger("revi.stream.server")
 
 
@@ -84,7 +88,7 @@ class Server:
     async def handle(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
             return web.Response(status=401, text="missing or wrong session token\n")
-        ws = web.WebSocketResponse(max_msg_size=64 << 20)
+        ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE)
         await ws.prepare(request)
         session = None
         reason = "end of clip"
