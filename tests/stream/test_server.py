@@ -81,3 +81,36 @@ def test_a_message_larger_than_the_protocol_needs_closes_the_connection(stream_s
     kind, code = asyncio.run(_oversized(stream_scene))
     assert kind in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED)
     assert code == aiohttp.WSCloseCode.MESSAGE_TOO_BIG
+
+
+async def _reset_mid_session(scene_dir, monkeypatch) -> None:
+    async def reset(self, ws, session, hello):
+        raise ConnectionResetError("Cannot write to closing transport")
+
+    monkeypatch.setattr(Server, "_run", reset)  # the fault: the peer resets under a send
+    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30)))
+    runner = web.AppRunner(server.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
+    try:
+        async with aiohttp.ClientSession() as http:
+            ws = await http.ws_connect(url)
+            await ws.send_str(Hello(mode="client-background").model_dump_json())
+            await ws.receive(timeout=120)
+            await ws.close()
+    finally:
+        await runner.cleanup()
+        server.worker.close()
+    assert not server.sessions
+
+
+def test_a_reset_connection_is_logged_as_a_disconnect(stream_scene, monkeypatch, caplog):
+    """A peer that resets the connection ends its session as a disconnect, one line, no
+    traceback (it was an unhandled ConnectionResetError, logged as the end of the clip)."""
+    with caplog.at_level("INFO", logger="revi.stream.server"):
+        asyncio.run(_reset_mid_session(stream_scene, monkeypatch))
+    ended = [r for r in caplog.records if "ended" in r.getMessage()]
+    assert len(ended) == 1 and ended[0].getMessage().endswith("client disconnected")
+    assert not any(r.exc_info for r in caplog.records)

@@ -9,12 +9,35 @@ import typer
 
 from revi.cli.common import AsJson, print_json
 
+TOKEN_ENV = "REVI_TOKEN"
+TokenFile = Annotated[
+    Path | None,
+    typer.Option(help=f"Read the session token from this file (or set ${TOKEN_ENV})."),
+]
+
+
+def session_token(token: str | None, token_file: Path | None) -> str | None:
+    """The session token: --token (visible in `ps`), else --token-file, else $REVI_TOKEN."""
+    import os
+
+    if token is not None and token_file is not None:
+        raise typer.BadParameter("give --token or --token-file, not both")
+    if token_file is not None:
+        try:
+            token = token_file.read_text().strip()
+        except OSError as err:
+            raise typer.BadParameter(f"cannot read {token_file}: {err.strerror}") from None
+        if not token:
+            raise typer.BadParameter(f"{token_file} holds no token")
+    return token if token is not None else os.environ.get(TOKEN_ENV) or None
+
 
 def serve(
     scene_dir: Annotated[Path, typer.Argument(help="The scene folder to stream.")],
     host: str = "127.0.0.1",
     port: Annotated[int, typer.Option(help="0: any free port (printed).")] = 8765,
     token: Annotated[str | None, typer.Option(help="Require this session token.")] = None,
+    token_file: TokenFile = None,
     crf: Annotated[int | None, typer.Option(help="Fixed CRF (default: VMAF search).")] = None,
     target_vmaf: float = 95.0,
     refresh: Annotated[int, typer.Option(help="Intervals per manifest.")] = 1,
@@ -60,6 +83,7 @@ def serve(
         rate=rate,
         prices=prices,
     )
+    token = session_token(token, token_file)
     run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
 
 
@@ -75,6 +99,7 @@ def play(
     ),
     target_kbps: Annotated[float | None, typer.Option(help="A bitrate target instead.")] = None,
     token: str | None = None,
+    token_file: TokenFile = None,
     realtime: Annotated[bool, typer.Option(help="Pace at fps; late frames skipped.")] = False,
     tracker: str = "moving-average",
     dither: Annotated[
@@ -107,7 +132,7 @@ def play(
     options = PlayOptions(
         mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline
     )
-    summary = run(url, scene, out, options, token, reference_cache)
+    summary = run(url, scene, out, options, session_token(token, token_file), reference_cache)
     if as_json:
         print_json(summary)
     else:

@@ -102,6 +102,8 @@ class Server:
             await self._run(ws, session, hello)
         except _Closed:
             reason = "client closed the connection"
+        except ConnectionError:  # reset or aborted under a send: not a server fault
+            reason = "client disconnected"
         except TimeoutError:
             reason = "client went silent"
         except ProtocolError as err:
@@ -198,9 +200,24 @@ class Server:
             await ws.send_str(ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json())
 
 
+LOOPBACK = ("127.0.0.1", "localhost", "::1")
+
+
+def open_warning(config: ServerConfig) -> str | None:
+    """What to say when anyone who can reach the address can stream the scene."""
+    if config.token or config.host in LOOPBACK:
+        return None
+    return (
+        f"serving {config.host} without a token: anyone who can reach it can open sessions "
+        "(give --token-file or $REVI_TOKEN)"
+    )
+
+
 def serve(config: ServerConfig) -> None:
     """Run until interrupted; prints one JSON line with the address once listening."""
     logging.basicConfig(level=logging.INFO, format="revi serve: %(message)s", stream=sys.stderr)
+    if open_warning(config):
+        log.warning(open_warning(config))
     server = Server(config)
 
     async def main() -> None:
