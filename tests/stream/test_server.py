@@ -1,6 +1,7 @@
 """The server in this process, on 127.0.0.1: a session's setup does not block others."""
 
 import asyncio
+import contextlib
 import time
 
 import aiohttp
@@ -11,6 +12,21 @@ from revi.stream.server import Server, ServerConfig
 from revi.stream.session import StreamOptions
 
 
+@contextlib.asynccontextmanager
+async def _serving(scene_dir, options: StreamOptions):
+    """A server in this process on a free loopback port: (the server, its session URL)."""
+    server = Server(ServerConfig(scene_dir, options=options))
+    runner = web.AppRunner(server.app(), access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    try:
+        yield server, f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
+    finally:
+        await runner.cleanup()
+        server.worker.close()
+
+
 async def _first_message(ws) -> tuple[object, float]:
     msg = await ws.receive(timeout=120)
     return parse_control(msg.data), time.perf_counter()
@@ -18,28 +34,21 @@ async def _first_message(ws) -> tuple[object, float]:
 
 async def _two_clients(scene_dir) -> dict:
     # No fixed CRF: the setup runs the visually-lossless search (seconds).
-    server = Server(ServerConfig(scene_dir, options=StreamOptions()))
-    runner = web.AppRunner(server.app(), access_log=None)
-    await runner.setup()
-    site = web.TCPSite(runner, "127.0.0.1", 0)
-    await site.start()
-    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
-    try:
-        async with aiohttp.ClientSession() as http:
-            first = await http.ws_connect(url)
-            await first.send_str(Hello(mode="client-background").model_dump_json())
-            sent = time.perf_counter()
-            welcome = asyncio.create_task(_first_message(first))
-            await asyncio.sleep(0.3)  # the first session is being set up now
-            second = await http.ws_connect(url)
-            await second.send_str('{"type": "ack", "frame": 0}')  # not a hello
-            error, answered = await _first_message(second)
-            await second.close()
-            hello_back, welcomed = await welcome
-            await first.close()
-    finally:
-        await runner.cleanup()
-        server.worker.close()
+    async with (
+        _serving(scene_dir, StreamOptions()) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        first = await http.ws_connect(url)
+        await first.send_str(Hello(mode="client-background").model_dump_json())
+        sent = time.perf_counter()
+        welcome = asyncio.create_task(_first_message(first))
+        await asyncio.sleep(0.3)  # the first session is being set up now
+        second = await http.ws_connect(url)
+        await second.send_str('{"type": "ack", "frame": 0}')  # not a hello
+        error, answered = await _first_message(second)
+        await second.close()
+        hello_back, welcomed = await welcome
+        await first.close()
     return {
         "error": error,
         "welcome": hello_back,
@@ -58,21 +67,14 @@ def test_a_client_is_answered_while_another_session_is_set_up(stream_scene):
 
 
 async def _oversized(scene_dir) -> tuple[object, object]:
-    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30)))
-    runner = web.AppRunner(server.app(), access_log=None)
-    await runner.setup()
-    site = web.TCPSite(runner, "127.0.0.1", 0)
-    await site.start()
-    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
-    try:
-        async with aiohttp.ClientSession() as http:
-            ws = await http.ws_connect(url)
-            await ws.send_str('{"type": "hello", "mode": "' + "x" * (2 << 20) + '"}')
-            msg = await ws.receive(timeout=30)
-            await ws.close()
-    finally:
-        await runner.cleanup()
-        server.worker.close()
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30)) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        ws = await http.ws_connect(url)
+        await ws.send_str('{"type": "hello", "mode": "' + "x" * (2 << 20) + '"}')
+        msg = await ws.receive(timeout=30)
+        await ws.close()
     return msg.type, ws.close_code
 
 
@@ -88,21 +90,14 @@ async def _reset_mid_session(scene_dir, monkeypatch) -> None:
         raise ConnectionResetError("Cannot write to closing transport")
 
     monkeypatch.setattr(Server, "_run", reset)  # the fault: the peer resets under a send
-    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30)))
-    runner = web.AppRunner(server.app(), access_log=None)
-    await runner.setup()
-    site = web.TCPSite(runner, "127.0.0.1", 0)
-    await site.start()
-    url = f"ws://127.0.0.1:{runner.addresses[0][1]}/session"
-    try:
-        async with aiohttp.ClientSession() as http:
-            ws = await http.ws_connect(url)
-            await ws.send_str(Hello(mode="client-background").model_dump_json())
-            await ws.receive(timeout=120)
-            await ws.close()
-    finally:
-        await runner.cleanup()
-        server.worker.close()
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30)) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        ws = await http.ws_connect(url)
+        await ws.send_str(Hello(mode="client-background").model_dump_json())
+        await ws.receive(timeout=120)
+        await ws.close()
     assert not server.sessions
 
 

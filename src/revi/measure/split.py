@@ -279,6 +279,7 @@ def marginal_prices(
     mode: str,
     recipe: Recipe,
     static_shadows: bool = True,
+    full_rgb: Sequence[np.ndarray] | None = None,
 ) -> MarginalPrices:
     """Prices along the chain of the client's prefix sets P1 < P2 < ... of `mode`'s
     order, each drawn as the client would (its shadow casters, the scene's sky with the
@@ -287,7 +288,8 @@ def marginal_prices(
     cost model gives it (`chain_costs`). Shared costs (the shadow pass, occlusion, the
     room's shadows) are then counted once, where an asset alone on grey counts them all
     again; the prices of the first k add up to what the client's set of k costs and what
-    the server's layer saves."""
+    the server's layer saves. `full_rgb`: the whole scene's renders of `frames`, when
+    the caller has them (the probe does)."""
     frames = list(frames)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
     views = [
@@ -300,8 +302,13 @@ def marginal_prices(
     # measured 3-6 ms under their prices).
     triangles = [host.scene.assets[a].triangle_count for a in sequence]
     lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
-    for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1):
-        views.append(client_view(host, lightest[:k], lightest[k:], static_shadows=static_shadows))
+    calibration_sets = [
+        lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)
+    ]
+    views += [
+        client_view(host, s, lightest[len(s) :], static_shadows=static_shadows)
+        for s in calibration_sets
+    ]
     # Frame by frame, every set in turn: a slow spell of the machine (the client still
     # drawing the last interval beside the server) then slows every set alike, where set
     # after set it had priced the background, first in the chain, at 0.50-0.55 of the
@@ -310,12 +317,11 @@ def marginal_prices(
     drawn = [[render_client(session, f, view, host) for view in views] for f in frames]
     ms = [1000 * float(np.median([row[k].seconds for row in drawn])) for k in range(len(views))]
     covered = [float(np.mean([row[k].mask.sum() for row in drawn])) for k in range(len(views))]
-    rate = server_chain_kbps(host, session, frames, sequence, recipe)
+    rate = server_chain_kbps(host, session, frames, sequence, recipe, full_rgb)
     n = len(sequence)
-    by_name = dict(zip(sequence, triangles, strict=True))
     calibration = [
-        (ms[n + k], sum(by_name[a] for a in lightest[: k + 1]), covered[n + k])
-        for k in range(len(ms) - n)
+        (ms[n + k], sum(host.scene.assets[a].triangle_count for a in s), covered[n + k])
+        for k, s in enumerate(calibration_sets)
     ]
     steps, fixed = chain_costs(ms[:n], triangles, covered[:n], calibration)
     c_ms = dict(zip(sequence, steps, strict=True))
@@ -323,18 +329,24 @@ def marginal_prices(
 
 
 def server_chain_kbps(
-    host: SceneHost, session: RenderSession, frames: Sequence[int], sequence, recipe: Recipe
+    host: SceneHost,
+    session: RenderSession,
+    frames: Sequence[int],
+    sequence,
+    recipe: Recipe,
+    full_rgb: Sequence[np.ndarray] | None = None,
 ) -> dict[str, float]:
     """What each asset of the chain saves the server's layer at `recipe`'s CRF when it
     moves to the client after the ones before it: kbps(Sk-1) - kbps(Sk), Sk all but the
     first k, drawn as the server draws its layer. What an asset adds to the client's
     layer is not what the server's saves: on the still camera the nearest character,
     half out of the frame, cost a black layer its whole bits, where the server's layer,
-    which draws the room behind it instead, saved 7%."""
+    which draws the room behind it instead, saved 7%. `full_rgb`: the whole scene's
+    renders of `frames`, when the caller has them."""
     background = host.background()
-    before = kbps_at_crf(
-        [session.render(f).rgb for f in frames], host.scene.fps, recipe
-    )  # S0: the whole scene
+    if full_rgb is None:
+        full_rgb = [session.render(f).rgb for f in frames]
+    before = kbps_at_crf(list(full_rgb), host.scene.fps, recipe)  # S0: the whole scene
     saved = {}
     for k, asset in enumerate(sequence, start=1):
         server, on_client = sequence[k:], bool(background & set(sequence[:k]))

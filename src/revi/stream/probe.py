@@ -65,7 +65,13 @@ def probe(
     if prices == "marginal":
         crf = recipe.crf if layer_crf is None else layer_crf
         chain = marginal_prices(
-            host, session, frames[:CHAIN_FRAMES], mode, recipe.with_crf(crf), static_shadows
+            host,
+            session,
+            frames[:CHAIN_FRAMES],
+            mode,
+            recipe.with_crf(crf),
+            static_shadows,
+            full.rgb[:CHAIN_FRAMES],
         )
         c_ms, kbps, fixed_ms = chain.c_ms, chain.kbps, chain.fixed_ms
         # The chain ends with every asset on the client: the full render, timed with the
