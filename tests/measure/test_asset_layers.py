@@ -6,6 +6,7 @@ import pytest
 from revi import render
 from revi.codec.quality import psnr
 from revi.measure.layers import render_assets
+from revi.measure.split import decoded_poses
 
 
 @pytest.fixture(scope="module")
@@ -29,15 +30,32 @@ def test_any_set_is_the_depth_composite_of_its_assets(session, stream_host):
             rest = [a for a in ids if a not in visible]
             held = rest[: int(rng.integers(0, len(rest) + 1))]
             for background in ("scene", None):
-                rgb, mask = assets.layer(visible, background, held)
+                layer = assets.layer(visible, background, held)
                 direct = session.render(
                     frame, visible=visible, background=background, holdouts=held
                 )
-                np.testing.assert_array_equal(mask, direct.mask)
-                if not np.array_equal(rgb, direct.rgb):
-                    assert psnr([rgb], [direct.rgb]).mean >= 60, (frame, visible, held)
-    full_rgb, _ = render_assets(session, 3).layer(ids)
-    assert psnr([full_rgb], [session.render(3).rgb]).mean >= 60
+                np.testing.assert_array_equal(layer.mask, direct.mask)
+                np.testing.assert_array_equal(layer.holdout, direct.holdout)
+                np.testing.assert_array_equal(layer.rgba[..., 3], direct.rgba[..., 3])
+                if not np.array_equal(layer.rgb, direct.rgb):
+                    assert psnr([layer.rgb], [direct.rgb]).mean >= 60, (frame, visible, held)
+    full = render_assets(session, 3).layer(ids)
+    assert psnr([full.rgb], [session.render(3).rgb]).mean >= 60
+
+
+def test_decoded_poses_draw_the_posed_assets_again_and_reuse_the_rest(session, stream_host):
+    """The client's view: its assets posed from decoded weights, composed as the client
+    renders them; the assets it does not pose are the exact view's own arrays."""
+    exact = render_assets(session, 4)
+    dynamic = [a for a in stream_host.ids if a in stream_host.codebooks]
+    poses = decoded_poses(stream_host, dynamic, 4)
+    decoded = render_assets(session, 4, poses, reuse=exact)
+    static = [i for i, a in enumerate(exact.ids) if a not in poses]
+    assert static and all(np.array_equal(decoded.rgb[i], exact.rgb[i]) for i in static)
+    direct = session.render(4, visible=dynamic, background=None, weights=poses)
+    layer = decoded.layer(dynamic, None)
+    np.testing.assert_array_equal(layer.mask, direct.mask)
+    assert psnr([layer.rgb], [direct.rgb]).mean >= 60
 
 
 def test_depth_is_read_back_only_when_asked(session):

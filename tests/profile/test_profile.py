@@ -14,25 +14,26 @@ from ..conftest import TINY_CLIP
 @pytest.fixture(scope="module")
 def tiny_dir(tmp_path_factory):
     folder = tmp_path_factory.mktemp("profile") / "tiny"
-    # One interval of the clip's 8 frames.
-    write_scene(TINY_CLIP.model_copy(update={"interval": 8}), folder, glb=False)
+    # Two intervals of the clip's 8 frames.
+    write_scene(TINY_CLIP.model_copy(update={"interval": 4}), folder, glb=False)
     return folder
 
 
 def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp_path):
     shards = plan(tiny_dir)
-    assert len(shards) == 1 + 2 * 4  # the asset shard, then 2 orders x k = 0..3
-    first = profile(tiny_dir, tmp_path, limit=3, progress=False)  # "interrupted"
-    assert first == {"shards": 9, "measured": 3, "skipped": 0, "complete": False}
+    assert [s.name for s in shards] == ["tiny/0000", "tiny/0001"]  # a shard per interval
+    first = profile(tiny_dir, tmp_path, limit=1, progress=False)  # "interrupted"
+    assert first == {"shards": 2, "measured": 1, "skipped": 0, "complete": False}
     assert not (tmp_path / "splits.csv").exists()
-    stamps = {s.name: shard_path(tmp_path, s).stat().st_mtime_ns for s in shards[:3]}
+    stamp = shard_path(tmp_path, shards[0]).stat().st_mtime_ns
     second = profile(tiny_dir, tmp_path, progress=False)
-    assert second == {"shards": 9, "measured": 6, "skipped": 3, "complete": True}
-    assert stamps == {s.name: shard_path(tmp_path, s).stat().st_mtime_ns for s in shards[:3]}
+    assert second == {"shards": 2, "measured": 1, "skipped": 1, "complete": True}
+    assert stamp == shard_path(tmp_path, shards[0]).stat().st_mtime_ns
 
     trace = Trace.load(tmp_path)
-    assert len(trace.assets) == 3 and len(trace.splits) == 8
-    rows = {(r.order, r.k): r for r in trace.splits}
+    # Per interval: 3 assets, and 2 orders x k = 0..3.
+    assert len(trace.assets) == 2 * 3 and len(trace.splits) == 2 * 8
+    rows = {(r.order, r.k): r for r in trace.splits if r.interval == 0}
     for order in ("nearest-first", "farthest-first"):
         assert rows[(order, 0)].client_c == 0 and rows[(order, 0)].weights_kbps == 0
         everything = rows[(order, 3)]
@@ -53,9 +54,9 @@ def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp
     assert all(r.c_pred > 0 and r.kbps_pred > 0 for r in trace.assets)
     assert simulate(trace, "revi-rf", 0.5).steps
     oracle = simulate(trace, "oracle", 0.5)
-    assert len(oracle.steps) == 1 and oracle.mean_client_c <= 0.5  # meets it per interval
+    assert len(oracle.steps) == 2 and oracle.mean_client_c <= 0.5  # meets it per interval
     for policy in ("revi-norf", "fixed-k"):
-        assert len(simulate(trace, policy, 0.5).steps) == 1
+        assert len(simulate(trace, policy, 0.5).steps) == 2
 
 
 def test_profile_refuses_a_folder_without_scenes(tmp_path):
@@ -69,7 +70,7 @@ def test_ray_and_local_give_the_same_trace(tiny_dir, tmp_path):
     ray_run = profile(tiny_dir, tmp_path / "ray", executor="ray", workers=2, progress=False)
     assert local["complete"] and ray_run["complete"]
     a, b = Trace.load(tmp_path / "local"), Trace.load(tmp_path / "ray")
-    key = lambda r: (r.order, r.k)  # noqa: E731
+    key = lambda r: (r.interval, r.order, r.k)  # noqa: E731
     for x, y in zip(sorted(a.splits, key=key), sorted(b.splits, key=key), strict=True):
         assert (x.order, x.k, x.server_kbps, x.weights_kbps, x.full_cloud_kbps) == (
             y.order,
@@ -86,3 +87,29 @@ def test_ray_and_local_give_the_same_trace(tiny_dir, tmp_path):
             y.kbps_weights,
             y.distance,
         )
+
+
+def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir, tmp_path):
+    """The composed images give the costs and quality of the direct renders' (one split
+    per order and mode, the profiler's recipe and starting CRF)."""
+    from revi import render
+    from revi.compaction.codebook import fit_codebook
+    from revi.measure.layers import render_frames
+    from revi.measure.split import measure_split
+    from revi.profile.measure import Shard, _recipe, measure, prefix_views
+    from revi.scene.host import SceneHost
+
+    result = measure(Shard(str(tiny_dir), "tiny", 0))
+    host = SceneHost.load(tiny_dir, fit_codebook)
+    session = render.open(host.scene)
+    frames = host.interval_frames(0)
+    reference = render_frames(session, frames).rgb
+    views = prefix_views(host, frames)
+    rows = {(r.order, r.k): r for r in result.splits}
+    for key in (("nearest-first", 1), ("farthest-first", 1), ("farthest-first", 2)):
+        direct = measure_split(
+            session, frames, views[key], reference, host.scene.fps, _recipe(host), host=host
+        )
+        assert rows[key].server_kbps == pytest.approx(direct.server_kbps, rel=0.03), key
+        assert rows[key].composite_vmaf == pytest.approx(direct.composite_vmaf, abs=0.5), key
+    session.close()

@@ -101,6 +101,9 @@ def test_suite_lists_26_clips_across_three_scenarios():
     assert all(5 <= c.seconds <= 10 and c.fps == 60 for c in clips)
     small = suite_clips("small")
     assert all(c.seconds < 5 and c.width < 640 for c in small)
+    medium = suite_clips("medium")
+    assert all((c.seconds, c.fps, c.width, c.height) == (5, 30, 320, 180) for c in medium)
+    assert all(c.seconds * c.fps // c.interval == 5 for c in medium)  # 5 intervals a clip
 
 
 def test_cli_suite_list_json():

@@ -13,6 +13,7 @@ from revi.cli import (
     codec,
     demo,
     estimate,
+    experiments,
     profile,
     render,
     scene,
@@ -43,6 +44,7 @@ app.add_typer(asset.app, name="asset")
 app.add_typer(scene.app, name="scene")
 app.add_typer(weights.app, name="weights")
 app.add_typer(estimate.app, name="estimate")
+app.add_typer(experiments.app, name="experiments")
 
 
 def main() -> None:

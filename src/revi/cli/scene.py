@@ -115,7 +115,9 @@ def scene_make(
 @app.command("suite")
 def scene_suite(
     out: Annotated[Path | None, typer.Option(help="Folder for the suite.")] = None,
-    scale: Annotated[str, typer.Option(help="full | small (quick, for 2-core machines)")] = "full",
+    scale: Annotated[
+        str, typer.Option(help="paper (640x360, 60 fps) | medium (320x180, 30 fps) | small")
+    ] = "paper",
     list_only: Annotated[bool, typer.Option("--list", help="Print the clip specs only.")] = False,
     as_json: AsJson = False,
 ) -> None:

@@ -81,7 +81,7 @@ def libvmaf_scores(
     with tempfile.TemporaryDirectory() as tmp:
         log = Path(tmp) / "vmaf.json"
         _run_vmaf_graph(distorted, reference, fps, log)
-        gc.collect()  # libvmaf writes its log when the graph is freed
+        _free_graph(log)
         data = json.loads(log.read_text())
     frames = [f["metrics"] for f in data["frames"]]
     return {
@@ -120,6 +120,17 @@ def _run_vmaf_graph(distorted, reference, fps: int, log: Path) -> None:
     for src in sources:
         src.push(None)
     _drain(sink)
+
+
+def _free_graph(log: Path) -> None:
+    """Free the dead graph, so that libvmaf writes its log: the graph's objects hold each
+    other in cycles, which only the collector frees. The youngest generation first: a
+    full collection took 81 ms a call in a profiler shard (its heap holds a scene and a
+    renderer), a third of the shard's time."""
+    for generation in (0, 1, 2):
+        gc.collect(generation)
+        if log.exists() and log.stat().st_size:
+            return
 
 
 def _drain(sink) -> None:

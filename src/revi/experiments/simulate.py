@@ -55,6 +55,10 @@ class Step:
     kbps: float
     full_kbps: float
 
+    def measured(self, budget: str) -> float:
+        """What the budget holds: the client time, or the kbps over the full cloud's."""
+        return self.kbps / self.full_kbps if budget == "kbps" else self.client_c
+
 
 @dataclass(frozen=True)
 class Summary:
@@ -94,7 +98,9 @@ def simulate(
     """adapt: the resource adapter corrects the estimates' client times, as the live
     client does; ceiling: theta never above the target, as the live client's is (both
     off by default: the paper's policies have neither); budget: "time" (AIMD on theta,
-    the paper's) or "deadline" (`revi.control.aimd.Deadline`)."""
+    the paper's), "kbps" (its dual: the target is a share of the full cloud's kbps) or
+    "deadline" (`revi.control.aimd.Deadline`). The summary's tracking error and share
+    over target are in the budget's unit."""
     if policy not in POLICIES:
         raise ValueError(f"policy must be one of {POLICIES}, got {policy!r}")
     if order not in ORDERS:
@@ -118,7 +124,8 @@ def simulate(
             rows = assets[(clip, interval)]
             options = [splits[(clip, interval, order, j)] for j in range(len(rows) + 1)]
             chosen, predicted_c = _choose(policy, rows, previous, options, control, targets[t], k)
-            control.observe(chosen.client_c, float(targets[t]), predicted_c, chosen.client_c)
+            measured = chosen.kbps / chosen.full_cloud_kbps if budget == "kbps" else chosen.client_c
+            control.observe(measured, float(targets[t]), predicted_c, chosen.client_c)
             steps.append(
                 Step(
                     clip,
@@ -137,8 +144,8 @@ def simulate(
         policy=policy,
         bitrate_saving=1 - sum(s.kbps for s in steps) / total if total else 0.0,
         mean_client_c=float(np.mean([s.client_c for s in steps])),
-        tracking_error=float(np.mean([abs(s.client_c - s.target) for s in steps])),
-        over_target=float(np.mean([s.client_c > s.target for s in steps])),
+        tracking_error=float(np.mean([abs(s.measured(budget) - s.target) for s in steps])),
+        over_target=float(np.mean([s.measured(budget) > s.target for s in steps])),
         steps=tuple(steps),
     )
 
@@ -156,6 +163,9 @@ def _choose(
     if policy == "fixed-k":
         return options[min(k, len(options) - 1)], 0.0
     if policy == "oracle":
+        if control.budget == "kbps":  # the least client time within the kbps budget
+            fitting = [o for o in options if o.kbps <= target * o.full_cloud_kbps]
+            return min(fitting or options[-1:], key=lambda o: o.client_c), 0.0
         fitting = [o for o in options if o.client_c <= target] or options[:1]
         return min(fitting, key=lambda o: o.kbps), 0.0
     if policy == "revi-rf":
@@ -173,7 +183,7 @@ def _choose(
             for r in rows
         ]
     control.aim(target)
-    split = control.decide(estimates)
+    split = control.decide(estimates, options[0].full_cloud_kbps)
     c = {e.id: e.c for e in estimates}
     return options[split.k], sum(c[a] for a in split.client_ids)
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from revi.codec.bitrate import steady_kbps
 from revi.codec.video import HevcEncoder, Recipe
-from revi.render.layer import SCENE_BACKGROUND, RenderSession
+from revi.render.layer import SCENE_BACKGROUND, Layer, RenderSession
 from revi.scene.alone import NEUTRAL_GREY
 
 
@@ -68,38 +68,55 @@ class AssetLayers:
 
     def layer(
         self, visible, background: tuple | str | None = SCENE_BACKGROUND, holdouts=()
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(rgb, coverage) of `visible` as the renderer draws it: over the sky
-        ("scene"), a colour, or transparent black (None); `holdouts` hide what lies
-        behind them and leave their own pixels transparent."""
+    ) -> Layer:
+        """`visible` as the renderer draws it: over the sky ("scene"), a colour, or
+        transparent black (None); `holdouts` hide what lies behind them and leave their
+        own pixels transparent (`Layer.holdout`). Its `seconds` are 0: nothing was
+        timed."""
         drawn = [self.ids.index(a) for a in visible]
         held = [self.ids.index(a) for a in holdouts if a not in set(visible)]
         h, w = self.depth.shape[1:]
         rgb = np.zeros((h, w, 3), np.uint8)
         mask = np.zeros((h, w), bool)
-        if drawn:
-            both = drawn + held
+        holdout = np.zeros((h, w), bool)
+        both = drawn + held
+        if both:
             nearest = np.argmin(self.depth[both], axis=0)
-            near_depth = np.take_along_axis(self.depth[both], nearest[None], 0)[0]
-            mask = (near_depth < 1.0) & (nearest < len(drawn))
+            present = np.take_along_axis(self.depth[both], nearest[None], 0)[0] < 1.0
+            mask = present & (nearest < len(drawn))
+            holdout = present & (nearest >= len(drawn))
+        if drawn:
             chosen = np.asarray(drawn)[np.minimum(nearest, len(drawn) - 1)]
             picked = np.take_along_axis(self.rgb, chosen[None, ..., None], 0)[0]
             rgb[mask] = picked[mask]
+        alpha = mask
         if background is not None:
             colour = self.sky if background == SCENE_BACKGROUND else tuple(background)
-            fill = np.round(np.asarray(colour[:3], float) * 255).astype(np.uint8)
-            rgb[~mask] = fill
-        return rgb, mask
+            rgb[~mask] = np.round(np.asarray(colour[:3], float) * 255).astype(np.uint8)
+            alpha = np.ones_like(mask)
+        rgba = np.concatenate([rgb, (alpha.astype(np.uint8) * 255)[..., None]], axis=2)
+        return Layer(rgba, mask, 0.0, holdout)
 
 
-def render_assets(session: RenderSession, frame: int) -> AssetLayers:
-    """Every asset of the scene drawn alone at `frame`, every shadow caster present."""
+def render_assets(
+    session: RenderSession,
+    frame: int,
+    weights: dict[str, np.ndarray] | None = None,
+    reuse: AssetLayers | None = None,
+) -> AssetLayers:
+    """Every asset of the scene drawn alone at `frame`, every shadow caster present,
+    posed by `weights` where given (decoded poses: the client's view); with `reuse`, the
+    assets `weights` does not pose are taken from it instead of drawn again (a static
+    background is the same in both views)."""
     ids = tuple(a.id for a in session.scene.spec.assets)
-    layers = [session.render(frame, visible=[a], background=None, depth=True) for a in ids]
+    rgb, depth = [], []
+    for i, a in enumerate(ids):
+        if reuse is not None and a not in (weights or {}):
+            rgb.append(reuse.rgb[i])
+            depth.append(reuse.depth[i])
+            continue
+        x = session.render(frame, visible=[a], background=None, weights=weights, depth=True)
+        rgb.append(x.rgb)
+        depth.append(x.depth)
     sky = tuple(session.scene.spec.environment.sky_color)
-    return AssetLayers(
-        ids,
-        np.stack([x.rgb for x in layers]),
-        np.stack([x.depth for x in layers]),
-        sky,
-    )
+    return AssetLayers(ids, np.stack(rgb), np.stack(depth), sky)

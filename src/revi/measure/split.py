@@ -22,7 +22,7 @@ from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
 from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
-from revi.measure.layers import kbps_at_crf
+from revi.measure.layers import AssetLayers, kbps_at_crf
 from revi.measure.rate import composite_quality, reachable_target, search_crf
 from revi.render.compose import composite, mask_alpha, server_map, video_alpha
 from revi.render.layer import Layer, RenderSession
@@ -177,6 +177,28 @@ def render_server(session: RenderSession, frame: int, view: ClientView) -> Serve
     return ServerFrame(drawn, server_map(layer, coverage.mask, False))
 
 
+def compose_client(assets: AssetLayers, view: ClientView) -> Layer | None:
+    """`render_client`'s layer, composed from the frame's per-asset layers in the
+    client's view (posed from decoded weights: `revi.measure.layers.render_assets`)."""
+    if not view.client:
+        return None
+    return assets.layer(view.client, "scene" if view.background_on_client else None)
+
+
+def compose_server(assets: AssetLayers, view: ClientView) -> ServerFrame:
+    """`render_server`'s frame, composed from the frame's per-asset layers (exact
+    poses): the same layer and map, by depth instead of by drawing."""
+    background = None if view.background_on_client else "scene"
+    layer = assets.layer(view.server, background, view.server_holdouts)
+    if not (view.masked and view.exact_mask):
+        return ServerFrame(layer, None)
+    if view.background_on_client:
+        return ServerFrame(layer, server_map(layer, layer.mask, True))
+    drawn = assets.layer(view.server, background)
+    coverage = assets.layer(view.client, None).mask
+    return ServerFrame(drawn, server_map(layer, coverage, False))
+
+
 def server_alpha(
     server: ServerFrame, view: ClientView, client: Layer | None, coded: np.ndarray | None = None
 ):
@@ -201,30 +223,49 @@ def measure_split(
     host: SceneHost | None = None,
     start_crf: int = PROFILE_START_CRF,
 ) -> SplitOutcome:
-    """The split's measured costs and its composite's VMAF against `reference`; the
-    exact mask's bits (ours) or the coded mask's (the paper's) count in the server's.
-    With `host`, the client's layer is posed from decoded weights, as the client's is;
-    `start_crf` is where the composite rule's search starts (a neighbouring split's CRF
-    makes it short)."""
+    """The split rendered directly and scored (`score_split`). With `host`, the
+    client's layer is posed from decoded weights, as the client's is."""
+    client = [render_client(session, f, view, host) for f in frames]
+    server = [render_server(session, f, view) for f in frames] if view.server else None
+    timed = [1000 * layer.seconds for layer in client if layer is not None]
+    client_ms = float(np.mean(timed)) if timed else 0.0
+    return score_split(client, server, view, reference, fps, recipe, rule, start_crf, client_ms)
+
+
+def score_split(
+    client: Sequence[Layer | None],
+    server: Sequence[ServerFrame] | None,
+    view: ClientView,
+    reference: Sequence[np.ndarray],
+    fps: int,
+    recipe: Recipe,
+    rule: str = "composite",
+    start_crf: int = PROFILE_START_CRF,
+    client_ms: float = 0.0,
+) -> SplitOutcome:
+    """A split's costs from its frames, however they were drawn (rendered, or composed
+    from per-asset layers): the server layer encoded at its rule's CRF, the exact map's
+    bits (ours) or the coded mask's (the paper's) counted in the server's, and the
+    composite's VMAF against `reference`. `start_crf` is where the composite rule's
+    search starts (a neighbouring split's CRF makes it short); `client_ms` is passed
+    through (the client's frames' time, measured by the caller)."""
     if rule not in RATE_RULES:
         raise ValueError(f"rate rule must be one of {RATE_RULES}, got {rule!r}")
-    client = [render_client(session, f, view, host) for f in frames]
-    client_ms = [1000 * layer.seconds for layer in client if layer is not None]
-    server_kbps, decoded, crf = 0.0, [None] * len(frames), None
-    alphas: list = [None] * len(frames)
+    n = len(client)
+    server_kbps, decoded, crf = 0.0, [None] * n, None
+    alphas: list = [None] * n
     if view.server:
-        parts = [render_server(session, f, view) for f in frames]
-        rgb = [part.layer.rgb for part in parts]
+        rgb = [part.layer.rgb for part in server]
         if view.masked and view.exact_mask:
-            alphas = [server_alpha(x, view, c) for x, c in zip(parts, client, strict=True)]
-            packets = [encode_shown(x.sent, i) for i, x in enumerate(parts)]
-            server_kbps += kbps(sum(len(p) for p in packets), len(frames), fps)
+            alphas = [server_alpha(x, view, c) for x, c in zip(server, client, strict=True)]
+            packets = [encode_shown(x.sent, i) for i, x in enumerate(server)]
+            server_kbps += kbps(sum(len(p) for p in packets), n, fps)
         elif view.masked:
-            report = mask_stream([part.layer.mask for part in parts], fps)
+            report = mask_stream([part.layer.mask for part in server], fps)
             server_kbps += report.kbps
             alphas = [
                 server_alpha(x, view, c, m)
-                for x, c, m in zip(parts, client, report.decoded, strict=True)
+                for x, c, m in zip(server, client, report.decoded, strict=True)
             ]
         if rule == "layer":
             crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
@@ -238,19 +279,15 @@ def measure_split(
                 start_crf,
                 PROFILE_ENCODES,
             ).crf
-        units = HevcEncoder(*session.size, fps, recipe.with_crf(crf)).encode_all(rgb)
+        h, w = rgb[0].shape[:2]
+        units = HevcEncoder(w, h, fps, recipe.with_crf(crf)).encode_all(rgb)
         decoded = HevcDecoder().decode_all(units)
         server_kbps += kbps(sum(u.size for u in units), len(units), fps)
     shown_frames = [
         composite(d if view.server else None, layer, a)
         for d, layer, a in zip(decoded, client, alphas, strict=True)
     ]
-    return SplitOutcome(
-        server_kbps,
-        float(np.mean(client_ms)) if client_ms else 0.0,
-        vmaf(shown_frames, list(reference), fps).mean,
-        crf,
-    )
+    return SplitOutcome(server_kbps, client_ms, vmaf(shown_frames, list(reference), fps).mean, crf)
 
 
 def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> float:

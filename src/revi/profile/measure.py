@@ -1,12 +1,18 @@
-"""One shard of a profile, measured with the real renderer, encoder and VMAF.
+"""One shard of a profile: one interval of one clip, measured with the real renderer,
+encoder and VMAF.
 
-A split shard (clip, interval, order, k): the client takes the first k assets of the
-order (nearest-first or farthest-first, the background counted as the farthest). The
-server set is rendered (transparent, with its mask stream, when the background is on the
-client) and encoded at its visually-lossless CRF; the client set is rendered and timed;
-the composite of the decoded server video and the client render is scored against the
-full render. An asset shard (clip, interval): each asset alone on a neutral background,
-its own shadows only, timed and encoded visually lossless (the paper's alone measures).
+The splits are every prefix of both orders (nearest-first and farthest-first, the
+background counted as the farthest): the client takes the first k assets. Their images
+come from each asset drawn once per frame with its depth (`render_assets`), in two views:
+exact poses (the server's) and decoded ones (the client's), every set's layer being their
+depth composite. That is exact for this renderer and draws 2N layers a frame where
+rendering every split drew about 4(N + 1). Each split's server layer is then encoded at
+the CRF at which its composite is visually lossless, with its map, and scored against
+the full render. The client sets are timed by rendering them, posed from decoded
+weights, on every TIMING_STRIDE-th frame, each frame's sets and the full render in turn,
+so that a slow spell of the machine slows all alike. Each asset also gets the paper's
+alone measures: alone on a neutral grey, its own shadows only, timed and encoded
+visually lossless.
 """
 
 from __future__ import annotations
@@ -15,14 +21,29 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from revi.codec.quality import VMAF_TARGET, visually_lossless
+import numpy as np
+
+from revi.codec.quality import VMAF_TARGET, encoded_quality, visually_lossless
 from revi.codec.video import Recipe
 from revi.compaction.codebook import fit_codebook
-from revi.control.split import order_ids
-from revi.measure.layers import render_alone, render_frames
-from revi.measure.split import client_view, measure_split, weights_kbps
+from revi.control.split import ORDERS, order_ids
+from revi.measure.layers import render_alone, render_assets, render_frames
+from revi.measure.rate import search_crf
+from revi.measure.split import (
+    PROFILE_ENCODES,
+    ClientView,
+    client_view,
+    compose_client,
+    compose_server,
+    decoded_poses,
+    render_client,
+    score_split,
+    weights_kbps,
+)
 from revi.profile.trace import AssetRow, SplitRow
 from revi.scene.host import SceneHost
+
+TIMING_STRIDE = 3  # every third frame of an interval times the client sets
 
 
 @dataclass(frozen=True)
@@ -30,14 +51,16 @@ class Shard:
     scene_dir: str
     clip: str
     interval: int
-    order: str | None = None  # None: the asset shard of the interval
-    k: int = 0
 
     @property
     def name(self) -> str:
-        if self.order is None:
-            return f"{self.clip}/{self.interval:04d}-assets"
-        return f"{self.clip}/{self.interval:04d}-{self.order}-{self.k:02d}"
+        return f"{self.clip}/{self.interval:04d}"
+
+
+@dataclass(frozen=True)
+class ShardResult:
+    assets: list[AssetRow]
+    splits: list[SplitRow]
 
 
 @lru_cache(maxsize=4)
@@ -49,53 +72,97 @@ def _context(scene_dir: str):
     return host, render.open(host.scene)
 
 
-@lru_cache(maxsize=16)
-def _full(scene_dir: str, interval: int) -> tuple[tuple, float, float]:
-    """The whole scene over the interval: (frames, median ms, visually-lossless kbps)."""
-    host, renderer = _context(scene_dir)
-    full = render_frames(renderer, host.interval_frames(interval))
-    kbps = visually_lossless(full.rgb, host.scene.fps, VMAF_TARGET, _recipe(host)).kbps
-    return full.rgb, full.ms, kbps
-
-
 def _recipe(host: SceneHost) -> Recipe:
     return Recipe(gop=host.scene.spec.interval)
 
 
-def measure(shard: Shard) -> list[AssetRow] | SplitRow:
-    return _assets(shard) if shard.order is None else _split(shard)
+def prefix_views(host: SceneHost, frames: np.ndarray) -> dict[tuple[str, int], ClientView]:
+    """Every prefix split of both orders over `frames`: (order, k) -> its view."""
+    distances = host.distances(frames)
+    views = {}
+    for order in ORDERS:
+        sequence = order_ids(distances, order)
+        for k in range(len(sequence) + 1):
+            views[(order, k)] = client_view(host, sequence[:k], sequence[k:])
+    return views
 
 
-def _split(shard: Shard) -> SplitRow:
-    host, renderer = _context(shard.scene_dir)
+def measure(shard: Shard) -> ShardResult:
+    host, session = _context(shard.scene_dir)
+    fps, recipe = host.scene.fps, _recipe(host)
     frames = host.interval_frames(shard.interval)
-    full, full_ms, full_kbps = _full(shard.scene_dir, shard.interval)
-    seq = order_ids(host.distances(frames), shard.order)
-    client, server = seq[: shard.k], seq[shard.k :]
-    view = client_view(host, client, server)
-    outcome = measure_split(renderer, frames, view, full, host.scene.fps, _recipe(host), host=host)
-    return SplitRow(
-        clip=shard.clip,
-        interval=shard.interval,
-        order=shard.order,
-        k=shard.k,
-        server_kbps=outcome.server_kbps,
-        weights_kbps=weights_kbps(host, [*client, *view.posed], frames),
-        client_c=outcome.client_ms / full_ms,
-        full_cloud_kbps=full_kbps,
-        full_scene_ms=full_ms,
-        composite_vmaf=outcome.composite_vmaf,
-    )
+    views = prefix_views(host, frames)
+    full = render_frames(session, frames)
+    full_search = visually_lossless(full.rgb, fps, VMAF_TARGET, recipe)
+    full_ms, client_ms = _timings(host, session, frames, views)
+    exact = [render_assets(session, int(f)) for f in frames]
+    dynamic = [a for a in host.ids if a in host.codebooks]
+    client_side = [
+        render_assets(session, int(f), decoded_poses(host, dynamic, int(f)), reuse=e)
+        for f, e in zip(frames, exact, strict=True)
+    ]
+    scored: dict = {}  # client set -> outcome: k = 0 and k = N are the same in both orders
+    splits = []
+    for order in ORDERS:
+        crf = full_search.crf  # each split's search starts from its neighbour's CRF
+        for k in range(len(host.ids) + 1):
+            view = views[(order, k)]
+            key = frozenset(view.client)
+            if key not in scored:
+                client = [compose_client(c, view) for c in client_side]
+                server = [compose_server(e, view) for e in exact] if view.server else None
+                scored[key] = score_split(
+                    client, server, view, full.rgb, fps, recipe, start_crf=crf
+                )
+            outcome = scored[key]
+            crf = outcome.crf if outcome.crf is not None else crf
+            splits.append(
+                SplitRow(
+                    clip=shard.clip,
+                    interval=shard.interval,
+                    order=order,
+                    k=k,
+                    server_kbps=outcome.server_kbps,
+                    weights_kbps=weights_kbps(host, [*view.client, *view.posed], frames),
+                    client_c=client_ms.get(key, 0.0) / full_ms,
+                    full_cloud_kbps=full_search.kbps,
+                    full_scene_ms=full_ms,
+                    composite_vmaf=outcome.composite_vmaf,
+                )
+            )
+    assets = _assets(shard, host, session, frames, full_ms, full_search.crf)
+    return ShardResult(assets, splits)
 
 
-def _assets(shard: Shard) -> list[AssetRow]:
-    host, renderer = _context(shard.scene_dir)
-    fps, frames = host.scene.fps, host.interval_frames(shard.interval)
-    _, full_ms, _ = _full(shard.scene_dir, shard.interval)
+def _timings(host: SceneHost, session, frames: np.ndarray, views: dict):
+    """(full render ms, client set -> ms): medians over every TIMING_STRIDE-th frame,
+    each frame's client sets and full render timed in turn, posed from decoded weights
+    as the client poses them."""
+    sets = {frozenset(v.client): v for v in views.values() if v.client}
+    full, drawn = [], {key: [] for key in sets}
+    for f in frames[::TIMING_STRIDE]:
+        full.append(session.render(int(f)).seconds)
+        for key, view in sets.items():
+            drawn[key].append(render_client(session, int(f), view, host).seconds)
+    ms = {key: 1000 * float(np.median(t)) for key, t in drawn.items()}
+    return 1000 * float(np.median(full)), ms
+
+
+def _assets(
+    shard: Shard, host: SceneHost, session, frames: np.ndarray, full_ms: float, start_crf: int
+) -> list[AssetRow]:
+    """The paper's alone measures of each asset, its CRF searched from the full scene's."""
+    fps, recipe = host.scene.fps, _recipe(host)
     rows = []
     for a in host.ids:
-        alone = render_alone(renderer, a, frames)
-        search = visually_lossless(alone.rgb, fps, VMAF_TARGET, _recipe(host))
+        alone = render_alone(session, a, frames)
+        rgb = list(alone.rgb)
+        search = search_crf(
+            lambda c, rgb=rgb: encoded_quality(rgb, fps, recipe.with_crf(c)),
+            VMAF_TARGET,
+            start_crf,
+            PROFILE_ENCODES,
+        )
         track, cb, asset = host.state.assets[a], host.codebooks.get(a), host.scene.assets[a]
         x0, y0, x1, y1 = track.box_over(frames)
         rows.append(

@@ -1,9 +1,9 @@
-"""`revi profile`: plan the shards of every clip, measure the missing ones, and gather
-them into the trace tables (revi.profile.trace).
+"""`revi profile`: plan the shards of every clip (one per interval), measure the missing
+ones, and gather them into the trace tables (revi.profile.trace).
 
-Each finished shard is written at once as TRACES/shards/CLIP/NAME.json (to a temporary
-name, then renamed), so an interrupted run loses at most the shards in flight, and a
-rerun measures only what is missing.
+Each finished shard is written at once as TRACES/shards/CLIP/INTERVAL.json (to a
+temporary name, then renamed), so an interrupted run loses at most the shards in flight,
+and a rerun measures only what is missing.
 """
 
 from __future__ import annotations
@@ -15,10 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from revi.compaction.codebook import fit_codebook
-from revi.control.split import ORDERS
 from revi.estimate.features import features_at, scene_features
 from revi.estimate.models import Estimator
-from revi.profile.measure import Shard, clip_name, measure
+from revi.profile.measure import Shard, ShardResult, clip_name, measure
 from revi.profile.trace import AssetRow, SplitRow, Trace
 from revi.scene.host import SceneHost, scene_dirs
 from revi.scene.scene import Scene
@@ -28,13 +27,8 @@ def plan(path: str | Path) -> list[Shard]:
     shards = []
     for folder in scene_dirs(path):
         scene = Scene.load(folder)
-        n_assets = len(scene.spec.assets)
         clip = clip_name(folder)
-        for interval in range(len(scene.intervals())):
-            shards.append(Shard(str(folder), clip, interval))
-            for order in ORDERS:
-                for k in range(n_assets + 1):
-                    shards.append(Shard(str(folder), clip, interval, order, k))
+        shards += [Shard(str(folder), clip, i) for i in range(len(scene.intervals()))]
     return shards
 
 
@@ -42,12 +36,13 @@ def shard_path(out: Path, shard: Shard) -> Path:
     return out / "shards" / f"{shard.name}.json"
 
 
-def _write_shard(out: Path, shard: Shard, result) -> None:
+def _write_shard(out: Path, shard: Shard, result: ShardResult) -> None:
     path = shard_path(out, shard)
     path.parent.mkdir(parents=True, exist_ok=True)
-    rows = result if isinstance(result, list) else [result]
+    rows = {"assets": [asdict(r) for r in result.assets]}
+    rows["splits"] = [asdict(r) for r in result.splits]
     tmp = path.with_name(path.name + ".part")
-    tmp.write_text(json.dumps([asdict(r) for r in rows]))
+    tmp.write_text(json.dumps(rows))
     tmp.replace(path)
 
 
@@ -98,10 +93,8 @@ def gather(out: Path, shards: list[Shard]) -> Trace:
     assets, splits = [], []
     for s in shards:
         rows = json.loads(shard_path(out, s).read_text())
-        if s.order is None:
-            assets += [AssetRow(**r) for r in rows]
-        else:
-            splits += [SplitRow(**r) for r in rows]
+        assets += [AssetRow(**r) for r in rows["assets"]]
+        splits += [SplitRow(**r) for r in rows["splits"]]
     return Trace(assets, splits)
 
 

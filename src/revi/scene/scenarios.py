@@ -258,10 +258,18 @@ def write_scene(clip: ClipSpec, out: Path, glb: bool = True) -> Scene:
 
 # ---- the suite --------------------------------------------------------------------------
 
-SCALES = {"full": {}, "small": {"seconds": 1.0, "fps": 30, "width": 160, "height": 90}}
+# How large the suite's clips are. paper: the paper's 640x360 at 60 fps, 5-10 s, a 2 s
+# interval (for a GPU or a Ray cluster); medium: 5 intervals of 1 s per clip at 320x180,
+# so that the rate control has a history (a 2-core CPU profiles it in hours); small: one
+# 1 s interval at 160x90 (minutes).
+SCALES = {
+    "paper": {},
+    "medium": {"seconds": 5.0, "fps": 30, "width": 320, "height": 180, "interval": 30},
+    "small": {"seconds": 1.0, "fps": 30, "width": 160, "height": 90},
+}
 
 
-def suite_clips(scale: str = "full") -> list[ClipSpec]:
+def suite_clips(scale: str = "paper") -> list[ClipSpec]:
     """The 26 clips: 12 TPV, 8 FPV, 6 VR (the paper's 26 clips across three scenarios)."""
     if scale not in SCALES:
         raise ValueError(f"unknown scale {scale!r}; choose from {sorted(SCALES)}")
@@ -323,7 +331,7 @@ def suite_clips(scale: str = "full") -> list[ClipSpec]:
     return [ClipSpec(**c) for c in clips]
 
 
-def write_suite(out: Path, scale: str = "full", progress=None) -> list[ClipSpec]:
+def write_suite(out: Path, scale: str = "paper", progress=None) -> list[ClipSpec]:
     """All clips into `out/<clip>/scene.json`, sharing `out/assets/*.glb`."""
     clips = suite_clips(scale)
     plans = [plan_clip(c, asset_folder="../assets") for c in clips]
