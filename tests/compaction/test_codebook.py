@@ -56,3 +56,16 @@ def test_a_looser_tolerance_offers_fewer_dimensions(stream_host):
 def test_hostile_codebook_bytes_are_clear_errors(data):
     with pytest.raises(ValueError, match="not a codebook"):
         Codebook.from_bytes(data)
+
+
+def test_a_hosts_codebooks_are_kept_by_the_scenes_content(stream_scene, tmp_path):
+    """Fitted once, then read back: the same codebooks; a changed scene fits again."""
+    from revi.compaction.codebook import load_host
+
+    first = load_host(stream_scene, tmp_path)
+    (kept,) = tmp_path.glob("*.npz")
+    again = load_host(stream_scene, tmp_path)
+    assert list(again.codebooks) == list(first.codebooks) and first.codebooks
+    for a, cb in first.codebooks.items():
+        assert again.codebooks[a].to_bytes() == cb.to_bytes()
+    assert kept.name.startswith(first.hash[:24])

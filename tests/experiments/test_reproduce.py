@@ -48,7 +48,7 @@ def test_experiments_run_writes_every_figure_and_the_report(tiny_run):
     assert {"REVI w/ RF", "REVI w/o RF", "fixed 2", "fixed 9", "oracle"} <= policies
     assert len(fig5) == 2 * 2 * len(policies) * len(suite.TARGETS)  # settings x modes
     for r in fig5:
-        assert 0 <= float(r["client_c"]) and float(r["saving"]) <= 1
+        assert float(r["client_c"]) >= 0 and float(r["saving"]) <= 1
     exp1 = _rows(out / "exp1_table.csv")
     assert {"saving@0.3", "c@0.5", "saving@0.7"} <= set(exp1[0])
     # The oracle meets the target in every interval; everything on the client saves most.

@@ -3,6 +3,10 @@ carries, minus the sockets); the streaming scene is tests/conftest.py's."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 from revi.scene.host import SceneHost
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.session import ServerSession, StreamOptions
@@ -24,3 +28,18 @@ def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:
         pipe.on_interval_end()
     server.close()
     return pipe
+
+
+def revi_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "revi.cli", *map(str, args)]
+
+
+def start_server(scene_dir, *args: str) -> tuple[subprocess.Popen, str]:
+    """`revi serve SCENE --port 0 ARGS` in a process: (the process, its session URL)."""
+    cmd = revi_command("serve", scene_dir, "--port", "0", *args)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    line = proc.stdout.readline()
+    if not line:
+        proc.kill()
+        raise RuntimeError(f"revi serve did not start: {proc.stderr.read()}")
+    return proc, json.loads(line)["listening"]

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import subprocess
-import sys
 
 import aiohttp
 import pytest
@@ -23,31 +21,16 @@ from revi.stream.manifest import (
 from revi.stream.play import play, play_async
 from revi.stream.wire import StreamError
 
+from .conftest import start_server
+
 TOKEN = "s3cret"
 
 
 @pytest.fixture(scope="module")
 def server(stream_scene):
     """`revi serve` on a free port, with a token and a short request timeout."""
-    cmd = [
-        sys.executable,
-        "-m",
-        "revi.cli",
-        "serve",
-        str(stream_scene),
-        "--port",
-        "0",
-        "--token",
-        TOKEN,
-        "--request-timeout",
-        "3",
-    ]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    if not line:
-        proc.kill()
-        raise RuntimeError(f"revi serve did not start: {proc.stderr.read()}")
-    yield json.loads(line)["listening"]
+    proc, url = start_server(stream_scene, "--token", TOKEN, "--request-timeout", "3")
+    yield url
     proc.terminate()
     proc.wait(timeout=10)
     assert proc.returncode in (0, -15), proc.stderr.read()

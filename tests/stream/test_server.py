@@ -13,10 +13,11 @@ from revi.stream.session import StreamOptions
 
 
 @contextlib.asynccontextmanager
-async def _serving(scene_dir, options: StreamOptions):
-    """A server in this process on a free loopback port: (the server, its session URL)."""
-    server = Server(ServerConfig(scene_dir, options=options))
-    runner = web.AppRunner(server.app(), access_log=None)
+async def _serving(scene_dir, options: StreamOptions, **limits):
+    """A server in this process on a free loopback port: (the server, its session URL);
+    `limits`: ServerConfig's timeouts and session cap."""
+    server = Server(ServerConfig(scene_dir, options=options, **limits))
+    runner = server.runner()
     await runner.setup()
     site = web.TCPSite(runner, "127.0.0.1", 0)
     await site.start()
@@ -109,3 +110,93 @@ def test_a_reset_connection_is_logged_as_a_disconnect(stream_scene, monkeypatch,
     ended = [r for r in caplog.records if "ended" in r.getMessage()]
     assert len(ended) == 1 and ended[0].getMessage().endswith("client disconnected")
     assert not any(r.exc_info for r in caplog.records)
+
+
+async def _over_the_cap(scene_dir) -> dict:
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30), max_sessions=1) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        first = await http.ws_connect(url)
+        await first.send_str(Hello(mode="client-background").model_dump_json())
+        welcome, _ = await _first_message(first)  # admitted; it waits for acks now
+        second = await http.ws_connect(url)
+        asked = time.perf_counter()
+        await second.send_str(Hello(mode="client-background").model_dump_json())
+        busy, answered = await _first_message(second)
+        await second.close()
+        await first.close()
+        for _ in range(100):  # the first session's end runs on the render thread
+            if not server.admitted:
+                break
+            await asyncio.sleep(0.05)
+        third = await http.ws_connect(url)
+        await third.send_str(Hello(mode="client-background").model_dump_json())
+        again, _ = await _first_message(third)
+        await third.close()
+    return {"welcome": welcome, "busy": busy, "answer_s": answered - asked, "again": again}
+
+
+def test_a_client_over_the_session_cap_is_told_busy_at_once(stream_scene):
+    r = asyncio.run(_over_the_cap(stream_scene))
+    assert isinstance(r["welcome"], Welcome)
+    assert isinstance(r["busy"], ErrorMessage) and r["busy"].code == "busy" and r["busy"].fatal
+    assert r["answer_s"] < 1.0, r  # no setup ran for it
+    assert isinstance(r["again"], Welcome)  # the ended session's place is free again
+
+
+async def _pinging_without_hello(scene_dir) -> float:
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30), hello_timeout=1.0) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        ws = await http.ws_connect(url, autoping=False)
+        start = time.perf_counter()
+        while not ws.closed and time.perf_counter() - start < 10:
+            await ws.ping()
+            with contextlib.suppress(TimeoutError):
+                msg = await ws.receive(timeout=0.2)
+                if msg.type in (aiohttp.WSMsgType.CLOSE, aiohttp.WSMsgType.CLOSED):
+                    break
+        return time.perf_counter() - start
+
+
+def test_pings_do_not_push_back_the_hello_deadline(stream_scene):
+    """A client that pings every 0.2 s and never says hello is closed at the hello
+    deadline (aiohttp's receive timeout restarted at each ping: it stayed forever)."""
+    assert _run(_pinging_without_hello(stream_scene)) < 3.0
+
+
+async def _silent_sockets(scene_dir) -> dict:
+    async with _serving(scene_dir, StreamOptions(crf=30), header_timeout=1.0) as (_, url):
+        port = int(url.rsplit(":", 1)[1].split("/")[0])
+        out = {}
+        for name, first, trickle in (
+            ("silent", b"", b""),
+            ("trickling", b"GET /session HTTP/1.1\r\nHost: x\r\n", b"X-A: b\r\n"),
+        ):
+            reader, writer = await asyncio.open_connection("127.0.0.1", port)
+            start = time.perf_counter()
+            writer.write(first)
+            while time.perf_counter() - start < 10:
+                try:
+                    data = await asyncio.wait_for(reader.read(1024), 0.3)
+                except TimeoutError:
+                    if trickle:
+                        writer.write(trickle)
+                    continue
+                if not data:
+                    break
+            out[name] = time.perf_counter() - start
+            writer.close()
+        return out
+
+
+def test_a_connection_that_never_completes_its_upgrade_is_closed(stream_scene):
+    """Silent TCP sockets and trickled headers stayed open 160 s and more."""
+    closed = _run(_silent_sockets(stream_scene))
+    assert closed["silent"] < 3.0 and closed["trickling"] < 3.0, closed
+
+
+def _run(coroutine):
+    return asyncio.run(coroutine)

@@ -57,6 +57,9 @@ def serve(
     paper: Annotated[
         bool, typer.Option(help="The paper's setup: --mask video --rate scene --prices alone")
     ] = False,
+    max_sessions: Annotated[
+        int, typer.Option(min=1, help="Sessions at once; more are told busy.")
+    ] = 8,
 ) -> None:
     """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
     from revi.stream.manifest import MASK_METHODS
@@ -84,7 +87,11 @@ def serve(
         prices=prices,
     )
     token = session_token(token, token_file)
-    run(ServerConfig(scene_dir, host, port, token, request_timeout, options))
+    run(
+        ServerConfig(
+            scene_dir, host, port, token, request_timeout, options, max_sessions=max_sessions
+        )
+    )
 
 
 def play(

@@ -14,8 +14,11 @@ rate` runs that one).
 
 from __future__ import annotations
 
+import hashlib
 import io
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -31,6 +34,7 @@ from revi.compaction.data import animation_weights, canonical_weights
 from revi.compaction.models import PCA
 from revi.compaction.rate import smallest_d
 from revi.scene.asset import Asset
+from revi.scene.host import SceneHost
 
 D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
@@ -161,3 +165,34 @@ def _vertex_metric(asset: Asset, W: np.ndarray) -> np.ndarray:
 
 def _vertices(asset: Asset, w: np.ndarray) -> np.ndarray:
     return np.concatenate([pos for _prim, pos, _n in asset.deform(w)])
+
+
+# What a cached codebook depends on besides the scene: this module's and the models'
+# code (a change to either fits again).
+_SOURCES = (Path(__file__), Path(__file__).with_name("models.py"))
+_FIT_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in _SOURCES)).hexdigest()[:12]
+
+
+def load_host(folder: str | Path, cache: str | Path | None = None) -> SceneHost:
+    """The scene of `folder` with a codebook per dynamic asset (`fit_codebook`), kept in
+    `cache` by the scene's content hash: a profiler's workers and the experiments load
+    each clip several times, and fitting the codebooks is most of a load (17 s of 24 for
+    a 9-character clip at 160x90)."""
+    if cache is None:
+        return SceneHost.load(folder, fit_codebook)
+    host = SceneHost.load(folder)
+    path = Path(cache) / f"{host.hash[:24]}-{_FIT_DIGEST}.npz"
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            host.codebooks = {a: Codebook.from_bytes(z[a].tobytes()) for a in z.files}
+        return host
+    except (OSError, ValueError, KeyError):
+        pass  # not cached yet (or unreadable): fit and keep
+    host = SceneHost.load(folder, fit_codebook)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.part")
+    with tmp.open("wb") as fh:
+        arrays = {a: np.frombuffer(cb.to_bytes(), np.uint8) for a, cb in host.codebooks.items()}
+        np.savez(fh, **arrays)
+    tmp.replace(path)
+    return host

@@ -15,7 +15,7 @@ import json
 from pathlib import Path
 
 from revi.experiments import plots, suite, transfer
-from revi.profile.run import profile
+from revi.profile.run import CODEBOOKS, profile
 from revi.profile.trace import Trace
 from revi.scene.scenarios import SCALES, write_suite
 
@@ -68,7 +68,8 @@ def run_experiments(
         samples = transfer.Samples.load(samples_file)
     else:
         samples_file.parent.mkdir(parents=True, exist_ok=True)
-        samples = transfer.trace_samples(out / "suite", trace, backgrounds)
+        codebooks = out / "trace" / CODEBOOKS
+        samples = transfer.trace_samples(out / "suite", trace, backgrounds, codebooks)
         samples.save(samples_file)
     estimators = transfer.held_out_table(samples, seed)
     (out / "estimators" / "held_out.json").write_text(json.dumps(estimators, indent=2) + "\n")

@@ -21,12 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from revi.compaction.codebook import fit_codebook
+from revi.compaction.codebook import load_host
 from revi.estimate.evaluate import scores
 from revi.estimate.features import features_at, scene_features
 from revi.estimate.models import ESTIMATORS, Estimator
 from revi.profile.trace import Trace
-from revi.scene.host import SceneHost
 
 HELD_OUT_BACKGROUND = "street"
 DELTA = "delta"
@@ -56,15 +55,18 @@ class Samples:
         return Samples(**{k: getattr(self, k)[keep] for k in self.__dataclass_fields__})
 
 
-def trace_samples(suite: Path, trace: Trace, backgrounds: dict[str, str]) -> Samples:
-    """The samples of every asset row of `trace`; `backgrounds`: clip -> background."""
+def trace_samples(
+    suite: Path, trace: Trace, backgrounds: dict[str, str], codebooks: Path | None = None
+) -> Samples:
+    """The samples of every asset row of `trace`; `backgrounds`: clip -> background;
+    `codebooks`: where the profile keeps the clips' codebooks."""
     full_ms = {(r.clip, r.interval): r.full_scene_ms for r in trace.splits}
     by_clip: dict = {}
     for r in trace.assets:
         by_clip.setdefault(r.clip, []).append(r)
     X, y, keys = [], [], []
     for clip, rows in sorted(by_clip.items()):
-        host = SceneHost.load(suite / clip, fit_codebook)
+        host = load_host(suite / clip, codebooks)
         features = {a: scene_features(host, a) for a in {r.asset for r in rows}}
         starts = [start for start, _ in host.intervals()]
         for r in rows:

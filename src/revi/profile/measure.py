@@ -11,8 +11,8 @@ the CRF at which its composite is visually lossless, with its map, and scored ag
 the full render. The client sets are timed by rendering them, posed from decoded
 weights, on every TIMING_STRIDE-th frame, each frame's sets and the full render in turn,
 so that a slow spell of the machine slows all alike. Each asset also gets the paper's
-alone measures: alone on a neutral grey, its own shadows only, timed and encoded
-visually lossless.
+alone measures: its render alone on a neutral grey, its own shadows only, timed; and its
+pixels of the exact view on that grey, encoded visually lossless.
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ import numpy as np
 
 from revi.codec.quality import VMAF_TARGET, encoded_quality, visually_lossless
 from revi.codec.video import Recipe
-from revi.compaction.codebook import fit_codebook
+from revi.compaction.codebook import load_host
 from revi.control.split import ORDERS, order_ids
-from revi.measure.layers import render_alone, render_assets, render_frames
+from revi.measure.layers import render_assets, render_frames
 from revi.measure.rate import search_crf
 from revi.measure.split import (
     PROFILE_ENCODES,
@@ -41,6 +41,7 @@ from revi.measure.split import (
     weights_kbps,
 )
 from revi.profile.trace import AssetRow, SplitRow
+from revi.scene.alone import NEUTRAL_GREY
 from revi.scene.host import SceneHost
 
 TIMING_STRIDE = 3  # every third frame of an interval times the client sets
@@ -51,6 +52,7 @@ class Shard:
     scene_dir: str
     clip: str
     interval: int
+    codebooks: str | None = None  # where the clips' fitted codebooks are kept
 
     @property
     def name(self) -> str:
@@ -64,11 +66,11 @@ class ShardResult:
 
 
 @lru_cache(maxsize=4)
-def _context(scene_dir: str):
+def _context(scene_dir: str, codebooks: str | None):
     """Per process: the scene (state, codebooks) and one renderer of it."""
     from revi import render
 
-    host = SceneHost.load(scene_dir, fit_codebook)
+    host = load_host(scene_dir, codebooks)
     return host, render.open(host.scene)
 
 
@@ -88,13 +90,13 @@ def prefix_views(host: SceneHost, frames: np.ndarray) -> dict[tuple[str, int], C
 
 
 def measure(shard: Shard) -> ShardResult:
-    host, session = _context(shard.scene_dir)
+    host, session = _context(shard.scene_dir, shard.codebooks)
     fps, recipe = host.scene.fps, _recipe(host)
     frames = host.interval_frames(shard.interval)
     views = prefix_views(host, frames)
     full = render_frames(session, frames)
     full_search = visually_lossless(full.rgb, fps, VMAF_TARGET, recipe)
-    full_ms, client_ms = _timings(host, session, frames, views)
+    full_ms, client_ms, alone_ms = _timings(host, session, frames, views)
     exact = [render_assets(session, int(f)) for f in frames]
     dynamic = [a for a in host.ids if a in host.codebooks]
     client_side = [
@@ -130,33 +132,46 @@ def measure(shard: Shard) -> ShardResult:
                     composite_vmaf=outcome.composite_vmaf,
                 )
             )
-    assets = _assets(shard, host, session, frames, full_ms, full_search.crf)
+    assets = _assets(shard, host, exact, frames, full_ms, alone_ms, full_search.crf)
     return ShardResult(assets, splits)
 
 
 def _timings(host: SceneHost, session, frames: np.ndarray, views: dict):
-    """(full render ms, client set -> ms): medians over every TIMING_STRIDE-th frame,
-    each frame's client sets and full render timed in turn, posed from decoded weights
-    as the client poses them."""
+    """(full render ms, client set -> ms, asset -> alone ms): medians over every
+    TIMING_STRIDE-th frame, each frame's full render, client sets (posed from decoded
+    weights, as the client poses them) and assets alone (the paper's measure: on a
+    neutral grey, its own shadows) timed in turn."""
     sets = {frozenset(v.client): v for v in views.values() if v.client}
     full, drawn = [], {key: [] for key in sets}
+    alone: dict = {a: [] for a in host.ids}
     for f in frames[::TIMING_STRIDE]:
         full.append(session.render(int(f)).seconds)
         for key, view in sets.items():
             drawn[key].append(render_client(session, int(f), view, host).seconds)
+        for a in host.ids:
+            alone[a].append(session.render(int(f), [a], [a], NEUTRAL_GREY).seconds)
     ms = {key: 1000 * float(np.median(t)) for key, t in drawn.items()}
-    return 1000 * float(np.median(full)), ms
+    alone_ms = {a: 1000 * float(np.median(t)) for a, t in alone.items()}
+    return 1000 * float(np.median(full)), ms, alone_ms
 
 
 def _assets(
-    shard: Shard, host: SceneHost, session, frames: np.ndarray, full_ms: float, start_crf: int
+    shard: Shard,
+    host: SceneHost,
+    exact: list,
+    frames: np.ndarray,
+    full_ms: float,
+    alone_ms: dict[str, float],
+    start_crf: int,
 ) -> list[AssetRow]:
-    """The paper's alone measures of each asset, its CRF searched from the full scene's."""
+    """The paper's alone measures of each asset: its timed render alone, and its video
+    alone on a neutral grey at its visually-lossless CRF (searched from the full
+    scene's). The video's frames are the asset's pixels of the exact view, so the
+    shadows other assets cast on it stay on it: a render per asset and frame saved."""
     fps, recipe = host.scene.fps, _recipe(host)
     rows = []
     for a in host.ids:
-        alone = render_alone(session, a, frames)
-        rgb = list(alone.rgb)
+        rgb = [e.layer([a], NEUTRAL_GREY).rgb for e in exact]
         search = search_crf(
             lambda c, rgb=rgb: encoded_quality(rgb, fps, recipe.with_crf(c)),
             VMAF_TARGET,
@@ -172,7 +187,7 @@ def _assets(
                 asset=a,
                 kind=track.kind,
                 distance=track.mean_distance(frames),
-                c_alone=alone.ms / full_ms,
+                c_alone=alone_ms[a] / full_ms,
                 kbps_alone=search.kbps,
                 kbps_weights=cb.kbps(asset, track.weights[frames], fps) if cb else 0.0,
                 box_x0=x0,

@@ -14,22 +14,27 @@ from pathlib import Path
 
 import numpy as np
 
-from revi.compaction.codebook import fit_codebook
+from revi.compaction.codebook import load_host
 from revi.estimate.features import features_at, scene_features
 from revi.estimate.models import Estimator
 from revi.profile.measure import Shard, ShardResult, clip_name, measure
 from revi.profile.trace import AssetRow, SplitRow, Trace
-from revi.scene.host import SceneHost, scene_dirs
+from revi.scene.host import scene_dirs
 from revi.scene.scene import Scene
 
 
-def plan(path: str | Path) -> list[Shard]:
+def plan(path: str | Path, out: str | Path | None = None) -> list[Shard]:
+    """A shard per clip and interval; the clips' codebooks kept in OUT/codebooks."""
+    codebooks = str(Path(out) / CODEBOOKS) if out is not None else None
     shards = []
     for folder in scene_dirs(path):
         scene = Scene.load(folder)
         clip = clip_name(folder)
-        shards += [Shard(str(folder), clip, i) for i in range(len(scene.intervals()))]
+        shards += [Shard(str(folder), clip, i, codebooks) for i in range(len(scene.intervals()))]
     return shards
+
+
+CODEBOOKS = "codebooks"  # OUT/codebooks: each clip's fitted codebooks, by content hash
 
 
 def shard_path(out: Path, shard: Shard) -> Path:
@@ -60,7 +65,7 @@ def profile(
     out/assets.csv and out/splits.csv from every finished shard, with an estimator's
     predictions (c_pred, kbps_pred) when one is given. Returns counts."""
     out = Path(out)
-    shards = plan(path)
+    shards = plan(path, out)
     todo = [s for s in shards if not shard_path(out, s).exists()]
     skipped = len(shards) - len(todo)
     todo = todo[:limit] if limit is not None else todo
@@ -84,7 +89,7 @@ def profile(
     if complete:
         trace = gather(out, shards)
         if estimator is not None:
-            trace = with_predictions(trace, shards, estimator)
+            trace = with_predictions(trace, shards, estimator, out / CODEBOOKS)
         trace.save(out)
     return {"shards": len(shards), "measured": done, "skipped": skipped, "complete": complete}
 
@@ -98,7 +103,9 @@ def gather(out: Path, shards: list[Shard]) -> Trace:
     return Trace(assets, splits)
 
 
-def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -> Trace:
+def with_predictions(
+    trace: Trace, shards: list[Shard], estimator: str | Path, codebooks: Path | None = None
+) -> Trace:
     """The trace with each asset row's c_pred and kbps_pred from `estimator`, fed the
     features of the frames before its interval (what the server knows)."""
     est = Estimator.load(estimator)
@@ -109,7 +116,7 @@ def with_predictions(trace: Trace, shards: list[Shard], estimator: str | Path) -
     rows = []
     for r in trace.assets:
         if r.clip not in hosts:
-            hosts[r.clip] = SceneHost.load(folders[r.clip], fit_codebook)
+            hosts[r.clip] = load_host(folders[r.clip], codebooks)
         host = hosts[r.clip]
         if (r.clip, r.asset) not in features:
             features[(r.clip, r.asset)] = scene_features(host, r.asset)

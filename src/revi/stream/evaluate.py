@@ -133,11 +133,36 @@ def write_outputs(pipe: ClientPipeline, summary: dict, reference: list, out: Pat
     tmp = out / ".composite.mp4.part"
     write_mp4(pipe.composites, tmp, pipe.welcome.fps)
     tmp.replace(out / "composite.mp4")
-    lines = [json.dumps({"kind": "frame", **_plain(asdict(f))}) for f in pipe.frames]
-    lines += [json.dumps({"kind": "interval", **_plain(asdict(i))}) for i in pipe.intervals]
-    _write_text(out / "metrics.jsonl", "\n".join(lines) + "\n")
+    _write_text(out / "metrics.jsonl", metrics_lines(pipe.frames, pipe.intervals))
     _write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
     return out
+
+
+def metrics_lines(frames, intervals) -> str:
+    """metrics.jsonl's lines: one JSON object per frame record, then per interval."""
+    lines = [json.dumps({"kind": "frame", **_plain(asdict(f))}) for f in frames]
+    lines += [json.dumps({"kind": "interval", **_plain(asdict(i))}) for i in intervals]
+    return "".join(line + "\n" for line in lines)
+
+
+class MetricsLog:
+    """metrics.jsonl written as the session goes: each interval's frames and record,
+    flushed when the interval ends, so a client killed mid-session leaves a readable
+    record of every interval it finished. `write_outputs` replaces it with the whole
+    file at the end."""
+
+    def __init__(self, path: Path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.file = path.open("w")
+
+    def interval(self, pipe: ClientPipeline) -> None:
+        record = pipe.intervals[-1]
+        frames = [f for f in pipe.frames if f.interval == record.interval]
+        self.file.write(metrics_lines(frames, [record]))
+        self.file.flush()
+
+    def close(self) -> None:
+        self.file.close()
 
 
 def _plain(record: dict) -> dict:

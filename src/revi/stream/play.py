@@ -11,7 +11,7 @@ import aiohttp
 from revi.scene.host import scene_hash
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions, clock
-from revi.stream.evaluate import evaluate, write_outputs
+from revi.stream.evaluate import MetricsLog, evaluate, write_outputs
 from revi.stream.manifest import (
     Accepted,
     Ack,
@@ -77,9 +77,11 @@ async def play_async(
                     "(content hash differs)"
                 )
             pipe = ClientPipeline(welcome, scene, options, renderer)
+            log = MetricsLog(Path(out) / "metrics.jsonl")
             try:
-                await _session(ws, pipe)
+                await _session(ws, pipe, log)
             finally:
+                log.close()
                 await ws.close()
     try:
         summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
@@ -118,7 +120,7 @@ async def _expect_welcome(ws) -> Welcome:
     return message
 
 
-async def _session(ws, pipe: ClientPipeline) -> None:
+async def _session(ws, pipe: ClientPipeline, log: MetricsLog) -> None:
     t0 = None
     fps = pipe.welcome.fps
     while True:
@@ -145,6 +147,7 @@ async def _session(ws, pipe: ClientPipeline) -> None:
             pipe.on_accepted(message)
         elif isinstance(message, IntervalEnd):
             pipe.on_interval_end()
+            log.interval(pipe)
         elif isinstance(message, ErrorMessage):
             if message.fatal:
                 raise StreamError(f"server error ({message.code}): {message.message}")

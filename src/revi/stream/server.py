@@ -13,6 +13,7 @@ corrupted each other's frames (a composite's VMAF fell from 99 to 86).
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import hmac
 import itertools
 import json
@@ -32,6 +33,13 @@ from revi.stream.wire import ProtocolError
 
 REQUEST_TIMEOUT = 30.0
 SILENCE_TIMEOUT = 120.0  # a client silent this long after a frame is gone
+HELLO_TIMEOUT = 10.0  # from the upgrade to the hello: no session, no renderer before it
+# From the TCP connection to a complete upgrade request: a silent socket or one that
+# trickles its headers is closed after this (aiohttp's keep-alive timer, which runs from
+# the connection's start; its default is an hour).
+HEADER_TIMEOUT = 10.0
+SEND_TIMEOUT = 30.0  # a send that cannot go out this long: the client stopped reading
+MAX_SESSIONS = 8  # sessions at once (about 12 MB each at 96x54); more are told `busy`
 # A client sends hellos, requests, acks and pings: a request naming 10,000 assets of 40
 # characters is 0.5 MB. Larger messages close the connection (1009, message too big)
 # before they are parsed; it was 64 MiB, and a 16 MiB name came back in the error.
@@ -47,10 +55,19 @@ class ServerConfig:
     token: str | None = None
     request_timeout: float = REQUEST_TIMEOUT
     options: StreamOptions = field(default_factory=StreamOptions)
+    max_sessions: int = MAX_SESSIONS
+    hello_timeout: float = HELLO_TIMEOUT
+    header_timeout: float = HEADER_TIMEOUT
+    silence_timeout: float = SILENCE_TIMEOUT
+    send_timeout: float = SEND_TIMEOUT
 
 
 class _Closed(Exception):
     """The client went away; the session ends quietly."""
+
+
+class _Stalled(Exception):
+    """A send could not go out in time: the client stopped reading."""
 
 
 class _Worker:
@@ -72,12 +89,19 @@ class Server:
         self.host = SceneHost.load(config.scene_dir, fit_codebook)
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
+        self.admitted = 0  # hellos admitted and not yet ended (set up or streaming)
         self.worker = _Worker()
 
     def app(self) -> web.Application:
         app = web.Application()
         app.router.add_get("/session", self.handle)
         return app
+
+    def runner(self) -> web.AppRunner:
+        """The app's runner, with the timeout on a connection's upgrade request."""
+        return web.AppRunner(
+            self.app(), access_log=None, keepalive_timeout=self.config.header_timeout
+        )
 
     def _authorised(self, request: web.Request) -> bool:
         if self.config.token is None:
@@ -91,9 +115,18 @@ class Server:
         ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE)
         await ws.prepare(request)
         session = None
+        admitted = False
         reason = "end of clip"
         try:
-            hello = await self._receive(ws, Hello, timeout=SILENCE_TIMEOUT)
+            hello = await self._receive(ws, Hello, timeout=self.config.hello_timeout)
+            if self.admitted >= self.config.max_sessions:
+                reason = "busy"
+                await self._send_error(
+                    ws, "busy", f"{self.admitted} sessions already: try again later", fatal=True
+                )
+                return ws
+            self.admitted += 1
+            admitted = True
             session_id = f"s{next(self._ids)}"
             session = await self.worker.run(
                 ServerSession, self.host, session_id, hello.mode, self.config.options
@@ -104,6 +137,8 @@ class Server:
             reason = "client closed the connection"
         except ConnectionError:  # reset or aborted under a send: not a server fault
             reason = "client disconnected"
+        except _Stalled:
+            reason = "client stopped reading"
         except TimeoutError:
             reason = "client went silent"
         except ProtocolError as err:
@@ -111,6 +146,7 @@ class Server:
             await self._send_error(ws, "protocol", str(err), fatal=True)
         finally:
             log.info("session %s ended: %s", session.id if session else "-", reason)
+            self.admitted -= admitted
             if session is not None:
                 self.sessions.pop(session.id, None)
                 await self.worker.run(session.close)
@@ -120,7 +156,7 @@ class Server:
     async def _run(self, ws, session: ServerSession, hello: Hello) -> None:
         await self._send(ws, session.welcome())
         for chunk in session.model_chunks():
-            await ws.send_bytes(chunk.pack())
+            await self._send_bytes(ws, chunk.pack())
         loop = asyncio.get_running_loop()
         start = loop.time()
         for index, (first, end) in enumerate(self.host.intervals()):
@@ -137,7 +173,7 @@ class Server:
                     name = chunk.type.name.lower()
                     if name in sent:
                         sent[name] += len(chunk.payload)
-                    await ws.send_bytes(chunk.pack())
+                    await self._send_bytes(ws, chunk.pack())
                 if not hello.realtime:
                     await self._await_ack(ws, frame)
                 await asyncio.sleep(0)  # let other sessions run
@@ -150,7 +186,7 @@ class Server:
         """Virtual time: wait until the client has shown `frame`. A request that comes
         after its interval started is refused (the split was kept) and not fatal."""
         while True:
-            message = await self._receive(ws, (Ack, Request), timeout=SILENCE_TIMEOUT)
+            message = await self._receive(ws, (Ack, Request), timeout=self.config.silence_timeout)
             if isinstance(message, Request):
                 await self._send_error(
                     ws,
@@ -178,7 +214,11 @@ class Server:
             await self._send_error(ws, err.code, str(err))
 
     async def _receive(self, ws, kind, timeout: float):
-        msg = await ws.receive(timeout=timeout)
+        """The next message, within `timeout` seconds of the call: a deadline, which the
+        pings that aiohttp answers inside `receive` do not push back (its own timeout
+        restarted at each ping: a client pinging every 10 s held its session forever)."""
+        async with asyncio.timeout(timeout):
+            msg = await ws.receive()
         if msg.type in (WSMsgType.CLOSE, WSMsgType.CLOSING, WSMsgType.CLOSED, WSMsgType.ERROR):
             raise _Closed()
         kinds = kind if isinstance(kind, tuple) else (kind,)
@@ -193,11 +233,27 @@ class Server:
     async def _send(self, ws, message) -> None:
         if ws.closed:
             raise _Closed()
-        await ws.send_str(message.model_dump_json())
+        await self._bounded(ws.send_str(message.model_dump_json()))
+
+    async def _send_bytes(self, ws, data: bytes) -> None:
+        if ws.closed:
+            raise _Closed()
+        await self._bounded(ws.send_bytes(data))
+
+    async def _bounded(self, sending) -> None:
+        """A send that must go out within the send timeout: a client that stops reading
+        fills the socket's buffers, and a realtime session never reads during frames."""
+        try:
+            async with asyncio.timeout(self.config.send_timeout):
+                await sending
+        except TimeoutError:
+            raise _Stalled() from None
 
     async def _send_error(self, ws, code: str, text: str, fatal: bool = False) -> None:
         if not ws.closed:
-            await ws.send_str(ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json())
+            error = ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json()
+            with contextlib.suppress(_Stalled, ConnectionError):
+                await self._bounded(ws.send_str(error))
 
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
@@ -221,7 +277,7 @@ def serve(config: ServerConfig) -> None:
     server = Server(config)
 
     async def main() -> None:
-        runner = web.AppRunner(server.app(), access_log=None)
+        runner = server.runner()
         await runner.setup()
         site = web.TCPSite(runner, config.host, config.port)
         await site.start()
