@@ -200,3 +200,42 @@ def test_a_connection_that_never_completes_its_upgrade_is_closed(stream_scene):
 
 def _run(coroutine):
     return asyncio.run(coroutine)
+
+
+def _small_receive_buffer(addr_info):
+    """A client socket that takes at most a few kilobytes before its reader drains it."""
+    import socket
+
+    family, kind, proto, _, _ = addr_info
+    sock = socket.socket(family, kind, proto)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    return sock
+
+
+async def _stops_reading(scene_dir) -> dict:
+    limits = {"send_timeout": 0.5}
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30), **limits) as (server, url),
+        aiohttp.ClientSession(
+            connector=aiohttp.TCPConnector(socket_factory=_small_receive_buffer)
+        ) as http,
+    ):
+        ws = await http.ws_connect(url)
+        await ws.send_str(Hello(mode="client-background", realtime=True).model_dump_json())
+        await ws.receive(timeout=120)  # the welcome; then it reads nothing more
+        start = time.perf_counter()
+        while server.admitted and time.perf_counter() - start < 30:
+            await asyncio.sleep(0.05)
+        ended = time.perf_counter() - start
+        ws._response.connection.transport.abort()  # noqa: SLF001 (a peer that just vanishes)
+    return {"ended_s": ended, "sessions": len(server.sessions)}
+
+
+def test_a_realtime_client_that_stops_reading_loses_its_session(stream_scene, caplog):
+    """Realtime sends never waited for the client: one that stopped reading held its
+    session and renderer while the server's sends waited for buffer space."""
+    with caplog.at_level("INFO", logger="revi.stream.server"):
+        r = _run(_stops_reading(stream_scene))
+    assert r["ended_s"] < 10 and r["sessions"] == 0, r
+    ended = [x.getMessage() for x in caplog.records if "ended" in x.getMessage()]
+    assert ended and ended[0].endswith("client stopped reading"), ended
