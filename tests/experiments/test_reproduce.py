@@ -50,7 +50,8 @@ def test_experiments_run_writes_every_figure_and_the_report(tiny_run):
     for r in fig5:
         assert float(r["client_c"]) >= 0 and float(r["saving"]) <= 1
     exp1 = _rows(out / "exp1_table.csv")
-    assert {"saving@0.3", "c@0.5", "saving@0.7"} <= set(exp1[0])
+    assert {"saving@0.3", "c@0.5", "saving@0.7", "paper"} <= set(exp1[0])
+    assert any(r["paper"] for r in exp1)
     # The oracle meets the target in every interval; everything on the client saves most.
     oracle = [r for r in fig5 if r["policy"] == "oracle"]
     assert all(float(r["client_c"]) <= float(r["target"]) + 1e-9 for r in oracle)

@@ -26,6 +26,11 @@ COMPACTION = {
     "paper": {"epochs": 200, "rate_frames": 60},
 }
 
+# The paper's Exp. 1 figures for TPV (Fig. 5), as its text reads them off the plot.
+PAPER_EXP1 = {
+    ("tpv", "client-background", "REVI w/o RF"): "60% at 0.5; up to 90%",
+    ("tpv", "client-foreground", "REVI w/o RF"): "up to 60% at <= 0.4",
+}
 # The paper's results, as its text states them (it has no tables).
 PAPER = {
     "client-background": "60% saving at 50% client time (REVI w/o RF), up to 90% with more "
@@ -181,6 +186,7 @@ def exp1_table(rows: list[dict]) -> list[dict]:
             )
             cells[f"saving@{theta}"] = r["saving"]
             cells[f"c@{theta}"] = r["client_c"]
+        cells["paper"] = PAPER_EXP1.get((setting, mode, policy), "")
         out.append(cells)
     return out
 
