@@ -56,12 +56,12 @@ def test_the_deadline_margin_shrinks_over_the_target_and_creeps_back():
     d = Deadline()
     d.target = 0.5
     assert d.theta == pytest.approx(0.4)  # starts at 0.8 of the target
-    d.update(0.6, 0.5)  # over: margin x 0.8
-    assert d.margin == pytest.approx(0.64)
+    d.update(0.6, 0.5)  # over: margin x 0.7
+    assert d.margin == pytest.approx(0.56)
     d.update(0.3, 0.5)  # under: + 0.01
-    assert d.margin == pytest.approx(0.65)
+    assert d.margin == pytest.approx(0.57)
     d.target = 0.2  # a new target takes effect at once
-    assert d.theta == pytest.approx(0.13)
+    assert d.theta == pytest.approx(0.114)
     for _ in range(100):
         d.update(0.0, 0.5)
     assert d.margin == 1.0  # never above the target itself

@@ -48,12 +48,13 @@ class Deadline:
     AIMD moves the margin, not theta. An interval over the target shrinks the margin
     multiplicatively, one under it grows the margin additively, so the share of intervals
     over the target settles near `increase / (increase + margin * -ln(decrease))`: about
-    5% with these defaults. A target that changes takes effect at once, where AIMD on
+    3.4% with these defaults, under the 5% it is held to (at 0.8 it settled at 5.3%,
+    and the suite's TPV session at the small scale measured 6.2-8.3% over). A target that changes takes effect at once, where AIMD on
     theta needs many intervals to come down a step (0.9 a time)."""
 
     margin0: float = 0.8
     increase: float = 0.01
-    decrease: float = 0.8
+    decrease: float = 0.7
     floor: float = 0.05
     margin: float = field(init=False)
     target: float = field(init=False, default=0.0)

@@ -34,6 +34,7 @@ DELTA = "delta"
 @dataclass(frozen=True)
 class Samples:
     X: np.ndarray  # (S, D) features before the interval
+    X_prev: np.ndarray  # (S, D) features before the interval before it (X where none)
     y: np.ndarray  # (S, 2): kbps, render ms
     prev: np.ndarray  # (S, 2): the same asset's y one interval earlier (NaN: none)
     clip: np.ndarray  # (S,)
@@ -64,13 +65,14 @@ def trace_samples(
     by_clip: dict = {}
     for r in trace.assets:
         by_clip.setdefault(r.clip, []).append(r)
-    X, y, keys = [], [], []
+    X, X_prev, y, keys = [], [], [], []
     for clip, rows in sorted(by_clip.items()):
         host = load_host(suite / clip, codebooks)
         features = {a: scene_features(host, a) for a in {r.asset for r in rows}}
         starts = [start for start, _ in host.intervals()]
         for r in rows:
             X.append(features_at(features[r.asset], starts[r.interval]))
+            X_prev.append(features_at(features[r.asset], starts[max(r.interval - 1, 0)]))
             y.append((r.kbps_alone, r.c_alone * full_ms[(r.clip, r.interval)]))
             keys.append((clip, r.asset, r.interval))
     y = np.asarray(y, float)
@@ -83,6 +85,7 @@ def trace_samples(
     clips, assets, intervals = (np.asarray(v) for v in zip(*keys, strict=True))
     return Samples(
         np.asarray(X, float),
+        np.asarray(X_prev, float),
         y,
         prev,
         clips,
@@ -94,8 +97,10 @@ def trace_samples(
 
 @dataclass
 class Delta:
-    """Ours: log(y / previous) learned from the features and log(previous); where an
-    asset has no previous interval, the paper's regressor of y from the features."""
+    """Ours: log(y / previous) learned from the features, their change since the
+    previous interval's start (the camera and the asset moved: a box that grew) and
+    log(previous); where an asset has no previous interval, the paper's regressor of y
+    from the features."""
 
     seed: int = 0
 
@@ -103,7 +108,7 @@ class Delta:
         from sklearn.ensemble import GradientBoostingRegressor
 
         has = ~np.isnan(s.prev[:, 0])
-        inputs = self._inputs(s.X[has], s.prev[has])
+        inputs = self._inputs(s, has)
         ratio = np.log(np.maximum(s.y[has], 1e-6) / np.maximum(s.prev[has], 1e-6))
         self.models_ = [
             GradientBoostingRegressor(
@@ -115,14 +120,15 @@ class Delta:
         return self
 
     @staticmethod
-    def _inputs(X: np.ndarray, prev: np.ndarray) -> np.ndarray:
-        return np.column_stack([X, np.log(np.maximum(prev, 1e-6))])
+    def _inputs(s: Samples, rows: np.ndarray) -> np.ndarray:
+        change = s.X[rows] - s.X_prev[rows]
+        return np.column_stack([s.X[rows], change, np.log(np.maximum(s.prev[rows], 1e-6))])
 
     def predict(self, s: Samples) -> np.ndarray:
         out = self.cold_.predict(s.X)
         has = ~np.isnan(s.prev[:, 0])
         if has.any():
-            inputs = self._inputs(s.X[has], s.prev[has])
+            inputs = self._inputs(s, has)
             change = np.column_stack([m.predict(inputs) for m in self.models_])
             out[has] = s.prev[has] * np.exp(change)
         return out
