@@ -94,3 +94,10 @@ def test_invalid_scene_json_names_the_field(tiny_scene, tmp_path, patch, field):
 def test_missing_scene_file_is_a_scene_error(tmp_path):
     with pytest.raises(SceneError, match="cannot read"):
         Scene.load(tmp_path)
+
+
+def test_a_scene_file_that_is_not_utf8_is_a_scene_error(tmp_path):
+    """Found by benchmarks/fuzz.py: it was a UnicodeDecodeError."""
+    (tmp_path / "scene.json").write_bytes(b'{"name": "\x92"}')
+    with pytest.raises(SceneError, match="not UTF-8"):
+        Scene.load(tmp_path)

@@ -129,6 +129,8 @@ def read_spec(path: Path) -> SceneSpec:
         raise SceneError(f"{path}: cannot read scene ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}: invalid JSON ({exc})") from None
+    except UnicodeDecodeError as exc:  # found by benchmarks/fuzz.py
+        raise SceneError(f"{path}: not UTF-8 text (byte {exc.start})") from None
     try:
         return SceneSpec.model_validate(raw)
     except ValidationError as exc:
