@@ -28,4 +28,46 @@ def test_the_token_comes_from_a_file_or_the_environment(tmp_path, monkeypatch):
 def test_serving_off_loopback_without_a_token_is_warned(tmp_path):
     assert open_warning(ServerConfig(tmp_path, "127.0.0.1")) is None
     assert "without a token" in open_warning(ServerConfig(tmp_path, "0.0.0.0"))
-    assert open_warning(ServerConfig(tmp_path, "0.0.0.0", token="t")) is None
+    assert "without a token" not in open_warning(ServerConfig(tmp_path, "0.0.0.0", token="t"))
+
+
+def test_a_token_off_loopback_without_tls_is_warned(tmp_path):
+    config = ServerConfig(tmp_path, "0.0.0.0", token="s3cret")
+    assert "without TLS" in open_warning(config)
+    tls = ServerConfig(tmp_path, "0.0.0.0", token="s3cret", cert=tmp_path / "c", key=tmp_path / "k")
+    assert open_warning(tls) is None
+
+
+def _self_signed(folder):
+    """A certificate for 127.0.0.1 and its key, made by openssl."""
+    import subprocess
+
+    cert, key = folder / "cert.pem", folder / "key.pem"
+    subprocess.run(
+        ["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-days", "1",
+         "-subj", "/CN=127.0.0.1", "-addext", "subjectAltName=IP:127.0.0.1",
+         "-keyout", str(key), "-out", str(cert)],
+        check=True, capture_output=True,
+    )  # fmt: skip
+    return cert, key
+
+
+def test_a_tls_server_streams_to_a_client_that_trusts_its_certificate(stream_scene, tmp_path):
+    from revi.stream.client import PlayOptions
+    from revi.stream.play import play
+    from revi.stream.wire import StreamError
+
+    from .conftest import start_server
+
+    cert, key = _self_signed(tmp_path)
+    server, url = start_server(stream_scene, "--crf", "30", "--cert", cert, "--key", key)
+    try:
+        assert url.startswith("wss://127.0.0.1:")
+        options = PlayOptions("client-background", 0.5)
+        with pytest.raises(StreamError, match="certificate is not trusted.*--cafile"):
+            play(url, stream_scene, tmp_path / "untrusted", options)
+        summary = play(url, stream_scene, tmp_path / "play", options, cafile=cert)
+        assert summary["frames"] == 16 and summary["late_frames"] == 0
+    finally:
+        server.terminate()
+        server.wait(timeout=10)

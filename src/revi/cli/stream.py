@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ssl
 from pathlib import Path
 from typing import Annotated
 
@@ -60,6 +61,8 @@ def serve(
     max_sessions: Annotated[
         int, typer.Option(min=1, help="Sessions at once; more are told busy.")
     ] = 8,
+    cert: Annotated[Path | None, typer.Option(help="TLS certificate chain (PEM): wss://.")] = None,
+    key: Annotated[Path | None, typer.Option(help="The certificate's private key (PEM).")] = None,
 ) -> None:
     """The REVI server: manifests, server-set video, client-set weights over WebSocket."""
     from revi.stream.manifest import MASK_METHODS
@@ -87,11 +90,24 @@ def serve(
         prices=prices,
     )
     token = session_token(token, token_file)
-    run(
-        ServerConfig(
-            scene_dir, host, port, token, request_timeout, options, max_sessions=max_sessions
-        )
+    if (cert is None) != (key is None):
+        raise typer.BadParameter("give --cert and --key together")
+    config = ServerConfig(
+        scene_dir,
+        host,
+        port,
+        token,
+        request_timeout,
+        options,
+        max_sessions=max_sessions,
+        cert=cert,
+        key=key,
     )
+    try:
+        config.tls()
+    except (OSError, ssl.SSLError) as err:
+        raise typer.BadParameter(f"cannot use the certificate: {err}") from None
+    run(config)
 
 
 def play(
@@ -122,6 +138,9 @@ def play(
         Path | None,
         typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
     ] = None,
+    cafile: Annotated[
+        Path | None, typer.Option(help="wss://: trust this certificate (PEM), e.g. self-signed.")
+    ] = None,
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
@@ -139,7 +158,8 @@ def play(
     options = PlayOptions(
         mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline
     )
-    summary = run(url, scene, out, options, session_token(token, token_file), reference_cache)
+    token = session_token(token, token_file)
+    summary = run(url, scene, out, options, token, reference_cache, cafile)
     if as_json:
         print_json(summary)
     else:

@@ -49,8 +49,9 @@ class Deadline:
     multiplicatively, one under it grows the margin additively, so the share of intervals
     over the target settles near `increase / (increase + margin * -ln(decrease))`: about
     3.4% with these defaults, under the 5% it is held to (at 0.8 it settled at 5.3%,
-    and the suite's TPV session at the small scale measured 6.2-8.3% over). A target that changes takes effect at once, where AIMD on
-    theta needs many intervals to come down a step (0.9 a time)."""
+    and the suite's TPV session at the small scale measured 6.2-8.3% over). A target
+    that changes takes effect at once, where AIMD on theta needs many intervals to come
+    down a step (0.9 a time)."""
 
     margin0: float = 0.8
     increase: float = 0.01

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import ssl
 import time
 from pathlib import Path
 
@@ -35,10 +36,12 @@ def play(
     options: PlayOptions,
     token: str | None = None,
     reference_cache: Path | None = None,
+    cafile: Path | None = None,
 ) -> dict:
     """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
-    and return the summary (`reference_cache`: see `evaluate`)."""
-    return asyncio.run(play_async(url, scene_dir, out, options, token, reference_cache))
+    and return the summary (`reference_cache`: see `evaluate`; `cafile`: a certificate
+    to trust for wss://, besides the system's)."""
+    return asyncio.run(play_async(url, scene_dir, out, options, token, reference_cache, cafile))
 
 
 async def play_async(
@@ -48,6 +51,7 @@ async def play_async(
     options: PlayOptions,
     token: str | None = None,
     reference_cache: Path | None = None,
+    cafile: Path | None = None,
 ) -> dict:
     scene_dir = Path(scene_dir)
     from revi import render
@@ -59,13 +63,23 @@ async def play_async(
     started = time.perf_counter()
     async with aiohttp.ClientSession() as http:
         try:
-            ws = await http.ws_connect(_session_url(url), headers=headers, max_msg_size=64 << 20)
+            ws = await http.ws_connect(
+                _session_url(url),
+                headers=headers,
+                max_msg_size=64 << 20,
+                ssl=ssl.create_default_context(cafile=cafile) if cafile else True,
+            )
         except aiohttp.WSServerHandshakeError as err:
             if err.status == 401:
                 raise StreamError(
                     "the server refused the session: missing or wrong token (HTTP 401)"
                 ) from None
             raise StreamError(f"the server refused the session: HTTP {err.status}") from None
+        except aiohttp.ClientConnectorCertificateError as err:
+            why = getattr(err.certificate_error, "verify_message", err.certificate_error)
+            raise StreamError(
+                f"the server's certificate is not trusted ({why}); give --cafile"
+            ) from None
         except aiohttp.ClientError as err:
             raise StreamError(f"cannot reach {url}: {err}") from None
         async with ws:

@@ -18,6 +18,7 @@ import hmac
 import itertools
 import json
 import logging
+import ssl
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -60,6 +61,16 @@ class ServerConfig:
     header_timeout: float = HEADER_TIMEOUT
     silence_timeout: float = SILENCE_TIMEOUT
     send_timeout: float = SEND_TIMEOUT
+    cert: Path | None = None  # TLS: the certificate chain (PEM) and its key; wss://
+    key: Path | None = None
+
+    def tls(self) -> ssl.SSLContext | None:
+        """The server's TLS context, or None without a certificate."""
+        if self.cert is None:
+            return None
+        context = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+        context.load_cert_chain(self.cert, self.key)
+        return context
 
 
 class _Closed(Exception):
@@ -260,13 +271,18 @@ LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
 def open_warning(config: ServerConfig) -> str | None:
-    """What to say when anyone who can reach the address can stream the scene."""
-    if config.token or config.host in LOOPBACK:
+    """What to say when serving off loopback without a token (anyone who can reach the
+    address can stream the scene) or without TLS (the token travels in clear text)."""
+    if config.host in LOOPBACK:
         return None
-    return (
-        f"serving {config.host} without a token: anyone who can reach it can open sessions "
-        "(give --token-file or $REVI_TOKEN)"
-    )
+    if not config.token:
+        return (
+            f"serving {config.host} without a token: anyone who can reach it can open "
+            "sessions (give --token-file or $REVI_TOKEN)"
+        )
+    if config.cert is None:
+        return f"serving {config.host} without TLS: the token travels in clear text (--cert)"
+    return None
 
 
 def serve(config: ServerConfig) -> None:
@@ -279,13 +295,15 @@ def serve(config: ServerConfig) -> None:
     async def main() -> None:
         runner = server.runner()
         await runner.setup()
-        site = web.TCPSite(runner, config.host, config.port)
+        tls = config.tls()
+        site = web.TCPSite(runner, config.host, config.port, ssl_context=tls)
         await site.start()
         port = runner.addresses[0][1]
+        scheme = "wss" if tls else "ws"
         print(
             json.dumps(
                 {
-                    "listening": f"ws://{config.host}:{port}/session",
+                    "listening": f"{scheme}://{config.host}:{port}/session",
                     "scene": server.host.scene.spec.name,
                 }
             ),
