@@ -117,6 +117,25 @@ def test_frame_packets_refuse_what_they_cannot_decode():
         FrameDecoder(steps).decode(delta, 1)  # a packet whose predecessor never came
 
 
+def test_a_frame_packet_table_out_of_range_is_a_clear_error():
+    """Found by benchmarks/fuzz.py: this packet's table (its CRC right) announces a
+    negative d, which reached np.zeros as numpy's ValueError."""
+    import binascii
+
+    from revi.codec.weights import FRAME_CRC, FrameDecoder, FrameEncoder
+
+    steps = {0: 0.01, 3: 0.02}
+    rng = np.random.default_rng(1)
+    encoder = FrameEncoder(steps)
+    packets = [encoder.encode({0: rng.normal(size=6), 3: rng.normal(size=4)}) for _ in range(2)]
+    decoder = FrameDecoder(steps)
+    for f, packet in enumerate(packets):
+        decoder.decode(packet, f)
+    body = bytes.fromhex("a202c74bba8a22eb1989")
+    with pytest.raises(CodecError, match="table entry out of range"):
+        decoder.decode(body + FRAME_CRC.pack(binascii.crc_hqx(body, 0)), 2)
+
+
 def test_frame_packets_learn_each_latents_scale_across_frames():
     """Latents of very different motion (large leading, near-still trailing, as PCA
     orders them): the coder's state carried across packets makes the steady state cheaper

@@ -345,7 +345,13 @@ def _get_table(dec: _Decoder, model: _PoseModel) -> list[tuple[int, int]]:
         if not 0 <= count <= 255:
             raise CodecError(f"frame packet announces {count} entries")
         flat = _get_values(dec, ctx, 2 * count).tolist()
-        model.table = list(zip(flat[::2], flat[1::2], strict=True))
+        table = list(zip(flat[::2], flat[1::2], strict=True))
+        # Found by benchmarks/fuzz.py: a corrupt d reached np.zeros (a negative one
+        # raised numpy's ValueError; a large one would have allocated it).
+        bad = [(i, d) for i, d in table if not (0 <= i <= 255 and 0 <= d <= 255)]
+        if bad:
+            raise CodecError(f"frame packet table entry out of range: stream, d = {bad[0]}")
+        model.table = table
     return model.table
 
 
