@@ -200,3 +200,27 @@ def test_a_connection_that_never_completes_its_upgrade_is_closed(stream_scene):
 
 def _run(coroutine):
     return asyncio.run(coroutine)
+
+
+async def _one_after_another(scene_dir, sessions: int) -> int:
+    async with (
+        _serving(scene_dir, StreamOptions(crf=30)) as (server, url),
+        aiohttp.ClientSession() as http,
+    ):
+        for _ in range(sessions):
+            ws = await http.ws_connect(url)
+            await ws.send_str(Hello(mode="client-background").model_dump_json())
+            welcome, _ = await _first_message(ws)
+            assert isinstance(welcome, Welcome)
+            await ws.close()
+            for _ in range(200):  # its end runs on the render thread
+                if not server.admitted:
+                    break
+                await asyncio.sleep(0.05)
+        return server.renderers.opened
+
+
+def test_sessions_one_after_another_share_one_renderer(stream_scene):
+    """A closed renderer kept 8-9 MB of native memory: the server's memory only grew
+    (168 -> 830 MB over 91 sessions). Sessions now borrow renderers from a pool."""
+    assert _run(_one_after_another(stream_scene, 3)) == 1

@@ -37,6 +37,7 @@ class Samples:
     X_prev: np.ndarray  # (S, D) features before the interval before it (X where none)
     y: np.ndarray  # (S, 2): kbps, render ms
     prev: np.ndarray  # (S, 2): the same asset's y one interval earlier (NaN: none)
+    history: np.ndarray  # (S, 2): the mean of its y over every earlier interval (NaN: none)
     clip: np.ndarray  # (S,)
     asset: np.ndarray  # (S,)
     interval: np.ndarray  # (S,)
@@ -77,17 +78,21 @@ def trace_samples(
             keys.append((clip, r.asset, r.interval))
     y = np.asarray(y, float)
     index = {k: i for i, k in enumerate(keys)}
-    prev = np.full(y.shape, np.nan)
+    prev, history = np.full(y.shape, np.nan), np.full(y.shape, np.nan)
     for i, (clip, asset, interval) in enumerate(keys):
         j = index.get((clip, asset, interval - 1))
         if j is not None:
             prev[i] = y[j]
+        earlier = [index[(clip, asset, t)] for t in range(interval) if (clip, asset, t) in index]
+        if earlier:
+            history[i] = y[earlier].mean(axis=0)
     clips, assets, intervals = (np.asarray(v) for v in zip(*keys, strict=True))
     return Samples(
         np.asarray(X, float),
         np.asarray(X_prev, float),
         y,
         prev,
+        history,
         clips,
         assets,
         intervals.astype(np.int64),
@@ -122,7 +127,9 @@ class Delta:
     @staticmethod
     def _inputs(s: Samples, rows: np.ndarray) -> np.ndarray:
         change = s.X[rows] - s.X_prev[rows]
-        return np.column_stack([s.X[rows], change, np.log(np.maximum(s.prev[rows], 1e-6))])
+        past = np.log(np.maximum(s.prev[rows], 1e-6))
+        mean = np.log(np.maximum(s.history[rows], 1e-6))
+        return np.column_stack([s.X[rows], change, past, mean - past])
 
     def predict(self, s: Samples) -> np.ndarray:
         out = self.cold_.predict(s.X)

@@ -27,6 +27,7 @@ from pathlib import Path
 from aiohttp import WSMsgType, web
 
 from revi.compaction.codebook import fit_codebook
+from revi.render.pool import RendererPool
 from revi.scene.host import SceneHost
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
 from revi.stream.session import RequestError, ServerSession, StreamOptions
@@ -102,6 +103,7 @@ class Server:
         self.sessions: dict[str, ServerSession] = {}
         self.admitted = 0  # hellos admitted and not yet ended (set up or streaming)
         self.worker = _Worker()
+        self.renderers = RendererPool(self.host.scene)  # at most max_sessions ever open
 
     def app(self) -> web.Application:
         app = web.Application()
@@ -140,7 +142,12 @@ class Server:
             admitted = True
             session_id = f"s{next(self._ids)}"
             session = await self.worker.run(
-                ServerSession, self.host, session_id, hello.mode, self.config.options
+                ServerSession,
+                self.host,
+                session_id,
+                hello.mode,
+                self.config.options,
+                self.renderers,
             )
             self.sessions[session_id] = session
             await self._run(ws, session, hello)

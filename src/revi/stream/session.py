@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from revi import render
 from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
@@ -26,6 +27,7 @@ from revi.measure.split import (
     server_alpha,
     static_shadows_reach,
 )
+from revi.render.pool import RendererPool
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
     MASK_METHODS,
@@ -70,11 +72,17 @@ class StreamOptions:
 
 
 class ServerSession:
-    def __init__(self, host: SceneHost, session_id: str, mode: str, options: StreamOptions):
+    def __init__(
+        self,
+        host: SceneHost,
+        session_id: str,
+        mode: str,
+        options: StreamOptions,
+        renderers: RendererPool | None = None,
+    ):
         """The session's setup: seconds of rendering and encoding (run it off the event
-        loop: revi.stream.server does)."""
-        from revi import render
-
+        loop: revi.stream.server does). `renderers`: a pool to borrow the renderer from
+        (a server's), else the session opens its own."""
         for name, value, allowed in (
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
@@ -84,7 +92,15 @@ class ServerSession:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
         self.fps = host.scene.fps
-        self.renderer = render.open(host.scene)
+        self._renderers = renderers
+        self.renderer = renderers.acquire() if renderers else render.open(host.scene)
+        try:
+            self._set_up(host, mode, options)
+        except BaseException:
+            self.close()
+            raise
+
+    def _set_up(self, host: SceneHost, mode: str, options: StreamOptions) -> None:
         self.width, self.height = self.renderer.size
         self.static_shadows = static_shadows_reach(host, self.renderer)
         first = probe_frames(*host.intervals()[0])
@@ -271,4 +287,8 @@ class ServerSession:
         return self.producer.chunks(frame)
 
     def close(self) -> None:
-        self.renderer.close()
+        """Give the renderer back to the pool it came from, or close the session's own."""
+        if self._renderers is not None:
+            self._renderers.release(self.renderer)
+        else:
+            self.renderer.close()
