@@ -228,5 +228,5 @@ def test_every_json_flag_is_the_shared_as_json_option():
         for p in c.params
         if "--json" in p.opts
     ]
-    assert len(flags) == 12
+    assert len(flags) == 13
     assert {(name, help) for _, name, help in flags} == {("as_json", "Print JSON.")}
