@@ -111,7 +111,7 @@ def test_imported_mixamo_export_renders_in_place_with_shadows(tmp_path):
     from revi.scene.importer import import_scene
 
     path = gb.build_mixamo_character(tmp_path / "hero.glb", vertices=1500, morph_targets=2).path
-    scene = import_scene([path], background="stage", seconds=0.5, fps=8, size=(96, 54))
+    scene = import_scene([path], background="stage", seconds=0.5, fps=8, size=(96, 54)).scene
     session = render.open(scene)
     state = compute_state(scene, [2])
     layer = session.render(2, visible=["hero"], background=None)

@@ -49,23 +49,36 @@ def scene_import(
     seconds: float = 5.0,
     fps: int = 60,
     size: str = "640x360",
+    height: Annotated[
+        float | None, typer.Option(help="Scale characters and avatars to this height (m).")
+    ] = None,
+    animation: Annotated[
+        str, typer.Option(help="The animation each asset plays: a name, or 'longest'.")
+    ] = "longest",
 ) -> None:
-    """A scene from your own glTF assets, each playing its first animation."""
+    """A scene from your own glTF assets, stood in the background's set and framed by a
+    camera that stays inside it."""
     from revi.scene.importer import import_scene
     from revi.scene.spec import FRAMING_CAMERAS
 
     if camera not in FRAMING_CAMERAS:
         raise typer.BadParameter(f"camera must be one of {', '.join(FRAMING_CAMERAS)}")
-    scene = import_scene(
+    if height is not None and not height > 0:
+        raise typer.BadParameter("height must be a positive number of metres")
+    imported = import_scene(
         files,
         background=None if background == "none" else background,
         camera=camera,
         seconds=seconds,
         fps=fps,
         size=parse_size(size),
+        height=height,
+        animation=animation,
     )
-    scene.save(out)
-    typer.echo(f"wrote {out / 'scene.json'} with {len(scene.assets)} assets")
+    imported.scene.save(out)
+    for note in imported.notes:
+        typer.echo(f"note: {note}")
+    typer.echo(f"wrote {out / 'scene.json'} with {len(imported.scene.assets)} assets")
 
 
 @app.command("make")

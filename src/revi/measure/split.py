@@ -160,21 +160,32 @@ class ServerFrame:
     sent: np.ndarray | None
 
 
-def render_server(session: RenderSession, frame: int, view: ClientView) -> ServerFrame:
-    """The server's layer and the exact map it sends with it."""
+def server_frame(draw, cover, view: ClientView) -> ServerFrame:
+    """The server's layer and the exact map it sends with it, however they are drawn:
+    `draw(visible, background, holdouts=())` gives a layer, `cover(visible)` the
+    coverage mask of `visible` alone (no background, shadows not needed)."""
     background = None if view.background_on_client else "scene"
-    layer = session.render(
-        frame, visible=view.server, background=background, holdouts=view.server_holdouts
-    )
+    layer = draw(view.server, background, view.server_holdouts)
     if not (view.masked and view.exact_mask):
         return ServerFrame(layer, None)
     if view.background_on_client:
         return ServerFrame(layer, server_map(layer, layer.mask, True))
     # Client-foreground: the video keeps what lies behind the client's assets (holes
     # would cost the encoder their edges); the map needs where they are, drawn alone.
-    drawn = session.render(frame, visible=view.server, background=background)
-    coverage = session.render(frame, visible=view.client, shadow_casters=(), background=None)
-    return ServerFrame(drawn, server_map(layer, coverage.mask, False))
+    drawn = draw(view.server, background)
+    return ServerFrame(drawn, server_map(layer, cover(view.client), False))
+
+
+def render_server(session: RenderSession, frame: int, view: ClientView) -> ServerFrame:
+    """`server_frame` drawn by the renderer (the live server's path)."""
+
+    def draw(visible, background, holdouts=()):
+        return session.render(frame, visible=visible, background=background, holdouts=holdouts)
+
+    def cover(visible):  # only the coverage counts: no shadow pass
+        return session.render(frame, visible=visible, shadow_casters=(), background=None).mask
+
+    return server_frame(draw, cover, view)
 
 
 def compose_client(assets: AssetLayers, view: ClientView) -> Layer | None:
@@ -186,17 +197,9 @@ def compose_client(assets: AssetLayers, view: ClientView) -> Layer | None:
 
 
 def compose_server(assets: AssetLayers, view: ClientView) -> ServerFrame:
-    """`render_server`'s frame, composed from the frame's per-asset layers (exact
-    poses): the same layer and map, by depth instead of by drawing."""
-    background = None if view.background_on_client else "scene"
-    layer = assets.layer(view.server, background, view.server_holdouts)
-    if not (view.masked and view.exact_mask):
-        return ServerFrame(layer, None)
-    if view.background_on_client:
-        return ServerFrame(layer, server_map(layer, layer.mask, True))
-    drawn = assets.layer(view.server, background)
-    coverage = assets.layer(view.client, None).mask
-    return ServerFrame(drawn, server_map(layer, coverage, False))
+    """`server_frame` composed from the frame's per-asset layers (exact poses): the
+    same layer and map as `render_server`'s, by depth instead of by drawing."""
+    return server_frame(assets.layer, lambda visible: assets.layer(visible, None).mask, view)
 
 
 def server_alpha(
