@@ -40,7 +40,9 @@ def test_asset_inspect_json(tmp_path):
         "animations",
         "materials",
         "textures",
+        "notes",
     }
+    assert info["notes"] == []
     assert (info["joints"], info["control_dims"]) == (65, 455)
     assert info["animations"] == [{"name": "idle-1", "frames": 16, "seconds": 0.5}]
 

@@ -4,12 +4,12 @@ still animation reported."""
 
 import numpy as np
 import pytest
+from tests.fixtures import gltf_builders as gb
 
 from revi.scene.camera import camera_matrices
 from revi.scene.framing import Stage, first_hits
 from revi.scene.importer import clip_bounds, import_scene, posed_vertices
 from revi.scene.state import compute_state
-from tests.fixtures import gltf_builders as gb
 
 IN_VIEW_SHARE = 0.8
 

@@ -22,7 +22,9 @@ def asset_inspect(file: Path, as_json: AsJson = False) -> None:
         print_json(info)
         return
     for key, value in info.items():
-        if key != "animations":
+        if key not in ("animations", "notes"):
             typer.echo(f"{key:>14}: {value}")
     for a in info["animations"]:
         typer.echo(f"{'animation':>14}: {a['name']} ({a['frames']} keys, {a['seconds']:.3f} s)")
+    for note in info["notes"]:
+        typer.echo(f"{'warning':>14}: {note}")

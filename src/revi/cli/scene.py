@@ -55,6 +55,13 @@ def scene_import(
     animation: Annotated[
         str, typer.Option(help="The animation each asset plays: a name, or 'longest'.")
     ] = "longest",
+    environment: Annotated[
+        str,
+        typer.Option(
+            help="Image-based lighting: 'sky' (generated), an equirectangular .png/.jpg, "
+            "or 'none' (ambient light only)."
+        ),
+    ] = "sky",
 ) -> None:
     """A scene from your own glTF assets, stood in the background's set and framed by a
     camera that stays inside it."""
@@ -74,8 +81,9 @@ def scene_import(
         size=parse_size(size),
         height=height,
         animation=animation,
+        environment=None if environment == "none" else environment,
     )
-    imported.scene.save(out)
+    imported.save(out)
     for note in imported.notes:
         typer.echo(f"note: {note}")
     typer.echo(f"wrote {out / 'scene.json'} with {len(imported.scene.assets)} assets")

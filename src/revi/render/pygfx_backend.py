@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image as PILImage
 
+from revi.render.environment import cube_faces
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.asset import Asset
-from revi.scene.model import Material, Primitive
+from revi.scene.model import Material, Primitive, TextureRef
 from revi.scene.proxy import ShadowProxy, shadow_proxy
 from revi.scene.scene import Scene, placement_matrix
 
@@ -55,31 +56,68 @@ def _texture(asset: Asset, texture_index: int, cache: dict, colorspace: str = "s
     return cache[key]
 
 
-def _material(asset: Asset, material: Material | None, cache: dict):
+def _texture_map(asset: Asset, ref: TextureRef, cache: dict, colorspace: str = "srgb"):
+    """A pygfx texture map of `ref`, with its KHR_texture_transform: the matrix the
+    extension defines (translation x rotation x scale), set directly, since pygfx's own
+    scales the matrix's rows where the extension scales its columns."""
+    import pygfx as gfx
+
+    tmap = gfx.TextureMap(_texture(asset, ref.texture, cache, colorspace))
+    t = ref.transform
+    if t is not None:
+        c, s = np.cos(t.rotation), np.sin(t.rotation)
+        matrix = np.array(
+            [
+                [c * t.scale[0], s * t.scale[1], t.offset[0]],
+                [-s * t.scale[0], c * t.scale[1], t.offset[1]],
+                [0.0, 0.0, 1.0],
+            ]
+        )
+        tmap.uniform_buffer.data["transform"][:, :3] = matrix.T
+        tmap.uniform_buffer.update_full()
+    return tmap
+
+
+def _material(asset: Asset, material: Material | None, cache: dict, env=None):
+    """A glTF material as pygfx draws it; `env`: (cube texture, intensity) to reflect.
+
+    MASK keeps or drops each fragment at the cutoff (binary, as everything here); BLEND
+    is drawn as ordered-dither (screen-door) transparency: every pixel is drawn or not,
+    so layers still compose exactly by depth."""
     import pygfx as gfx
 
     if material is None:
-        return gfx.MeshStandardMaterial(color=(0.8, 0.8, 0.8, 1.0))
-    m = gfx.MeshStandardMaterial(
-        color=gfx.Color.from_physical(*material.base_color_factor),
-        roughness=material.roughness_factor,
-        metalness=material.metallic_factor,
-    )
-    if material.base_color_texture is not None:
-        m.map = gfx.TextureMap(_texture(asset, material.base_color_texture.texture, cache))
-    if material.normal_texture is not None:
-        tex = _texture(asset, material.normal_texture.texture, cache, colorspace="physical")
-        m.normal_map = gfx.TextureMap(tex)
-        m.normal_scale = (material.normal_texture.scale, material.normal_texture.scale)
-    if material.metallic_roughness_texture is not None:
-        tex = _texture(
-            asset, material.metallic_roughness_texture.texture, cache, colorspace="physical"
+        m = gfx.MeshStandardMaterial(color=(0.8, 0.8, 0.8, 1.0))
+    else:
+        m = gfx.MeshStandardMaterial(
+            color=gfx.Color.from_physical(*material.base_color_factor),
+            roughness=material.roughness_factor,
+            metalness=material.metallic_factor,
+            emissive=gfx.Color.from_physical(*material.emissive_factor),
+            emissive_intensity=material.emissive_strength,
         )
-        m.roughness_map = gfx.TextureMap(tex)
-        m.metalness_map = gfx.TextureMap(tex)
-    # glTF: a material that is not double-sided culls back faces; on a CPU that also
-    # halves the raster work of closed meshes.
-    m.side = "both" if material.double_sided else "front"
+        if material.base_color_texture is not None:
+            m.map = _texture_map(asset, material.base_color_texture, cache)
+        if material.emissive_texture is not None:
+            m.emissive_map = _texture_map(asset, material.emissive_texture, cache)
+        if material.normal_texture is not None:
+            m.normal_map = _texture_map(asset, material.normal_texture, cache, "physical")
+            m.normal_scale = (material.normal_texture.scale, material.normal_texture.scale)
+        if material.metallic_roughness_texture is not None:
+            ref = material.metallic_roughness_texture
+            m.roughness_map = _texture_map(asset, ref, cache, "physical")
+            m.metalness_map = _texture_map(asset, ref, cache, "physical")
+        if material.alpha_mode == "MASK":
+            m.alpha_mode, m.alpha_test = "solid", material.alpha_cutoff
+        elif material.alpha_mode == "BLEND":
+            m.alpha_mode = "bayer"
+        else:
+            m.alpha_mode = "solid"  # glTF's OPAQUE ignores alpha
+        # glTF: a material that is not double-sided culls back faces; on a CPU that also
+        # halves the raster work of closed meshes. Back faces are lit with flipped normals.
+        m.side = "both" if material.double_sided else "front"
+    if env is not None:
+        m.env_map, m.env_map_intensity = env
     return m
 
 
@@ -121,14 +159,18 @@ HOLDOUT_BLEND = {
 
 
 def _geometry(prim: Primitive, positions: np.ndarray, normals: np.ndarray | None):
+    """The primitive's geometry; its vertex colours (COLOR_0, linear, as pygfx takes
+    them) multiply the base colour, as glTF says."""
     import pygfx as gfx
 
     uvs = prim.uvs if prim.uvs is not None else np.zeros((len(positions), 2))
+    extra = {} if prim.colors is None else {"colors": prim.colors.astype(np.float32)}
     return gfx.Geometry(
         positions=positions.astype(np.float32),
         normals=(normals if normals is not None else np.zeros_like(positions)).astype(np.float32),
         indices=prim.indices.reshape(-1, 3).astype(np.int32),
         texcoords=uvs.astype(np.float32),
+        **extra,
     )
 
 
@@ -147,7 +189,14 @@ class PygfxSession(RenderSession):
         self.root = gfx.Scene()
         env = scene.spec.environment
         self.sky = (*env.sky_color, 1.0)
-        self.root.add(gfx.AmbientLight(env.ambient_color, env.ambient_intensity))
+        faces = cube_faces(env, scene.folder)
+        self.env = None
+        if faces is None:
+            self.root.add(gfx.AmbientLight(env.ambient_color, env.ambient_intensity))
+        else:  # the map's irradiance replaces the ambient term, as in glTF viewers
+            size = (faces.shape[2], faces.shape[1], 6)
+            cube = gfx.Texture(faces, dim=2, size=size, generate_mipmaps=True)
+            self.env = (cube, env.ibl_intensity)
         self.lights = {light.id: self._light(light) for light in scene.spec.lights}
         cam = scene.spec.camera
         aspect = self.size[0] / self.size[1]
@@ -231,7 +280,7 @@ class PygfxSession(RenderSession):
         for prim, pos, nrm in asset.deform(asset.rest_weights):
             geometry = _geometry(prim, pos, nrm)
             mat = None if prim.material is None else asset.document.materials[prim.material]
-            mesh = gfx.Mesh(geometry, _material(asset, mat, cache))
+            mesh = gfx.Mesh(geometry, _material(asset, mat, cache, self.env))
             mesh.receive_shadow = True
             mesh.cast_shadow = proxy is None
             # The shadow-only twin has no material: pygfx's shadow pass, which ignores

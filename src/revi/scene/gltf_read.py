@@ -37,6 +37,7 @@ from revi.scene.model import (
     Texture,
     TextureRef,
     TextureSampler,
+    TextureTransform,
 )
 
 GLB_MAGIC = 0x46546C67  # b"glTF"
@@ -55,6 +56,22 @@ COMPONENT_DTYPES = {
 }
 TYPE_SIZES = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 TRIANGLES, TRIANGLE_STRIP, TRIANGLE_FAN = 4, 5, 6
+ALPHA_MODES = ("OPAQUE", "MASK", "BLEND")
+TEXTURE_TRANSFORM = "KHR_texture_transform"
+EMISSIVE_STRENGTH = "KHR_materials_emissive_strength"
+SUPPORTED_EXTENSIONS = (TEXTURE_TRANSFORM, EMISSIVE_STRENGTH)
+# What the extensions users' files most often carry do, for the error that names them.
+UNSUPPORTED_EXTENSIONS = {
+    "KHR_draco_mesh_compression": "Draco-compressed meshes",
+    "EXT_meshopt_compression": "meshoptimizer-compressed buffers",
+    "KHR_meshopt_compression": "meshoptimizer-compressed buffers",
+    "KHR_texture_basisu": "KTX2 / Basis Universal textures",
+    "EXT_texture_webp": "WebP textures",
+    "KHR_mesh_quantization": "quantised vertex attributes",
+    "KHR_materials_transmission": "transmission",
+    "KHR_materials_volume": "volume",
+    "KHR_lights_punctual": "lights in the file",
+}
 
 
 def load_document(path: str | Path) -> Document:
@@ -304,7 +321,23 @@ class _Reader:
         return arr
 
     # ---- document ---------------------------------------------------------------------
+    def check_extensions(self) -> None:
+        """Extensions the file needs that REVI cannot read fail it, by name and with what
+        to do; ones it merely uses are noted (`asset inspect` shows the notes)."""
+        used, required = (self.gltf.get(k, []) for k in ("extensionsUsed", "extensionsRequired"))
+        if not isinstance(used, list) or not isinstance(required, list):
+            raise self.fail("extensionsUsed and extensionsRequired must be lists")
+        for name in required:
+            if str(name) not in SUPPORTED_EXTENSIONS:
+                what = UNSUPPORTED_EXTENSIONS.get(str(name), "an extension REVI does not read")
+                raise self.fail(f"requires {str(name)[:60]} ({what}): export the asset without it")
+        for name in used:
+            if str(name) not in SUPPORTED_EXTENSIONS and name not in required:
+                what = UNSUPPORTED_EXTENSIONS.get(str(name), "not supported")
+                self.notes.append(f"uses {str(name)[:60]} ({what}); it is ignored")
+
     def document(self) -> Document:
+        self.check_extensions()
         self.items("accessors")  # type-check the lists early
         nodes = [self.node(i, spec) for i, spec in enumerate(self.items("nodes"))]
         roots = self.scene_roots(nodes)
@@ -523,6 +556,24 @@ class _Reader:
             self.index(spec.get("index"), "textures", f"{where}.index"),
             int(self.number(spec.get("texCoord", 0), f"{where}.texCoord")),
             self.number(spec.get(scale_key, 1.0), f"{where}.{scale_key}"),
+            self.texture_transform(self.extension(spec, TEXTURE_TRANSFORM, where), where),
+        )
+
+    def extension(self, spec: dict[str, Any], name: str, where: str) -> dict[str, Any] | None:
+        """`spec`'s extension object `name` (None: absent)."""
+        ext = spec.get("extensions", {})
+        if not isinstance(ext, dict) or not isinstance(ext.get(name, {}), dict):
+            raise self.fail(f"{where}.extensions.{name} must be an object")
+        return ext.get(name)
+
+    def texture_transform(self, spec: dict[str, Any] | None, where: str):
+        if spec is None:
+            return None
+        w = f"{where}.{TEXTURE_TRANSFORM}"
+        return TextureTransform(
+            tuple(float(v) for v in self.vector(spec.get("offset", [0, 0]), 2, f"{w}.offset")),
+            self.number(spec.get("rotation", 0.0), f"{w}.rotation"),
+            tuple(float(v) for v in self.vector(spec.get("scale", [1, 1]), 2, f"{w}.scale")),
         )
 
     def material(self, i: int, spec: dict[str, Any]) -> Material:
@@ -546,7 +597,14 @@ class _Reader:
         m.emissive_texture = self.texture_ref(spec.get("emissiveTexture"), f"{where}.emissive")
         if "emissiveFactor" in spec:
             m.emissive_factor = self.vector(spec["emissiveFactor"], 3, f"{where}.emissiveFactor")
+        strength = self.extension(spec, EMISSIVE_STRENGTH, where)
+        if strength is not None:
+            m.emissive_strength = self.number(
+                strength.get("emissiveStrength", 1.0), f"{where}.{EMISSIVE_STRENGTH}"
+            )
         m.alpha_mode = str(spec.get("alphaMode", "OPAQUE"))
+        if m.alpha_mode not in ALPHA_MODES:
+            raise self.fail(f"{where}.alphaMode must be one of {ALPHA_MODES}")
         m.alpha_cutoff = self.number(spec.get("alphaCutoff", 0.5), f"{where}.alphaCutoff")
         m.double_sided = bool(spec.get("doubleSided", False))
         return m

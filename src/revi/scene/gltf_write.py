@@ -14,7 +14,13 @@ from typing import Any
 
 import numpy as np
 
-from revi.scene.gltf_read import CHUNK_BIN, CHUNK_JSON, GLB_MAGIC
+from revi.scene.gltf_read import (
+    CHUNK_BIN,
+    CHUNK_JSON,
+    EMISSIVE_STRENGTH,
+    GLB_MAGIC,
+    TEXTURE_TRANSFORM,
+)
 from revi.scene.model import (
     Animation,
     Document,
@@ -62,6 +68,8 @@ class _Writer:
             g["skins"] = [self.skin(s) for s in doc.skins]
         if doc.materials:
             g["materials"] = [_material(m) for m in doc.materials]
+            if used := _extensions_used(g):
+                g["extensionsUsed"] = used
         if doc.textures:
             g["samplers"] = [_sampler(t.sampler) for t in doc.textures]
             g["textures"] = [{"source": t.image, "sampler": i} for i, t in enumerate(doc.textures)]
@@ -246,7 +254,33 @@ def _texture_ref(ref: TextureRef, scale_key: str | None = None) -> dict[str, Any
     spec: dict[str, Any] = {"index": ref.texture, "texCoord": ref.texcoord}
     if scale_key:
         spec[scale_key] = ref.scale
+    if ref.transform is not None:
+        t = ref.transform
+        spec["extensions"] = {
+            TEXTURE_TRANSFORM: {
+                "offset": list(t.offset),
+                "rotation": t.rotation,
+                "scale": list(t.scale),
+            }
+        }
     return spec
+
+
+def _extensions_used(g: dict[str, Any]) -> list[str]:
+    """The extensions the written document carries, for its `extensionsUsed`."""
+    found: set[str] = set()
+
+    def walk(v: Any) -> None:
+        if isinstance(v, dict):
+            found.update(v.get("extensions", {}))
+            for x in v.values():
+                walk(x)
+        elif isinstance(v, list):
+            for x in v:
+                walk(x)
+
+    walk(g.get("materials", []))
+    return sorted(found)
 
 
 def _material(m: Material) -> dict[str, Any]:
@@ -274,6 +308,8 @@ def _material(m: Material) -> dict[str, Any]:
         spec["occlusionTexture"] = _texture_ref(m.occlusion_texture, "strength")
     if m.emissive_texture:
         spec["emissiveTexture"] = _texture_ref(m.emissive_texture)
+    if m.emissive_strength != 1.0:
+        spec["extensions"] = {EMISSIVE_STRENGTH: {"emissiveStrength": m.emissive_strength}}
     return spec
 
 

@@ -4,12 +4,15 @@ rows that fit the set, and a camera that frames it from inside the set
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from PIL import Image as PILImage
 
 from revi.scene.asset import Asset, load_asset
+from revi.scene.errors import SceneError
 from revi.scene.framing import (
     ELEVATION,
     Stage,
@@ -19,7 +22,7 @@ from revi.scene.framing import (
 )
 from revi.scene.kit.background import BACKGROUNDS, build_background
 from revi.scene.scene import Scene
-from revi.scene.spec import CameraPath, Placement, SceneAsset, SceneSpec
+from revi.scene.spec import SKY, CameraPath, Environment, Placement, SceneAsset, SceneSpec
 
 GAP = 0.4  # metres between neighbouring assets
 FOVS = (50.0, 55.0, 60.0, 65.0, 70.0, 75.0)  # widened, in turn, when the set is tight
@@ -32,10 +35,19 @@ ZOOM = 0.7  # an orbit-zoom ends this close (of its start radius)
 
 @dataclass
 class Imported:
-    """The scene, and what the import noticed that the user should know."""
+    """The scene, what the import noticed that the user should know, and the files it
+    copies into the scene folder beside the assets (a user's environment map)."""
 
     scene: Scene
     notes: list[str] = field(default_factory=list)
+    files: dict[str, Path] = field(default_factory=dict)
+
+    def save(self, folder: str | Path) -> Path:
+        folder = Path(folder)
+        path = self.scene.save(folder)
+        for name, source in self.files.items():
+            shutil.copyfile(source, folder / name)
+        return path
 
 
 def guess_kind(asset: Asset) -> str:
@@ -72,6 +84,18 @@ def choose_animation(asset: Asset, which: str | None, notes: list[str]) -> int |
         f"{asset.animations[longest].name[:40]!r}"
     )
     return longest
+
+
+def _environment_file(path: Path) -> Path:
+    """A user's environment map, checked before it is copied: an equirectangular image."""
+    if path.suffix.lower() not in (".png", ".jpg", ".jpeg"):
+        raise SceneError(f"environment map {path.name}: give an equirectangular .png or .jpg")
+    try:
+        with PILImage.open(path) as im:
+            im.verify()
+    except OSError as exc:
+        raise SceneError(f"environment map {path.name}: not a readable image ({exc})") from None
+    return path
 
 
 def _load_background(background: str | None, taken: set[str]) -> Asset | None:
@@ -227,9 +251,11 @@ def import_scene(
     size: tuple[int, int] = (640, 360),
     height: float | None = None,
     animation: str | None = LONGEST,
+    environment: str | Path | None = SKY,
 ) -> Imported:
     """`background` is a kit name or a glTF file; each asset plays `animation` (a name,
-    or its longest), scaled to `height` metres if given (characters and avatars)."""
+    or its longest), scaled to `height` metres if given (characters and avatars), lit by
+    `environment`: "sky" (generated), an equirectangular image, or None (ambient only)."""
     taken: set[str] = set()
     notes: list[str] = []
     bg = _load_background(background, taken)
@@ -249,6 +275,11 @@ def import_scene(
                 animation=choose_animation(asset, animation, notes),
             )
         )
+    files = {}
+    ibl = None if environment is None else str(environment)
+    if environment is not None and ibl != SKY:
+        ibl = "environment" + Path(environment).suffix.lower()
+        files[ibl] = _environment_file(Path(environment))
     spec = SceneSpec(
         name="imported",
         fps=fps,
@@ -256,6 +287,7 @@ def import_scene(
         width=size[0],
         height=size[1],
         assets=entries,
+        environment=Environment(ibl=ibl),
     )
     draft = Scene(spec, assets)
     posed = {a.id: posed_vertices(draft, a.id) for a in cast}
@@ -266,4 +298,5 @@ def import_scene(
     where = dict(zip([a.id for a in cast], framing.placements, strict=True))
     entries = [e.model_copy(update={"placement": where.get(e.id, e.placement)}) for e in entries]
     scene = Scene(spec.model_copy(update={"assets": entries, "camera": framing.camera}), assets)
-    return Imported(scene, [*notes, *framing_notes])
+    docs = [f"{a.id}: {note}" for a in cast for note in a.document.notes]
+    return Imported(scene, [*docs, *notes, *framing_notes], files)

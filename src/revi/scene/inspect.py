@@ -30,6 +30,7 @@ class AssetInfo:
     animations: list[AnimationInfo]
     materials: int
     textures: int
+    notes: list[str]  # what the file carries that REVI skips or ignores, by name
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -54,6 +55,7 @@ def asset_info(asset: Asset) -> AssetInfo:
         ],
         materials=len(doc.materials),
         textures=len(doc.textures),
+        notes=list(doc.notes),
     )
 
 

@@ -103,6 +103,16 @@ class TextureRef:
     texture: int
     texcoord: int = 0
     scale: float = 1.0  # normalTexture.scale or occlusionTexture.strength
+    transform: TextureTransform | None = None  # KHR_texture_transform
+
+
+@dataclass(frozen=True)
+class TextureTransform:
+    """KHR_texture_transform: uv' = translation x rotation x scale x uv."""
+
+    offset: tuple[float, float] = (0.0, 0.0)
+    rotation: float = 0.0  # radians, counter-clockwise in uv
+    scale: tuple[float, float] = (1.0, 1.0)
 
 
 @dataclass
@@ -117,6 +127,7 @@ class Material:
     occlusion_texture: TextureRef | None = None
     emissive_texture: TextureRef | None = None
     emissive_factor: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    emissive_strength: float = 1.0  # KHR_materials_emissive_strength
     alpha_mode: str = "OPAQUE"
     alpha_cutoff: float = 0.5
     double_sided: bool = False

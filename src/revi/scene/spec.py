@@ -18,6 +18,7 @@ FRAMING_CAMERAS = ("still", "orbit", "orbit-zoom")
 CAMERA_KINDS = (*FRAMING_CAMERAS, "head")
 CameraKind = Literal[CAMERA_KINDS]  # type: ignore[valid-type]
 SCENE_FORMAT = 1
+SKY = "sky"  # Environment.ibl: the generated sky-and-ground map
 
 
 class Strict(BaseModel):
@@ -94,11 +95,28 @@ class Light(Strict):
 
 
 class Environment(Strict):
-    """Image-free ambient lighting shared by server and client."""
+    """The lighting server and client share besides the lights: an ambient term, or
+    with `ibl` an environment map (image-based lighting, as glTF viewers do; it replaces
+    the ambient term): "sky" generates a sky over `ground_color`; otherwise the path,
+    relative to the scene folder, of an equirectangular PNG or JPEG."""
 
     ambient_color: Vec3 = (1.0, 1.0, 1.0)
     ambient_intensity: float = Field(0.6, ge=0)
     sky_color: Vec3 = (0.62, 0.72, 0.85)
+    ground_color: Vec3 = (0.42, 0.38, 0.33)
+    ibl: str | None = None
+    ibl_intensity: float = Field(1.0, ge=0)
+
+    @field_validator("ibl")
+    @classmethod
+    def _a_map(cls, v: str | None) -> str | None:
+        if v is None or v == SKY:
+            return v
+        if v.startswith(("/", "\\")) or ".." in v.split("/"):
+            raise ValueError("ibl must be 'sky' or a path inside the scene folder")
+        if not v.lower().endswith((".png", ".jpg", ".jpeg")):
+            raise ValueError("ibl must be 'sky' or an equirectangular .png/.jpg")
+        return v
 
 
 class SceneSpec(Strict):
