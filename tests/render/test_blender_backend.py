@@ -34,3 +34,30 @@ def test_blender_shadow_only_casters(sessions, _tiny_scene):
     assert (lit - shaded).sum(axis=2).max() > 30
     with pytest.raises(ValueError, match="no such assets"):
         blender.render(0, visible=["ghost"])
+
+
+def test_blender_reflects_the_same_environment_on_a_metal(tmp_path):
+    """A mirror sphere under the generated sky: the sky above, the ground below, as in
+    pygfx (the map is the same environment, as an equirectangular image)."""
+    import numpy as np
+
+    from revi.scene.importer import import_scene
+    from tests.fixtures import gltf_builders as gb
+    from tests.render.test_materials import METAL
+
+    path = gb.build_material_sample(tmp_path / "metal.glb", METAL)
+    scene = import_scene([path], background=None, seconds=0.25, fps=4, size=(64, 64)).scene
+    layers = []
+    for backend in ("blender", "pygfx"):
+        session = render.open(scene, backend=backend)
+        layers.append(session.render(0, visible=["metal"], background=None))
+        session.close()
+    for layer in layers:
+        rgb = layer.rgb[layer.mask].astype(float)
+        ys = np.nonzero(layer.mask)[0]
+        top, bottom = rgb[ys < np.median(ys)], rgb[ys >= np.median(ys)]
+        assert np.median(rgb.mean(axis=1)) > 80  # not black
+        assert top[:, 2].mean() > top[:, 0].mean() + 20  # the sky, above
+        assert bottom[:, 0].mean() > bottom[:, 2].mean()  # the ground, below
+    blender, pygfx = (layer.rgb[layer.mask].mean(axis=0) for layer in layers)
+    assert np.abs(blender - pygfx).max() < 30

@@ -203,3 +203,25 @@ def test_an_unsupported_optional_extension_is_a_named_note(tmp_path):
     )
     notes = load_asset(path).document.notes
     assert any("EXT_meshopt_compression" in n and "ignored" in n for n in notes), notes
+
+
+def test_a_mirror_metal_composes_as_the_full_render_shows_it(tmp_path):
+    """The metal sphere on the client, the stage on the server, both lit by the same
+    environment map: the composite against the full render."""
+    from revi.codec.video import Recipe
+    from revi.measure.layers import render_frames
+    from revi.measure.split import ClientView, measure_split
+
+    path = gb.build_material_sample(tmp_path / "metal.glb", METAL)
+    scene = import_scene(
+        [path], background="stage", camera="orbit", seconds=8 / 30, fps=30, size=(96, 54)
+    ).scene
+    session = render.open(scene)
+    try:
+        frames = np.arange(scene.frames)
+        reference = render_frames(session, frames).rgb
+        view = ClientView(("metal",), ("background",), (), ("metal", "background"), False, True)
+        outcome = measure_split(session, frames, view, reference, 30, Recipe(gop=8))
+    finally:
+        session.close()
+    assert outcome.composite_vmaf >= 95, outcome

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 from PIL import Image as PILImage
 
+from revi.render.environment import equirect
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.scene import Scene, placement_matrix
 
@@ -85,8 +86,15 @@ class BlenderSession(RenderSession):
                 )
             assets[entry.id] = prims
         env = spec.environment
+        sky = equirect(env, self.scene.folder)
+        environment = None
+        if sky is not None:  # the same map pygfx lights with, as Blender's world
+            path = self.folder / "environment.png"
+            PILImage.fromarray(sky).save(path)
+            environment = {"image": str(path), "strength": env.ibl_intensity}
         return {
             "op": "setup",
+            "environment": environment,
             "engine": engine,
             "samples": samples,
             "size": list(self.size),

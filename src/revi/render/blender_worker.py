@@ -50,6 +50,11 @@ class Worker:
         bg = world.node_tree.nodes["Background"]
         bg.inputs[0].default_value = (*cmd["ambient_color"], 1.0)
         bg.inputs[1].default_value = cmd["ambient_intensity"]
+        if cmd.get("environment"):  # image-based lighting: the map replaces the ambient
+            tex = world.node_tree.nodes.new("ShaderNodeTexEnvironment")
+            tex.image = bpy.data.images.load(cmd["environment"]["image"])
+            world.node_tree.links.new(tex.outputs["Color"], bg.inputs[0])
+            bg.inputs[1].default_value = cmd["environment"]["strength"]
         cam = bpy.data.objects.new("camera", bpy.data.cameras.new("camera"))
         cam.data.sensor_fit = "VERTICAL"  # the fov spans the image height, as in glTF
         half = np.tan(np.radians(cmd["fov_degrees"]) / 2)

@@ -90,3 +90,21 @@ def cube_faces(env: Environment, folder: Path | None = None, size: int = CUBE_SI
         rgb = equirect_colour(read_map((folder or Path(".")) / env.ibl), d)
     rgba = np.concatenate([rgb, np.ones(rgb.shape[:-1] + (1,))], axis=-1)
     return np.ascontiguousarray(np.round(255 * np.clip(rgba, 0, 1)).astype(np.uint8))
+
+
+def equirect(env: Environment, folder: Path | None = None, width: int = 256) -> np.ndarray | None:
+    """The same environment as an equirectangular image (width/2, width, 3) uint8 sRGB,
+    for renderers that take one (Blender's world), or None without one. Its longitude
+    runs as `equirect_colour` reads a user's map, so a user's map comes back as given."""
+    if env.ibl is None:
+        return None
+    h = width // 2
+    lon = ((np.arange(width) + 0.5) / width - 0.5) * 2 * np.pi
+    lat = (0.5 - (np.arange(h) + 0.5) / h) * np.pi
+    lon, lat = np.meshgrid(lon, lat)
+    d = np.stack([np.sin(lon) * np.cos(lat), np.sin(lat), -np.cos(lon) * np.cos(lat)], -1)
+    if env.ibl == SKY:
+        rgb = sky_colour(env, d)
+    else:
+        rgb = equirect_colour(read_map((folder or Path(".")) / env.ibl), d)
+    return np.round(255 * np.clip(rgb, 0, 1)).astype(np.uint8)
