@@ -26,7 +26,7 @@ CORPUS = {
         gb.build_mixamo_character(p, vertices=600, mesh_space="armature", morph_targets=2).path
     ),
 }
-SIZE, FPS, FRAMES = (96, 54), 30, 16
+SIZE, FPS, FRAMES = (160, 90), 30, 16
 
 
 def corpus_host(name: str, folder) -> SceneHost:

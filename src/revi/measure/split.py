@@ -24,7 +24,7 @@ from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import AssetLayers, kbps_at_crf
 from revi.measure.rate import composite_quality, reachable_target, search_crf
-from revi.render.compose import composite, mask_alpha, server_map, video_alpha
+from revi.render.compose import composite, mask_alpha, pad_empty, server_map, video_alpha
 from revi.render.layer import Layer, RenderSession
 from revi.scene.host import SceneHost
 
@@ -153,11 +153,14 @@ def decoded_poses(host: SceneHost, assets, frame: int, d=None) -> dict[str, np.n
 
 @dataclass(frozen=True)
 class ServerFrame:
-    """The server's part of a frame: the layer its video carries and, with the exact map,
-    the map it sends (`revi.render.compose.server_map`; None: no map)."""
+    """The server's part of a frame: its layer, the frame its video carries (the layer,
+    padded where it is empty when the client draws the background: `pad_empty`) and,
+    with the exact map, the map it sends (`revi.render.compose.server_map`; None: no
+    map)."""
 
     layer: Layer
     sent: np.ndarray | None
+    video: np.ndarray
 
 
 def server_frame(draw, cover, view: ClientView) -> ServerFrame:
@@ -166,14 +169,16 @@ def server_frame(draw, cover, view: ClientView) -> ServerFrame:
     coverage mask of `visible` alone (no background, shadows not needed)."""
     background = None if view.background_on_client else "scene"
     layer = draw(view.server, background, view.server_holdouts)
-    if not (view.masked and view.exact_mask):
-        return ServerFrame(layer, None)
     if view.background_on_client:
-        return ServerFrame(layer, server_map(layer, layer.mask, True))
+        video = pad_empty(layer.rgb, layer.mask)
+        sent = server_map(layer, layer.mask, True) if view.masked and view.exact_mask else None
+        return ServerFrame(layer, sent, video)
+    if not (view.masked and view.exact_mask):
+        return ServerFrame(layer, None, layer.rgb)
     # Client-foreground: the video keeps what lies behind the client's assets (holes
     # would cost the encoder their edges); the map needs where they are, drawn alone.
     drawn = draw(view.server, background)
-    return ServerFrame(drawn, server_map(layer, cover(view.client), False))
+    return ServerFrame(drawn, server_map(layer, cover(view.client), False), drawn.rgb)
 
 
 def render_server(session: RenderSession, frame: int, view: ClientView) -> ServerFrame:
@@ -258,7 +263,7 @@ def score_split(
     server_kbps, decoded, crf = 0.0, [None] * n, None
     alphas: list = [None] * n
     if view.server:
-        rgb = [part.layer.rgb for part in server]
+        rgb = [part.video for part in server]
         if view.masked and view.exact_mask:
             alphas = [server_alpha(x, view, c) for x, c in zip(server, client, strict=True)]
             packets = [encode_shown(x.sent, i) for i, x in enumerate(server)]

@@ -26,6 +26,31 @@ from revi.control.split import MODES
 from revi.render.layer import Layer, RenderSession
 
 
+# Pixels a server layer's colours are carried out past its edge (see `pad_empty`).
+# Measured on a 320x180 room orbit, 5 characters, client-background prefixes k = 1..5,
+# at the CRF the composite search picks: black 309/272/226/158/113 kbps; padded to 3 px
+# 228/207/181/144/115 (VMAF 95.2-99.4, all at least black's but one at 95.2 vs 95.5);
+# padded to the whole frame 268/237/202/165/135 (past a few pixels the padding is
+# content the encoder pays for).
+PAD_RADIUS = 3
+
+
+def pad_empty(rgb: np.ndarray, drawn: np.ndarray) -> np.ndarray:
+    """`rgb` with the pixels within `PAD_RADIUS` of `drawn` given their nearest drawn
+    pixel's colour, the rest black: the frame a server video carries when the client
+    draws the background. The viewer never sees those pixels, but the encoder does: a
+    hard edge to black costs bits, and 4:2:0 chroma blends the black into a thin
+    character's own pixels (a robot of 2-pixel tubes came out grey at 320x180)."""
+    if drawn.all() or not drawn.any():
+        return rgb
+    from scipy.ndimage import distance_transform_edt
+
+    dist, (rows, cols) = distance_transform_edt(~drawn, return_indices=True)
+    out = rgb[rows, cols]
+    out[dist > PAD_RADIUS] = 0
+    return out
+
+
 def mask_alpha(mask: np.ndarray, low: int = 64, high: int = 192) -> np.ndarray:
     """Coverage in [0, 1] from a decoded (lossy) 8-bit mask: values near 0 or 255 snap to
     0 or 1, codec ringing in between becomes a soft ramp instead of speckle."""

@@ -48,7 +48,7 @@ class FrameProducer:
             part = render_server(self.renderer, frame, view)
             layer = part.layer
             self.render_seconds.append(layer.seconds)
-            chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(layer.rgb).data))
+            chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(part.video).data))
             if part.sent is not None:
                 chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(part.sent, frame)))
             elif view.masked:

@@ -141,6 +141,7 @@ class Server:
             self.admitted += 1
             admitted = True
             session_id = f"s{next(self._ids)}"
+            log.info("session %s began: %s", session_id, hello.mode)
             session = await self.worker.run(
                 ServerSession,
                 self.host,

@@ -270,7 +270,7 @@ class ServerSession:
         # The client's part as the client will draw it: posed from the decoded weights.
         client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
         parts = [render_server(self.renderer, f, view) for f in frames]
-        server = [x.layer.rgb for x in parts]
+        server = [x.video for x in parts]
         alphas = [server_alpha(x, view, c) for x, c in zip(parts, client, strict=True)]
 
         def score(c: int) -> tuple[float, float]:
