@@ -224,3 +224,68 @@ def test_sessions_one_after_another_share_one_renderer(stream_scene):
     """A closed renderer kept 8-9 MB of native memory: the server's memory only grew
     (168 -> 830 MB over 91 sessions). Sessions now borrow renderers from a pool."""
     assert _run(_one_after_another(stream_scene, 3)) == 1
+
+
+def _ws_frame(text: str) -> bytes:
+    """One masked WebSocket text frame, as a client sends it (RFC 6455)."""
+    import os
+    import struct
+
+    data, mask = text.encode(), os.urandom(4)
+    head = bytes([0x81])
+    n = len(data)
+    head += bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack("!H", n)
+    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(data))
+
+
+async def _reader_that_stops(scene_dir) -> tuple[float, list[str]]:
+    """A client that says hello on a socket with a 4 KiB receive buffer and then never
+    reads, against a server whose sockets send through 4 KiB buffers."""
+    import base64
+    import os
+    import socket
+
+    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30), send_timeout=1.0))
+    runner = server.runner()
+    await runner.setup()
+    listener = socket.socket()
+    listener.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 4096)  # accepted ones inherit
+    listener.bind(("127.0.0.1", 0))
+    await web.SockSite(runner, listener).start()
+    client = socket.socket()
+    client.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    client.setblocking(False)
+    loop = asyncio.get_running_loop()
+    try:
+        await loop.sock_connect(client, listener.getsockname())
+        key = base64.b64encode(os.urandom(16)).decode()
+        upgrade = (
+            "GET /session HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+            "Sec-WebSocket-Version: 13\r\n\r\n"
+        )
+        await loop.sock_sendall(client, upgrade.encode())
+        await loop.sock_sendall(
+            client, _ws_frame(Hello(mode="client-background").model_dump_json())
+        )
+        start = time.perf_counter()
+        while not server.sessions and time.perf_counter() - start < 60:
+            await asyncio.sleep(0.02)
+        start = time.perf_counter()  # set up: from here it sends, and nobody reads
+        while server.admitted and time.perf_counter() - start < 60:
+            await asyncio.sleep(0.05)
+        return time.perf_counter() - start
+    finally:
+        client.close()
+        await runner.cleanup()
+        server.worker.close()
+
+
+def test_a_client_that_stops_reading_loses_its_session_at_the_send_timeout(stream_scene, caplog):
+    """Sends are bounded: a peer that stops reading (its buffers full) ends its session
+    "client stopped reading" about a send timeout later (a send waited forever)."""
+    with caplog.at_level("INFO", logger="revi.stream.server"):
+        held = _run(_reader_that_stops(stream_scene))
+    ended = [r.getMessage() for r in caplog.records if " ended: " in r.getMessage()]
+    assert ended and ended[-1].endswith("client stopped reading"), ended
+    assert held < 5.0, held
