@@ -40,10 +40,10 @@ def test_blender_reflects_the_same_environment_on_a_metal(tmp_path):
     """A mirror sphere under the generated sky: the sky above, the ground below, as in
     pygfx (the map is the same environment, as an equirectangular image)."""
     import numpy as np
-
-    from revi.scene.importer import import_scene
     from tests.fixtures import gltf_builders as gb
     from tests.render.test_materials import METAL
+
+    from revi.scene.importer import import_scene
 
     path = gb.build_material_sample(tmp_path / "metal.glb", METAL)
     scene = import_scene([path], background=None, seconds=0.25, fps=4, size=(64, 64)).scene

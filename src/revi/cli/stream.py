@@ -134,6 +134,13 @@ def play(
     deadline: Annotated[
         bool, typer.Option(help="Hold Theta per interval (<= 5% over), not on average.")
     ] = False,
+    follow_link: Annotated[
+        bool,
+        typer.Option(
+            help="Realtime: a kbps budget that follows the link's measured throughput "
+            "(capped by --target-kbps): a narrower link moves work to the client."
+        ),
+    ] = False,
     reference_cache: Annotated[
         Path | None,
         typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
@@ -151,12 +158,14 @@ def play(
 
     if mode not in MODES:
         raise typer.BadParameter(f"mode must be one of {sorted(MODES)}, got {mode!r}")
-    if target_time is not None and target_kbps is not None:
-        raise typer.BadParameter("give --target-time or --target-kbps, not both")
-    if target_time is None and target_kbps is None:
+    if target_time is not None and (target_kbps is not None or follow_link):
+        raise typer.BadParameter("give --target-time, or --target-kbps / --follow-link")
+    if follow_link and not realtime:
+        raise typer.BadParameter("--follow-link measures the link: it needs --realtime")
+    if target_time is None and target_kbps is None and not follow_link:
         target_time = 0.5
     options = PlayOptions(
-        mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline
+        mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline, follow_link
     )
     token = session_token(token, token_file)
     summary = run(url, scene, out, options, token, reference_cache, cafile)

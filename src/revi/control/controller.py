@@ -103,6 +103,11 @@ class Controller:
             return self.ditherer.choose(corrected, self.aimd.theta, self.order)
         return waterfill(corrected, self.aimd.theta, self.order)
 
+    def clamp(self, limit: float) -> None:
+        """theta at most `limit` from now on, at once (a hard budget that fell, as a
+        narrower link: AIMD's 0.9 a step would take a dozen intervals to come down)."""
+        self.aimd.theta = max(min(self.aimd.theta, limit), self.aimd.theta_min)
+
     def aim(self, target: float) -> None:
         """The coming interval's target, for a policy that plans against it directly
         (the deadline mode; AIMD on theta learns targets through `observe`)."""

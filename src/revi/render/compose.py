@@ -25,7 +25,6 @@ import numpy as np
 from revi.control.split import MODES
 from revi.render.layer import Layer, RenderSession
 
-
 # Pixels a server layer's colours are carried out past its edge (see `pad_empty`).
 # Measured on a 320x180 room orbit, 5 characters, client-background prefixes k = 1..5,
 # at the CRF the composite search picks: black 309/272/226/158/113 kbps; padded to 3 px

@@ -8,6 +8,7 @@ the rendering.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -24,6 +25,7 @@ from revi.control.split import MODE_ORDER, AssetEstimate, set_time
 from revi.measure.split import mask_sent, shadow_casters
 from revi.render.compose import composite, mask_alpha, video_alpha
 from revi.scene.scene import Scene
+from revi.stream.link import LinkMeter
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
 from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
 
@@ -38,6 +40,9 @@ class PlayOptions:
     dither: bool = False  # alternate between neighbouring splits to meet theta on average
     ceiling: bool = True  # theta never above the target (off: the paper's AIMD)
     deadline: bool = False  # hold the target per interval, not on average (Deadline)
+    # Realtime: the kbps budget follows the link's measured throughput (`LinkMeter`),
+    # capped by target_kbps if given; when the link narrows, work moves to the client.
+    follow_link: bool = False
 
 
 @dataclass
@@ -72,6 +77,7 @@ class IntervalRecord:
     layer_crf: int | None = None  # the server layer's CRF (the server's composite search)
     rate_encodes: int = 0
     rate_ms: float = 0.0
+    link_kbps: float = 0.0  # follow_link: the budget after this interval (0: unbounded)
 
 
 class ClientPipeline:
@@ -93,7 +99,9 @@ class ClientPipeline:
         self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
         self.pose_decoders: dict[ChunkType, FrameDecoder] = {}  # once the models are in
         self.state_decoder = WeightDecoder()
-        by_time = options.target_kbps is None
+        by_time = options.target_kbps is None and not options.follow_link
+        ceiling = options.target_kbps if options.target_kbps is not None else math.inf
+        self.link = LinkMeter(ceiling=ceiling, budget=ceiling) if options.follow_link else None
         # The exact depth map composes any client set; the coded mask (the paper's) only
         # the prefixes of the occlusion order.
         any_set = by_time and welcome.mask == "depth" and not options.dither
@@ -206,6 +214,22 @@ class ClientPipeline:
         rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
         rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
         rec.weights_kbps = kbps(sum(f.bytes.get("weights", 0) for f in frames), n, fps)
+        if self.link is not None:
+            timed = [f for f in frames if f.arrival_s is not None]
+            budget = self.link.observe(
+                [f.frame for f in timed],
+                [sum(f.bytes.values()) for f in timed],
+                [f.arrival_s for f in timed],
+                fps,
+            )
+            if not math.isfinite(budget):  # no bound yet: the full cloud, least client time
+                return
+            rec.link_kbps = budget
+            measured = rec.measured_kbps / rec.full_cloud_kbps
+            target = budget / rec.full_cloud_kbps
+            self.control.observe(measured, target, rec.predicted_c, rec.measured_c)
+            self.control.clamp(target)
+            return
         if self.options.target_kbps is None:
             measured, target = rec.measured_c, self.options.target_time
         else:

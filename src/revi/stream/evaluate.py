@@ -58,8 +58,9 @@ def evaluate(
     return {
         "scene": pipe.welcome.scene,
         "mode": pipe.options.mode,
-        "target_time": pipe.options.target_time if pipe.options.target_kbps is None else None,
+        "target_time": None if pipe.control.budget == "kbps" else pipe.options.target_time,
         "target_kbps": pipe.options.target_kbps,
+        "follow_link": pipe.options.follow_link,
         "frames": len(frames),
         "late_frames": len(frames) - len(shown),
         "intervals": len(pipe.intervals),

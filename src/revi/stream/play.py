@@ -135,7 +135,7 @@ async def _expect_welcome(ws) -> Welcome:
 
 
 async def _session(ws, pipe: ClientPipeline, log: MetricsLog) -> None:
-    t0 = None
+    t0 = first = None
     fps = pipe.welcome.fps
     while True:
         msg = await _receive(ws)
@@ -147,9 +147,13 @@ async def _session(ws, pipe: ClientPipeline, log: MetricsLog) -> None:
             late, arrival = False, None
             if pipe.options.realtime and chunk.type == ChunkType.END:
                 now = clock()
-                t0 = now - chunk.frame / fps if t0 is None else t0
-                arrival = now - t0
-                late = arrival > (chunk.frame + 1) / fps  # a frame of slack
+                if t0 is None:  # the playout clock starts with the first frame
+                    t0 = first = now - chunk.frame / fps
+                arrival = now - first  # raw, for the link meter
+                lag = now - (t0 + chunk.frame / fps)
+                late = lag > 1 / fps  # a frame of slack
+                if late:  # a stall: skip this frame, play on from it, later by the lag
+                    t0 += lag
             record = pipe.on_chunk(chunk, late, arrival)
             if record is not None and not pipe.options.realtime:
                 await ws.send_str(Ack(frame=record.frame).model_dump_json())

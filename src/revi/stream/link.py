@@ -1,0 +1,49 @@
+"""The link's throughput, as a realtime client sees it: a bitrate budget that follows it.
+
+The server paces frames at fps and the kernel's buffers absorb a burst, so arrival times
+tell the link's rate only when it is the bottleneck: frames then arrive later and later
+than their schedule, within the interval (a stall at an interval's start, the server's
+CRF search, delays its frames alike and is not the link). Over an interval whose frames
+fell behind, the bits received over the time they took to arrive is the link's rate,
+and the budget drops to `SHARE` of it (room for the queue to drain). Over an interval
+that kept its schedule the budget grows by `GROWTH` (multiplicative increase: a link
+that came back is found in a few intervals), up to the user's own target if any.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+SHARE = 0.8  # of the measured rate: the budget leaves the queue room to drain
+GROWTH = 1.05  # per interval on schedule: back up to a link that widened, slowly (at 1.25 the
+# budget overshot a halved link again four intervals after it had found it)
+BEHIND_FRAMES = 2.0  # frames lost to the schedule over an interval: the link is full
+
+
+@dataclass
+class LinkMeter:
+    """A bitrate budget (kbps) that follows the link; `ceiling`: the user's target
+    (inf: none)."""
+
+    ceiling: float = math.inf
+    budget: float = math.inf
+    measured: list[float] = field(default_factory=list)  # kbps, the intervals behind
+
+    def observe(
+        self, frames: Sequence[int], sizes: Sequence[int], arrivals: Sequence[float], fps: int
+    ) -> float:
+        """An interval's frames: their indices, sizes (bytes) and arrival times (seconds,
+        any origin). Returns the budget for the next interval."""
+        if not sizes:
+            return self.budget
+        span = max(arrivals[-1] - arrivals[0] + 1.0 / fps, 1e-3)  # + the first's own
+        rate = 8 * sum(sizes) / 1000 / span
+        behind = (arrivals[-1] - arrivals[0]) * fps - (frames[-1] - frames[0])  # frames
+        if behind > BEHIND_FRAMES:
+            self.measured.append(rate)
+            self.budget = min(SHARE * rate, self.ceiling)
+        elif math.isfinite(self.budget):
+            self.budget = min(self.budget * GROWTH, self.ceiling)
+        return self.budget
