@@ -45,7 +45,7 @@ def _centres_in_view(scene) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("background", ["stage", "room"])
-@pytest.mark.parametrize("camera", ["orbit", "orbit-zoom"])
+@pytest.mark.parametrize("camera", ["still", "orbit", "orbit-zoom"])
 def test_camera_stays_inside_the_set_and_the_cast_in_view(mixed_cast, background, camera):
     imported = import_scene(
         mixed_cast, background=background, camera=camera, seconds=2, fps=12, size=(64, 36)
