@@ -3,11 +3,15 @@ readable record, a client whose server vanishes exits with one clear line."""
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import json
 import os
 import signal
 import subprocess
 import time
+
+from revi.stream.client import PlayOptions
 
 from .conftest import revi_command, start_server
 
@@ -64,4 +68,89 @@ def test_a_client_whose_server_vanishes_exits_with_one_clear_line(stream_scene, 
         client.kill()
     assert client.returncode not in (0, None)
     lines = [x for x in err.splitlines() if x.strip()]
-    assert lines == ["revi: error: the server closed the session before its end"], err
+    assert lines == [
+        "revi: error: the connection dropped and the server could not be reached again within 10 s"
+    ], err
+
+
+class _Relay:
+    """A TCP relay on 127.0.0.1 in front of a server: `cut()` drops every connection
+    through it at once (both sides closed, as a network that fails), later ones pass."""
+
+    def __init__(self, target_port: int):
+        self.target_port, self.pairs = target_port, []
+
+    async def start(self) -> int:
+        self.server = await asyncio.start_server(self._relay, "127.0.0.1", 0)
+        return self.server.sockets[0].getsockname()[1]
+
+    async def _relay(self, reader, writer):
+        up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.target_port)
+        self.pairs.append((writer, up_writer))
+
+        async def pipe(src, dst):
+            with contextlib.suppress(ConnectionError, OSError):
+                while data := await src.read(65536):
+                    dst.write(data)
+                    await dst.drain()
+            dst.close()
+
+        await asyncio.gather(pipe(reader, up_writer), pipe(up_reader, writer))
+
+    def cut(self) -> None:
+        for a, b in self.pairs:
+            a.transport.abort()
+            b.transport.abort()
+        self.pairs.clear()
+
+
+async def _dropped_and_resumed(scene_dir, out):
+    from aiohttp import web
+
+    from revi.stream.play import play_async
+    from revi.stream.server import Server, ServerConfig
+    from revi.stream.session import StreamOptions
+
+    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30)))
+    runner = server.runner()
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    relay = _Relay(runner.addresses[0][1])
+    port = await relay.start()
+    try:
+        play = asyncio.create_task(
+            play_async(f"ws://127.0.0.1:{port}", scene_dir, out, PlayOptions("client-background"))
+        )
+        metrics = out / "metrics.jsonl"
+        while not (metrics.exists() and '"interval"' in metrics.read_text()):
+            await asyncio.sleep(0.05)
+        relay.cut()  # mid-session, after the first interval
+        summary = await asyncio.wait_for(play, 300)
+        return summary, dict(server.kept), server.admitted
+    finally:
+        relay.server.close()
+        await runner.cleanup()
+        server.worker.close()
+
+
+def test_a_dropped_connection_resumes_at_the_next_interval(tmp_path, caplog):
+    """The connection fails mid-session: the client connects again with its resume
+    token and the server, which kept the session, goes on at the next interval; the
+    frames in between are lost (late), every later one is shown."""
+    from revi.scene.scenarios import write_scene
+    from tests.conftest import STREAM_CLIP
+
+    scene = tmp_path / "scene"
+    write_scene(STREAM_CLIP.model_copy(update={"seconds": 32 / 30}), scene, glb=False)
+    with caplog.at_level("INFO", logger="revi.stream.server"):
+        summary, kept, admitted = asyncio.run(_dropped_and_resumed(scene, tmp_path / "play"))
+    logged = [r.getMessage() for r in caplog.records]
+    assert any("dropped" in x for x in logged) and any("resumed at interval" in x for x in logged)
+    assert summary["frames"] == 32 and kept == {} and admitted == 0
+    lines = [json.loads(x) for x in (tmp_path / "play" / "metrics.jsonl").read_text().splitlines()]
+    frames = [x for x in lines if x["kind"] == "frame"]
+    lost = [x["frame"] for x in frames if x["late"]]
+    assert [x["frame"] for x in frames] == list(range(32))
+    assert lost and max(lost) < 31  # the intervals after the resume were shown
+    assert summary["vmaf"] > 60  # the lost frames repeat the last one shown

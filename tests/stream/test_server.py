@@ -87,28 +87,32 @@ def test_a_message_larger_than_the_protocol_needs_closes_the_connection(stream_s
 
 
 async def _reset_mid_session(scene_dir, monkeypatch) -> None:
-    async def reset(self, ws, session, hello):
+    async def reset(self, ws, session, *args):
         raise ConnectionResetError("Cannot write to closing transport")
 
     monkeypatch.setattr(Server, "_run", reset)  # the fault: the peer resets under a send
     async with (
-        _serving(scene_dir, StreamOptions(crf=30)) as (server, url),
+        _serving(scene_dir, StreamOptions(crf=30), grace=0.2) as (server, url),
         aiohttp.ClientSession() as http,
     ):
         ws = await http.ws_connect(url)
         await ws.send_str(Hello(mode="client-background").model_dump_json())
         await ws.receive(timeout=120)
         await ws.close()
-    assert not server.sessions
+        await asyncio.sleep(0.5)  # past the grace it was kept for
+    assert not server.sessions and not server.kept
 
 
 def test_a_reset_connection_is_logged_as_a_disconnect(stream_scene, monkeypatch, caplog):
-    """A peer that resets the connection ends its session as a disconnect, one line, no
-    traceback (it was an unhandled ConnectionResetError, logged as the end of the clip)."""
+    """A peer that resets the connection drops its session as a disconnect (kept for a
+    resume, then ended), no traceback (it was an unhandled ConnectionResetError, logged
+    as the end of the clip)."""
     with caplog.at_level("INFO", logger="revi.stream.server"):
         asyncio.run(_reset_mid_session(stream_scene, monkeypatch))
-    ended = [r for r in caplog.records if "ended" in r.getMessage()]
-    assert len(ended) == 1 and ended[0].getMessage().endswith("client disconnected")
+    dropped = [r.getMessage() for r in caplog.records if "dropped" in r.getMessage()]
+    assert len(dropped) == 1 and "(client disconnected)" in dropped[0]
+    ended = [r.getMessage() for r in caplog.records if " ended: " in r.getMessage()]
+    assert ended == ["session s1 ended: not resumed within its grace"]
     assert not any(r.exc_info for r in caplog.records)
 
 

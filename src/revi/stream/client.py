@@ -126,6 +126,24 @@ class ClientPipeline:
         self._last_server_rgb: np.ndarray | None = None
         self._last_mask: np.ndarray | None = None
 
+    def resume(self, welcome: Welcome) -> None:
+        """The session goes on at `welcome.resumed_at` after a dropped connection: the
+        frames in between were lost (recorded as late: the last frame stays on screen),
+        and every stream restarts on fresh coders, as the server's do."""
+        if welcome.session != self.welcome.session or welcome.resumed_at is None:
+            raise ProtocolError("the server did not resume this session")
+        first = welcome.resumed_at * self.welcome.interval
+        w, h = self.welcome.width, self.welcome.height
+        for frame in range(len(self.frames), min(first, self.welcome.frames)):
+            shown = self.composites[-1] if self.composites else np.zeros((h, w, 3), np.uint8)
+            self.composites.append(shown)
+            interval = frame // self.welcome.interval
+            self.frames.append(FrameRecord(frame, interval, {}, 0.0, self.control.theta, (), True))
+        self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
+        self.pose_decoders.clear()
+        self.state_decoder = WeightDecoder()
+        self._pending = []
+
     # ---- offline part: decoders ----
     def add_model(self, chunk: Chunk) -> None:
         if not 0 <= chunk.stream < len(self.ids):

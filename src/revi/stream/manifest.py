@@ -90,6 +90,9 @@ class Hello(_Message):
     version: int = PROTOCOL_VERSION
     mode: Mode
     realtime: bool = Field(False, description="pace frames at fps (else virtual time)")
+    resume: str | None = Field(
+        None, max_length=64, description="a dropped session's resume token: go on with it"
+    )
 
 
 class AssetInfo(_Message):
@@ -104,6 +107,10 @@ class Welcome(_Message):
     session: str
     scene: str
     scene_hash: str = Field(description="SHA-256 of scene.json and the asset files")
+    resume_token: str | None = Field(
+        None, description="say it in a new hello to resume this session after a drop"
+    )
+    resumed_at: int | None = Field(None, description="resumed: the interval it goes on at")
     frames: int = Field(gt=0)
     fps: int = Field(gt=0)
     width: int = Field(gt=0)

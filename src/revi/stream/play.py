@@ -27,6 +27,7 @@ from revi.stream.manifest import (
 from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
 
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
+RESUME_WITHIN = 10.0  # a dropped connection is resumed within this (the server's grace)
 
 
 def play(
@@ -62,27 +63,12 @@ async def play_async(
     headers = {"Authorization": f"Bearer {token}"} if token else {}
     started = time.perf_counter()
     async with aiohttp.ClientSession() as http:
+
+        def connect():
+            return _connect(http, url, headers, cafile)
+
+        ws = await connect()
         try:
-            ws = await http.ws_connect(
-                _session_url(url),
-                headers=headers,
-                max_msg_size=64 << 20,
-                ssl=ssl.create_default_context(cafile=cafile) if cafile else True,
-            )
-        except aiohttp.WSServerHandshakeError as err:
-            if err.status == 401:
-                raise StreamError(
-                    "the server refused the session: missing or wrong token (HTTP 401)"
-                ) from None
-            raise StreamError(f"the server refused the session: HTTP {err.status}") from None
-        except aiohttp.ClientConnectorCertificateError as err:
-            why = getattr(err.certificate_error, "verify_message", err.certificate_error)
-            raise StreamError(
-                f"the server's certificate is not trusted ({why}); give --cafile"
-            ) from None
-        except aiohttp.ClientError as err:
-            raise StreamError(f"cannot reach {url}: {err}") from None
-        async with ws:
             await ws.send_str(Hello(mode=options.mode, realtime=options.realtime).model_dump_json())
             welcome = await _expect_welcome(ws)
             if welcome.scene_hash != local_hash:
@@ -93,10 +79,17 @@ async def play_async(
             pipe = ClientPipeline(welcome, scene, options, renderer)
             log = MetricsLog(Path(out) / "metrics.jsonl")
             try:
-                await _session(ws, pipe, log)
+                while True:
+                    try:
+                        await _session(ws, pipe, log)
+                        break
+                    except (_Dropped, ConnectionError, aiohttp.ClientConnectionError):
+                        await ws.close()
+                        ws = await _resume(connect, pipe)
             finally:
                 log.close()
-                await ws.close()
+        finally:
+            await ws.close()
     try:
         summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
         summary["errors"] = [e.model_dump() for e in pipe.errors]
@@ -104,6 +97,70 @@ async def play_async(
     finally:
         pipe.close()
     return summary
+
+
+class _Dropped(Exception):
+    """The connection closed before the session's end, with no error from the server."""
+
+
+class _Unreachable(StreamError):
+    """The server could not be connected to."""
+
+
+class _NotYetKept(StreamError):
+    """A resume the server does not know (yet: it notices a drop at its next send)."""
+
+
+async def _connect(http, url: str, headers: dict, cafile: Path | None):
+    try:
+        return await http.ws_connect(
+            _session_url(url),
+            headers=headers,
+            max_msg_size=64 << 20,
+            ssl=ssl.create_default_context(cafile=cafile) if cafile else True,
+        )
+    except aiohttp.WSServerHandshakeError as err:
+        if err.status == 401:
+            raise StreamError(
+                "the server refused the session: missing or wrong token (HTTP 401)"
+            ) from None
+        raise StreamError(f"the server refused the session: HTTP {err.status}") from None
+    except aiohttp.ClientConnectorCertificateError as err:
+        why = getattr(err.certificate_error, "verify_message", err.certificate_error)
+        raise StreamError(
+            f"the server's certificate is not trusted ({why}); give --cafile"
+        ) from None
+    except aiohttp.ClientError as err:
+        raise _Unreachable(f"cannot reach {url}: {err}") from None
+
+
+async def _resume(connect, pipe: ClientPipeline):
+    """A new connection that resumes the dropped session at its next interval, tried for
+    `RESUME_WITHIN` seconds (the server keeps a dropped session that long)."""
+    token = pipe.welcome.resume_token
+    if not token:
+        raise StreamError("the server closed the session before its end")
+    deadline, pause = time.monotonic() + RESUME_WITHIN, 0.2
+    while time.monotonic() < deadline:
+        try:
+            ws = await connect()
+        except _Unreachable:
+            await asyncio.sleep(pause)
+            pause = min(2 * pause, 2.0)
+            continue
+        options = pipe.options
+        hello = Hello(mode=options.mode, realtime=options.realtime, resume=token)
+        await ws.send_str(hello.model_dump_json())
+        try:
+            pipe.resume(await _expect_welcome(ws))
+            return ws
+        except _NotYetKept:  # the server has not noticed the drop yet: ask again
+            await ws.close()
+            await asyncio.sleep(pause)
+    raise StreamError(
+        f"the connection dropped and the server could not be reached again within "
+        f"{RESUME_WITHIN:.0f} s"
+    )
 
 
 def _session_url(url: str) -> str:
@@ -118,17 +175,21 @@ async def _receive(ws):
         aiohttp.WSMsgType.CLOSING,
         aiohttp.WSMsgType.ERROR,
     ):
-        raise StreamError("the server closed the session before its end")
+        raise _Dropped()
     return msg
 
 
 async def _expect_welcome(ws) -> Welcome:
-    msg = await _receive(ws)
+    try:
+        msg = await _receive(ws)
+    except _Dropped:
+        raise StreamError("the server closed the session before its end") from None
     if msg.type != aiohttp.WSMsgType.TEXT:
         raise ProtocolError("expected the welcome message first")
     message = parse_control(msg.data)
     if isinstance(message, ErrorMessage):
-        raise StreamError(f"server error ({message.code}): {message.message}")
+        error = _NotYetKept if message.code == "unknown-session" else StreamError
+        raise error(f"server error ({message.code}): {message.message}")
     if not isinstance(message, Welcome):
         raise ProtocolError(f"expected a welcome, got {message.type}")
     return message

@@ -18,6 +18,7 @@ import hmac
 import itertools
 import json
 import logging
+import secrets
 import ssl
 import sys
 from concurrent.futures import ThreadPoolExecutor
@@ -46,6 +47,9 @@ MAX_SESSIONS = 8  # sessions at once (about 12 MB each at 96x54); more are told 
 # characters is 0.5 MB. Larger messages close the connection (1009, message too big)
 # before they are parsed; it was 64 MiB, and a 16 MiB name came back in the error.
 MAX_CLIENT_MESSAGE = 1 << 20
+# A session whose connection drops is kept this long for its client to resume it (at
+# the next interval), with its renderer and its place among max_sessions.
+GRACE = 10.0
 log = logging.getLogger("revi.stream.server")
 
 
@@ -62,6 +66,7 @@ class ServerConfig:
     header_timeout: float = HEADER_TIMEOUT
     silence_timeout: float = SILENCE_TIMEOUT
     send_timeout: float = SEND_TIMEOUT
+    grace: float = GRACE
     cert: Path | None = None  # TLS: the certificate chain (PEM) and its key; wss://
     key: Path | None = None
 
@@ -75,11 +80,24 @@ class ServerConfig:
 
 
 class _Closed(Exception):
-    """The client went away; the session ends quietly."""
+    """The client closed the connection (a close frame): the session ends quietly."""
+
+
+class _Lost(Exception):
+    """The connection was lost without a close: the session is kept for a resume."""
 
 
 class _Stalled(Exception):
     """A send could not go out in time: the client stopped reading."""
+
+
+@dataclass
+class _Kept:
+    """A dropped session in its grace period: where it goes on, and its expiry."""
+
+    session: ServerSession
+    next_interval: int
+    expiry: asyncio.TimerHandle | None = None
 
 
 class _Worker:
@@ -101,7 +119,8 @@ class Server:
         self.host = SceneHost.load(config.scene_dir, fit_codebook)
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
-        self.admitted = 0  # hellos admitted and not yet ended (set up or streaming)
+        self.admitted = 0  # hellos admitted and not yet ended (set up, streaming, kept)
+        self.kept: dict[str, _Kept] = {}  # dropped sessions in their grace, by token
         self.worker = _Worker()
         self.renderers = RendererPool(self.host.scene)  # at most max_sessions ever open
 
@@ -127,35 +146,56 @@ class Server:
             return web.Response(status=401, text="missing or wrong session token\n")
         ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE)
         await ws.prepare(request)
-        session = None
-        admitted = False
+        session, token, start = None, None, 0
+        admitted = kept = False
         reason = "end of clip"
         try:
             hello = await self._receive(ws, Hello, timeout=self.config.hello_timeout)
-            if self.admitted >= self.config.max_sessions:
-                reason = "busy"
-                await self._send_error(
-                    ws, "busy", f"{self.admitted} sessions already: try again later", fatal=True
+            if hello.resume is not None:
+                held = self.kept.pop(hello.resume, None)
+                if held is None:
+                    reason = "unknown resume token"
+                    await self._send_error(
+                        ws, "unknown-session", "no session to resume (its grace ran out?)", True
+                    )
+                    return ws
+                held.expiry.cancel()
+                session, token, start, admitted = (
+                    held.session,
+                    hello.resume,
+                    held.next_interval,
+                    True,
                 )
-                return ws
-            self.admitted += 1
-            admitted = True
-            session_id = f"s{next(self._ids)}"
-            log.info("session %s began: %s", session_id, hello.mode)
-            session = await self.worker.run(
-                ServerSession,
-                self.host,
-                session_id,
-                hello.mode,
-                self.config.options,
-                self.renderers,
-            )
-            self.sessions[session_id] = session
-            await self._run(ws, session, hello)
+                log.info("session %s resumed at interval %d", session.id, start)
+            else:
+                if self.admitted >= self.config.max_sessions:
+                    reason = "busy"
+                    await self._send_error(
+                        ws, "busy", f"{self.admitted} sessions already: try again later", fatal=True
+                    )
+                    return ws
+                self.admitted += 1
+                admitted = True
+                session_id = f"s{next(self._ids)}"
+                log.info("session %s began: %s", session_id, hello.mode)
+                session = await self.worker.run(
+                    ServerSession,
+                    self.host,
+                    session_id,
+                    hello.mode,
+                    self.config.options,
+                    self.renderers,
+                )
+                self.sessions[session_id] = session
+                token = secrets.token_urlsafe(16)
+            progress = [start]
+            await self._run(ws, session, hello, token, progress)
         except _Closed:
             reason = "client closed the connection"
+        except _Lost:
+            reason, kept = "connection lost", True
         except ConnectionError:  # reset or aborted under a send: not a server fault
-            reason = "client disconnected"
+            reason, kept = "client disconnected", True
         except _Stalled:
             reason = "client stopped reading"
         except TimeoutError:
@@ -164,22 +204,61 @@ class Server:
             reason = f"protocol error: {err}"
             await self._send_error(ws, "protocol", str(err), fatal=True)
         finally:
-            log.info("session %s ended: %s", session.id if session else "-", reason)
-            self.admitted -= admitted
-            if session is not None:
-                self.sessions.pop(session.id, None)
-                await self.worker.run(session.close)
+            if kept and session is not None and token and self.config.grace > 0:
+                self._keep(session, token, progress[0] + 1, reason)
+            else:
+                log.info("session %s ended: %s", session.id if session else "-", reason)
+                self.admitted -= admitted
+                if session is not None:
+                    await self._close(session)
             await ws.close()
         return ws
 
-    async def _run(self, ws, session: ServerSession, hello: Hello) -> None:
-        await self._send(ws, session.welcome())
-        for chunk in session.model_chunks():
-            await self._send_bytes(ws, chunk.pack())
+    def _keep(self, session: ServerSession, token: str, next_interval: int, why: str) -> None:
+        """A dropped session, kept `grace` seconds for its client to resume it."""
+        held = _Kept(session, next_interval)
         loop = asyncio.get_running_loop()
-        start = loop.time()
-        for index, (first, end) in enumerate(self.host.intervals()):
-            if index % session.options.refresh == 0:
+        held.expiry = loop.call_later(
+            self.config.grace, lambda: asyncio.ensure_future(self._expire(token))
+        )
+        self.kept[token] = held
+        log.info("session %s dropped (%s): kept %.0f s", session.id, why, self.config.grace)
+
+    async def _expire(self, token: str) -> None:
+        held = self.kept.pop(token, None)
+        if held is not None:
+            log.info("session %s ended: not resumed within its grace", held.session.id)
+            self.admitted -= 1
+            await self._close(held.session)
+
+    async def _close(self, session: ServerSession) -> None:
+        self.sessions.pop(session.id, None)
+        await self.worker.run(session.close)
+
+    async def _run(self, ws, session: ServerSession, hello: Hello, token, progress) -> None:
+        """Stream the session from interval `progress[0]` (0, or where a resumed one goes
+        on: the welcome again, no models, every encoder restarted on a keyframe);
+        `progress[0]` follows the interval being sent."""
+        first_interval = progress[0]
+        welcome = session.welcome().model_copy(update={"resume_token": token})
+        if first_interval:
+            welcome = welcome.model_copy(update={"resumed_at": first_interval})
+            await self.worker.run(session.restart_streams)
+        await self._send(ws, welcome)
+        if not first_interval:
+            for chunk in session.model_chunks():
+                await self._send_bytes(ws, chunk.pack())
+        loop = asyncio.get_running_loop()
+        intervals = self.host.intervals()
+        start = (
+            loop.time()
+            - (intervals[first_interval][0] if first_interval < len(intervals) else 0) / session.fps
+        )
+        for index, (first, end) in enumerate(intervals):
+            if index < first_interval:
+                continue
+            progress[0] = index
+            if index % session.options.refresh == 0 or index == first_interval:
                 await self._send(ws, await self.worker.run(session.make_manifest, index))
                 await self._take_request(ws, session)
             await self._send(ws, await self.worker.run(session.begin_interval, index))
@@ -238,8 +317,10 @@ class Server:
         restarted at each ping: a client pinging every 10 s held its session forever)."""
         async with asyncio.timeout(timeout):
             msg = await ws.receive()
-        if msg.type in (WSMsgType.CLOSE, WSMsgType.CLOSING, WSMsgType.CLOSED, WSMsgType.ERROR):
+        if msg.type in (WSMsgType.CLOSE, WSMsgType.CLOSING):
             raise _Closed()
+        if msg.type in (WSMsgType.CLOSED, WSMsgType.ERROR):
+            raise _Lost()
         kinds = kind if isinstance(kind, tuple) else (kind,)
         names = " or ".join(k.__name__ for k in kinds)
         if msg.type != WSMsgType.TEXT:
@@ -250,13 +331,11 @@ class Server:
         return message
 
     async def _send(self, ws, message) -> None:
-        if ws.closed:
-            raise _Closed()
+        _check_open(ws)
         await self._bounded(ws.send_str(message.model_dump_json()))
 
     async def _send_bytes(self, ws, data: bytes) -> None:
-        if ws.closed:
-            raise _Closed()
+        _check_open(ws)
         await self._bounded(ws.send_bytes(data))
 
     async def _bounded(self, sending) -> None:
@@ -273,6 +352,12 @@ class Server:
             error = ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json()
             with contextlib.suppress(_Stalled, ConnectionError):
                 await self._bounded(ws.send_str(error))
+
+
+def _check_open(ws) -> None:
+    """A closed connection: closed by the client (a close frame), or lost (1006: none)."""
+    if ws.closed:
+        raise _Lost() if ws.close_code in (None, 1006) else _Closed()
 
 
 LOOPBACK = ("127.0.0.1", "localhost", "::1")

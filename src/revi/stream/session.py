@@ -130,6 +130,11 @@ class ServerSession:
         self._requested = -1
         self.manifest: Manifest | None = None
 
+    def restart_streams(self) -> None:
+        """Fresh encoders for every stream (a resumed session: the client lost the
+        frames the old ones predicted from), the split kept until the next request."""
+        self.producer = FrameProducer(self.host, self.renderer, self.recipe, self.options.mask_crf)
+
     @property
     def client(self) -> tuple[str, ...]:
         return self.split.client
