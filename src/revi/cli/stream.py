@@ -61,6 +61,9 @@ def serve(
     max_sessions: Annotated[
         int, typer.Option(min=1, help="Sessions at once; more are told busy.")
     ] = 8,
+    grace: Annotated[
+        float, typer.Option(min=0, help="Seconds a dropped session is kept for a resume.")
+    ] = 10.0,
     cert: Annotated[Path | None, typer.Option(help="TLS certificate chain (PEM): wss://.")] = None,
     key: Annotated[Path | None, typer.Option(help="The certificate's private key (PEM).")] = None,
 ) -> None:
@@ -100,6 +103,7 @@ def serve(
         request_timeout,
         options,
         max_sessions=max_sessions,
+        grace=grace,
         cert=cert,
         key=key,
     )
