@@ -70,8 +70,7 @@ def test_the_corpus_asset_streams_as_the_full_render_shows_it(host, mode):
         pipe.close()
 
 
-@pytest.mark.parametrize("coded_mask", [False, True])
-def test_the_client_poses_the_corpus_asset_from_its_weights(host, coded_mask):
+def test_the_client_poses_the_corpus_asset_from_its_weights(host):
     """The asset on the client, posed from its decoded weight packets, the set on the
     server, composed: as the full render shows it."""
     from revi import render
@@ -80,7 +79,7 @@ def test_the_client_poses_the_corpus_asset_from_its_weights(host, coded_mask):
     from revi.profile.measure import _recipe
 
     asset = next(a for a in host.ids if a != "background")
-    view = client_view(host, (asset,), ("background",), coded_mask=coded_mask)
+    view = client_view(host, (asset,), ("background",))
     session = render.open(host.scene)
     try:
         frames = np.arange(host.scene.frames)

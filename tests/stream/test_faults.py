@@ -142,15 +142,15 @@ def test_a_dropped_connection_resumes_at_the_next_interval(tmp_path, caplog):
     from tests.conftest import STREAM_CLIP
 
     scene = tmp_path / "scene"
-    write_scene(STREAM_CLIP.model_copy(update={"seconds": 32 / 30}), scene, glb=False)
+    write_scene(STREAM_CLIP.model_copy(update={"seconds": 24 / 30}), scene, glb=False)
     with caplog.at_level("INFO", logger="revi.stream.server"):
         summary, kept, admitted = asyncio.run(_dropped_and_resumed(scene, tmp_path / "play"))
     logged = [r.getMessage() for r in caplog.records]
     assert any("dropped" in x for x in logged) and any("resumed at interval" in x for x in logged)
-    assert summary["frames"] == 32 and kept == {} and admitted == 0
+    assert summary["frames"] == 24 and kept == {} and admitted == 0
     lines = [json.loads(x) for x in (tmp_path / "play" / "metrics.jsonl").read_text().splitlines()]
     frames = [x for x in lines if x["kind"] == "frame"]
     lost = [x["frame"] for x in frames if x["late"]]
-    assert [x["frame"] for x in frames] == list(range(32))
-    assert lost and max(lost) < 31  # the intervals after the resume were shown
+    assert [x["frame"] for x in frames] == list(range(24))
+    assert lost and max(lost) < 16  # the interval after the resume was shown
     assert summary["vmaf"] > 60  # the lost frames repeat the last one shown

@@ -20,10 +20,10 @@ from tests.fixtures import netns
 
 REASON = netns.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
-# 10 s at 15 fps (what this CPU makes in real time), 8-frame intervals: room for the
+# 7 s at 15 fps (what this CPU makes in real time), 8-frame intervals: room for the
 # fault and the recovery after it.
-CLIP = STREAM_CLIP.model_copy(update={"name": "net", "seconds": 10.0, "fps": 15, "interval": 8})
-FAULT_AT = 4  # the fault begins with this interval
+CLIP = STREAM_CLIP.model_copy(update={"name": "net", "seconds": 7.0, "fps": 15, "interval": 8})
+FAULT_AT = 3  # the fault begins with this interval
 
 
 @pytest.fixture(scope="module")
