@@ -56,7 +56,7 @@ def test_a_killed_client_leaves_a_readable_record(stream_scene, tmp_path):
 
 
 def test_a_client_whose_server_vanishes_exits_with_one_clear_line(stream_scene, tmp_path):
-    server, url = start_server(stream_scene, "--crf", "30")
+    server, url = start_server(stream_scene, "--crf", "30", "--grace", "1")
     client = _play(url, stream_scene, tmp_path / "play")
     try:
         _until_an_interval(client, tmp_path / "play" / "metrics.jsonl")
@@ -69,7 +69,7 @@ def test_a_client_whose_server_vanishes_exits_with_one_clear_line(stream_scene, 
     assert client.returncode not in (0, None)
     lines = [x for x in err.splitlines() if x.strip()]
     assert lines == [
-        "revi: error: the connection dropped and the server could not be reached again within 10 s"
+        "revi: error: the connection dropped and the server could not be reached again within 1 s"
     ], err
 
 

@@ -20,9 +20,9 @@ from tests.fixtures import netns
 
 REASON = netns.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
-# 7 s at 15 fps (what this CPU makes in real time), 8-frame intervals: room for the
+# 6 s at 15 fps (what this CPU makes in real time), 8-frame intervals: room for the
 # fault and the recovery after it.
-CLIP = STREAM_CLIP.model_copy(update={"name": "net", "seconds": 7.0, "fps": 15, "interval": 8})
+CLIP = STREAM_CLIP.model_copy(update={"name": "net", "seconds": 6.0, "fps": 15, "interval": 8})
 FAULT_AT = 3  # the fault begins with this interval
 
 

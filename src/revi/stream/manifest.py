@@ -111,6 +111,7 @@ class Welcome(_Message):
         None, description="say it in a new hello to resume this session after a drop"
     )
     resumed_at: int | None = Field(None, description="resumed: the interval it goes on at")
+    grace: float = Field(0.0, ge=0, description="seconds a dropped session is kept to resume")
     frames: int = Field(gt=0)
     fps: int = Field(gt=0)
     width: int = Field(gt=0)

@@ -27,7 +27,6 @@ from revi.stream.manifest import (
 from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
 
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
-RESUME_WITHIN = 10.0  # a dropped connection is resumed within this (the server's grace)
 
 
 def play(
@@ -136,11 +135,11 @@ async def _connect(http, url: str, headers: dict, cafile: Path | None):
 
 async def _resume(connect, pipe: ClientPipeline):
     """A new connection that resumes the dropped session at its next interval, tried for
-    `RESUME_WITHIN` seconds (the server keeps a dropped session that long)."""
-    token = pipe.welcome.resume_token
-    if not token:
+    as long as the server said it keeps a dropped session (its welcome's grace)."""
+    token, within = pipe.welcome.resume_token, pipe.welcome.grace
+    if not token or within <= 0:
         raise StreamError("the server closed the session before its end")
-    deadline, pause = time.monotonic() + RESUME_WITHIN, 0.2
+    deadline, pause = time.monotonic() + within, 0.2
     while time.monotonic() < deadline:
         try:
             ws = await connect()
@@ -158,8 +157,7 @@ async def _resume(connect, pipe: ClientPipeline):
             await ws.close()
             await asyncio.sleep(pause)
     raise StreamError(
-        f"the connection dropped and the server could not be reached again within "
-        f"{RESUME_WITHIN:.0f} s"
+        f"the connection dropped and the server could not be reached again within {within:g} s"
     )
 
 

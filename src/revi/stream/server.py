@@ -240,7 +240,9 @@ class Server:
         on: the welcome again, no models, every encoder restarted on a keyframe);
         `progress[0]` follows the interval being sent."""
         first_interval = progress[0]
-        welcome = session.welcome().model_copy(update={"resume_token": token})
+        welcome = session.welcome().model_copy(
+            update={"resume_token": token, "grace": self.config.grace}
+        )
         if first_interval:
             welcome = welcome.model_copy(update={"resumed_at": first_interval})
             await self.worker.run(session.restart_streams)
