@@ -1,14 +1,16 @@
 """Churn and load on a real `revi serve` process (the tiny streaming scene, 96x54).
 
-1. Warm-up: `--warmup` whole sessions; the server's RSS and open fds are read from /proc.
+1. Warm-up: `--warmup` rounds of `--parallel` whole `revi play` sessions at once (the
+   server's renderer pool grows to what the churn will ask of it); the server's RSS and
+   open fds are read from /proc.
 2. Churn: `--clients` `revi play` processes, `--parallel` at a time, each killed
    (SIGKILL: no close frame, the kernel drops the socket) at a random point of its
-   session, uniform over 0 to 1.2 x the warm-up session's length (seeded): during
-   setup, the model, the frames or the evaluation. Then: the sessions the server ended
-   against those it began, its fds against the warm-up's, its RSS against the warm-up's.
-3. Load: `--sessions` whole sessions at once (`revi play`'s client in this process,
-   virtual time), each one's composite VMAF; while they run, one more client says hello
-   and is timed to its answer (welcomed, or told busy).
+   session, uniform over 0 to 1.2 x a warm-up round's length (seeded): during setup, the
+   model, the frames or the evaluation. Then: the sessions the server ended against those
+   it began, its fds against the warm-up's, its RSS against the warm-up's (also halfway).
+3. Load: `--sessions` whole `revi play` sessions at once, each one's composite VMAF;
+   once the server has begun them all, one more client says hello and is timed to its
+   answer (welcomed, or told busy).
 Prints JSON.
 """
 
@@ -33,9 +35,7 @@ import numpy as np  # noqa: E402
 from _timing import print_figures  # noqa: E402
 from tests.conftest import write_stream_scene  # noqa: E402
 
-from revi.stream.client import PlayOptions  # noqa: E402
 from revi.stream.manifest import Hello, parse_control  # noqa: E402
-from revi.stream.play import play_async  # noqa: E402
 
 
 class ServerProcess:
@@ -52,14 +52,16 @@ class ServerProcess:
         for line in self.proc.stderr:
             self.log.append(line.rstrip())
 
-    def ended(self) -> int:
-        return sum(" ended: " in x for x in self.log)
+    def _sessions(self, event: str) -> set[str]:
+        pattern = rf"session (s\d+) {event}"
+        return {m.group(1) for x in self.log if (m := re.search(pattern, x))}
+
+    def began(self) -> set[str]:
+        return self._sessions("began")
 
     def live(self) -> set[str]:
         """Sessions the server began and has not ended, by its log."""
-        began = {m.group(1) for x in self.log if (m := re.search(r"session (s\d+) began", x))}
-        ended = {m.group(1) for x in self.log if (m := re.search(r"session (s\d+) ended", x))}
-        return began - ended
+        return self.began() - self._sessions("ended")
 
     def rss_mb(self) -> float:
         status = Path(f"/proc/{self.proc.pid}/status").read_text()
@@ -111,24 +113,32 @@ async def _probe(url: str) -> tuple[float, str]:
     return answered, getattr(answer, "code", None) or answer.type
 
 
+def _plays(url: str, scene: Path, out: Path, n: int) -> list[subprocess.Popen]:
+    cmd = [sys.executable, "-m", "revi.cli", "play", url, "--scene", str(scene)]
+    return [
+        subprocess.Popen([*cmd, "--out", str(out / f"play{i}")], stdout=subprocess.DEVNULL)
+        for i in range(n)
+    ]
+
+
+def _finished(plays: list[subprocess.Popen], out: Path) -> list[dict]:
+    """Each play's summary, once all have exited cleanly."""
+    codes = [p.wait(timeout=600) for p in plays]
+    if any(codes):
+        raise RuntimeError(f"revi play exited with {codes}")
+    return [json.loads((out / f"play{i}" / "summary.json").read_text()) for i in range(len(plays))]
+
+
 def _load(server: ServerProcess, scene: Path, sessions: int, out: Path) -> dict:
     """`sessions` whole `revi play` processes at once; once the server has begun them
     all, one more client's hello is timed from this process."""
-    cmd = [sys.executable, "-m", "revi.cli", "play", server.url, "--scene", str(scene)]
-    plays = [
-        subprocess.Popen([*cmd, "--out", str(out / f"load{i}")], stdout=subprocess.DEVNULL)
-        for i in range(sessions)
-    ]
+    plays = _plays(server.url, scene, out, sessions)
     start = time.perf_counter()
     while len(server.live()) < sessions and time.perf_counter() - start < 120:
         time.sleep(0.1)
     answered, answer = asyncio.run(_probe(server.url))
-    codes = [p.wait(timeout=600) for p in plays]
-    summaries = [
-        json.loads((out / f"load{i}" / "summary.json").read_text()) for i in range(sessions)
-    ]
+    summaries = _finished(plays, out)
     return {
-        "exit_codes": codes,
         "vmaf": [round(x["vmaf"], 2) for x in summaries],
         "ninth_answer_s": round(answered, 3),
         "ninth_answer": answer,
@@ -145,7 +155,7 @@ def _settle(server: ServerProcess, seconds: float = 120) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--warmup", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--clients", type=int, default=100)
     parser.add_argument("--parallel", type=int, default=8)
     parser.add_argument("--sessions", type=int, default=8)
@@ -155,35 +165,51 @@ def main() -> None:
         scene = write_stream_scene(Path(tmp) / "scene")
         server = ServerProcess(scene, "--max-sessions", str(args.sessions))
         try:
-            options = PlayOptions("client-background", 0.5)
             t0 = time.perf_counter()
             for i in range(args.warmup):
-                asyncio.run(play_async(server.url, scene, Path(tmp) / f"warm{i}", options))
+                _finished(
+                    _plays(server.url, scene, Path(tmp) / f"warm{i}", args.parallel),
+                    Path(tmp) / f"warm{i}",
+                )
             session_s = (time.perf_counter() - t0) / args.warmup
             _settle(server)
+            began = len(server.began())
             rss0, fds0 = server.rss_mb(), server.fds()
             t0 = time.perf_counter()
-            span = 1.2 * session_s + 3.0  # + a process's start-up
-            _churn(server.url, scene, Path(tmp), args.clients, args.parallel, span, args.seed)
+            span = 1.2 * session_s
+            half = args.clients // 2
+            _churn(server.url, scene, Path(tmp), half, args.parallel, span, args.seed)
+            _settle(server)
+            rss_half = server.rss_mb()
+            _churn(
+                server.url,
+                scene,
+                Path(tmp),
+                args.clients - half,
+                args.parallel,
+                span,
+                args.seed + 1,
+            )
             churn_s = time.perf_counter() - t0
             settle_s = _settle(server)
-            ended = server.ended() - args.warmup
+            churned = len(server.began()) - began
             live = len(server.live())
             rss1, fds1 = server.rss_mb(), server.fds()
-            load = _load(server, scene, args.sessions, Path(tmp))
+            load = _load(server, scene, args.sessions, Path(tmp) / "load")
         finally:
             server.stop()
     print_figures(
         {
-            "session_s": round(session_s, 2),
+            "warmup_round_s": round(session_s, 2),
             "churn_clients": args.clients,
             "churn_s": round(churn_s, 1),
-            "connections_ended_after_churn": ended,
+            "sessions_begun_in_churn": churned,
             "sessions_left_after_churn": live,
             "settle_s": round(settle_s, 1),
             "fds_after_warmup": fds0,
             "fds_after_churn": fds1,
             "rss_mb_after_warmup": round(rss0, 1),
+            "rss_mb_after_half_churn": round(rss_half, 1),
             "rss_mb_after_churn": round(rss1, 1),
             "rss_growth": round(rss1 / rss0 - 1, 4),
             "load": load,

@@ -1,9 +1,9 @@
 """Network faults between a real `revi serve` and a real `revi play --realtime
 --follow-link`, each in its own network namespace (tests/fixtures/netns.py): the link's
-bandwidth halved mid-session with tbf, 5% loss and 100 ms +- 50 ms jitter with netem.
-Each fault's late frames, VMAF and recovery time are printed (`pytest -s`); the
-bandwidth fault must move work to the client. Skipped, with the reason, where
-namespaces or a qdisc cannot be made."""
+bandwidth halved mid-session with tbf, 5% loss (iptables) and 100 ms +- 50 ms jitter
+(NFQUEUE). Each fault's late frames, VMAF and recovery time are printed (`pytest -s`);
+the bandwidth fault must move work to the client. Skipped, with the reason, where
+namespaces or a fault cannot be made."""
 
 from __future__ import annotations
 
@@ -42,9 +42,9 @@ def scene(tmp_path_factory) -> Path:
 
 @pytest.mark.parametrize("fault", sorted(netns.FAULTS))
 def test_a_network_fault_is_measured_and_survived(pair, scene, tmp_path, fault):
-    kind = netns.FAULTS[fault][0]
-    if not pair.supports(kind):
-        pytest.skip(f"the {kind} qdisc is not available in this kernel ({fault})")
+    missing = pair.supports(fault)
+    if missing:
+        pytest.skip(missing)
     report = netns.run_fault(pair, scene, tmp_path / "play", fault, FAULT_AT)
     print(f"\n{fault}: {json.dumps(report)}")
     assert report["applied_at_interval"] == FAULT_AT
