@@ -20,10 +20,11 @@ from tests.fixtures import netns
 
 REASON = netns.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
-# 7 s at 15 fps (what this CPU makes in real time), 8-frame intervals: room for the
-# fault and the recovery after it.
-CLIP = STREAM_CLIP.model_copy(update={"name": "net", "seconds": 7.0, "fps": 15, "interval": 8})
-FAULT_AT = 4  # the fault begins with this interval (the first link is set after interval 0)
+# 15 fps (what this CPU makes in real time), 8-frame intervals. (clip seconds, the
+# interval the fault begins with): the bandwidth fault needs room for the client to find
+# the narrower link and settle (the first link is set after interval 0); loss and jitter
+# are judged on the intervals they touch.
+RUNS = {"bandwidth-halved": (7.0, 4), "loss-5%": (4.0, 2), "jitter-100ms": (4.0, 2)}
 
 
 @pytest.fixture(scope="module")
@@ -34,26 +35,39 @@ def pair():
 
 
 @pytest.fixture(scope="module")
-def scene(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("net") / "scene"
-    write_scene(CLIP, folder, glb=False)
-    return folder
+def scenes(tmp_path_factory):
+    made: dict[float, Path] = {}
+
+    def scene(seconds: float) -> Path:
+        if seconds not in made:
+            update = {"name": "net", "seconds": seconds, "fps": 15, "interval": 8}
+            made[seconds] = tmp_path_factory.mktemp("net") / "scene"
+            write_scene(STREAM_CLIP.model_copy(update=update), made[seconds], glb=False)
+        return made[seconds]
+
+    return scene
 
 
 @pytest.mark.parametrize("fault", sorted(netns.FAULTS))
-def test_a_network_fault_is_measured_and_survived(pair, scene, tmp_path, fault):
+def test_a_network_fault_is_measured_and_survived(pair, scenes, tmp_path, fault):
     missing = pair.supports(fault)
     if missing:
         pytest.skip(missing)
-    report = netns.run_fault(pair, scene, tmp_path / "play", fault, FAULT_AT)
+    seconds, at = RUNS[fault]
+    report = netns.run_fault(pair, scenes(seconds), tmp_path / "play", fault, at)
     print(f"\n{fault}: {json.dumps(report)}")
-    assert report["applied_at_interval"] == FAULT_AT
+    assert report["applied_at_interval"] == at
     assert report["vmaf"] >= 90, report  # late frames repeat the last one shown
+    if fault == "loss-5%":  # the fault was there: packets dropped, TCP sent them again
+        assert report["rule_packets"] > 0 and report["tcp_retransmits"] > 0, report
+    if fault == "jitter-100ms":  # every packet held, the frames' spacing disturbed
+        assert report["rule_packets"] > 0, report
+        assert report["jitter_ms"][1] > report["jitter_ms"][0] + 10, report
     if fault == "bandwidth-halved":
-        settled = slice(FAULT_AT + 3, None)  # the link measured, the split moved
+        settled = slice(at + 3, None)  # the link measured, the split moved
         kbps, full = report["kbps"], report["full_cloud_kbps"]
         assert statistics.median(kbps[settled]) < netns.LINK_AFTER * full, report
-        assert statistics.median(kbps[1:FAULT_AT]) > netns.LINK_AFTER * full, report
+        assert statistics.median(kbps[1:at]) > netns.LINK_AFTER * full, report
         sizes = [len(c) for c in report["client"]]
-        assert statistics.median(sizes[settled]) > statistics.median(sizes[:FAULT_AT]), report
+        assert statistics.median(sizes[settled]) > statistics.median(sizes[:at]), report
         assert report["recovery_s"] is not None and report["recovery_s"] < 3.0, report
