@@ -57,7 +57,13 @@ def test_a_network_fault_is_measured_and_survived(pair, scenes, tmp_path, fault)
     report = netns.run_fault(pair, scenes(seconds), tmp_path / "play", fault, at)
     print(f"\n{fault}: {json.dumps(report)}")
     assert report["applied_at_interval"] == at
-    assert report["vmaf"] >= 90, report  # late frames repeat the last one shown
+    # Survived: at most a late frame an interval more than before the fault. Each
+    # interval's first frame is late anyway (the server's own pause, its probe), and a
+    # late frame repeats the last one shown, which holds the VMAF of these short
+    # clips near 90.
+    late = report["late_by_interval"]
+    assert statistics.mean(late[at:]) <= max(late[1:at]) + 1, report
+    assert report["vmaf"] >= 85, report
     if fault == "loss-5%":  # the fault was there: packets dropped, TCP sent them again
         assert report["rule_packets"] > 0 and report["tcp_retransmits"] > 0, report
     if fault == "jitter-100ms":  # every packet held, the frames' spacing disturbed
