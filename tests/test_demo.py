@@ -8,8 +8,13 @@ from revi.experiments.demo import RUNS, DemoPlan, run_demo
 from .conftest import STREAM_CLIP
 
 
+# Ours and the paper's on one setting (the report's comparison of the pair), and Fig. 1;
+# `make demo` runs all four, the other mode's sessions are tests/stream's.
+TWO_RUNS = RUNS[:2]
+
+
 def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
-    plan = DemoPlan(STREAM_CLIP, runs=RUNS)  # ours and the paper's, both cameras, Fig. 1
+    plan = DemoPlan(STREAM_CLIP, runs=TWO_RUNS)
     result = run_demo(tmp_path, plan=plan)
     strip = np.asarray(Image.open(tmp_path / "preview.png"))
     assert strip.shape == (54, 3 * 96, 3) and strip.std() > 5  # a picture, not a blank
@@ -17,7 +22,7 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
     report = json.loads((tmp_path / "report.json").read_text())
     assert {a["kind"] for a in report["assets"]} == {"background", "character"}
     page = (tmp_path / "report.html").read_text()
-    for run in RUNS:
+    for run in TWO_RUNS:
         name = run.name
         summary = json.loads((tmp_path / name / "summary.json").read_text())
         assert summary == result["runs"][name]
