@@ -7,7 +7,6 @@ from revi.experiments.demo import RUNS, DemoPlan, run_demo
 
 from .conftest import STREAM_CLIP
 
-
 # Ours and the paper's on one setting (the report's comparison of the pair), and Fig. 1;
 # `make demo` runs all four, the other mode's sessions are tests/stream's.
 TWO_RUNS = RUNS[:2]
