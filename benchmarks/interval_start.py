@@ -52,7 +52,8 @@ def one_session(host: SceneHost, prices: str) -> dict[str, list[float]]:
     try:
         intervals = host.intervals()
         for i in range(1, len(intervals)):
-            probe_ms, _ = _ms(lambda i=i: session._measure(_probe_frames(host, i - 1)))
+            before = probe_frames(*intervals[i - 1])
+            probe_ms, _ = _ms(lambda before=before: session._measure(before))
             manifest_ms, manifest = _ms(lambda i=i: session.make_manifest(i))
             ids = [a.id for a in manifest.assets]
             client = [a.id for a in manifest.assets if a.kind == "background"]
@@ -71,10 +72,6 @@ def one_session(host: SceneHost, prices: str) -> dict[str, list[float]]:
     finally:
         session.close()
     return steps
-
-
-def _probe_frames(host: SceneHost, index: int) -> list[int]:
-    return probe_frames(*host.intervals()[index])
 
 
 def main() -> None:
