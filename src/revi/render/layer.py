@@ -122,6 +122,14 @@ class RenderSession(ABC):
     @abstractmethod
     def close(self) -> None: ...
 
+    def __enter__(self) -> RenderSession:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        """`with render.open(scene) as session:` closes the session however the block
+        ends (an exception included), where a manual `close()` leaked it."""
+        self.close()
+
 
 def over_background(rgba: np.ndarray, background: tuple | str | None, sky: tuple) -> np.ndarray:
     """A transparent render laid over `background` ("scene": the sky; None: kept as is)."""
