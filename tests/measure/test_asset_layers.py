@@ -6,7 +6,7 @@ import pytest
 from revi import render
 from revi.codec.quality import psnr
 from revi.measure.layers import render_assets
-from revi.measure.split import decoded_poses
+from revi.measure.split import decoded_poses, received_state
 
 
 @pytest.fixture(scope="module")
@@ -43,16 +43,16 @@ def test_any_set_is_the_depth_composite_of_its_assets(session, stream_host):
     assert psnr([full.rgb], [session.render(3).rgb]).mean >= 60
 
 
-def test_decoded_poses_draw_the_posed_assets_again_and_reuse_the_rest(session, stream_host):
-    """The client's view: its assets posed from decoded weights, composed as the client
-    renders them; the assets it does not pose are the exact view's own arrays."""
-    exact = render_assets(session, 4)
+def test_decoded_poses_and_state_draw_the_clients_view(session, stream_host):
+    """The client's view: its assets posed from decoded weights and seen from the
+    decoded camera and lights, composed as the client renders them."""
     dynamic = [a for a in stream_host.ids if a in stream_host.codebooks]
     poses = decoded_poses(stream_host, dynamic, 4)
-    decoded = render_assets(session, 4, poses, reuse=exact)
-    static = [i for i, a in enumerate(exact.ids) if a not in poses]
-    assert static and all(np.array_equal(decoded.rgb[i], exact.rgb[i]) for i in static)
-    direct = session.render(4, visible=dynamic, background=None, weights=poses)
+    camera, lights = received_state(stream_host, 4)
+    decoded = render_assets(session, 4, poses, (camera, lights))
+    direct = session.render(
+        4, visible=dynamic, background=None, weights=poses, camera=camera, lights=lights
+    )
     layer = decoded.layer(dynamic, None)
     np.testing.assert_array_equal(layer.mask, direct.mask)
     assert psnr([layer.rgb], [direct.rgb]).mean >= 60

@@ -1,5 +1,5 @@
 from revi import render
-from revi.measure.split import client_view, static_shadows_reach
+from revi.measure.split import host_view, static_shadows_reach
 
 
 def test_static_shadows_are_checked_by_rendering_and_dropped_only_where_they_fall_on_nothing(
@@ -17,10 +17,10 @@ def test_static_shadows_are_checked_by_rendering_and_dropped_only_where_they_fal
     chars = [a for a in host.ids if a in host.codebooks]
     statics = [a for a in host.ids if a not in host.codebooks]
     rest = [a for a in host.ids if a != chars[0]]
-    assert set(statics) <= set(client_view(host, [chars[0]], rest).casters)
-    lean = client_view(host, [chars[0]], rest, static_shadows=False)
+    assert set(statics) <= set(host_view(host, [chars[0]], rest).casters)
+    lean = host_view(host, [chars[0]], rest, static_shadows=False)
     assert not set(statics) & set(lean.casters) and chars[0] in lean.casters
-    with_bg = client_view(host, [*statics, chars[0]], chars[1:], static_shadows=False)
+    with_bg = host_view(host, [*statics, chars[0]], chars[1:], static_shadows=False)
     assert set(statics) <= set(with_bg.casters)
 
 

@@ -8,12 +8,12 @@ from revi.codec.quality import psnr, vmaf
 from revi.control.split import MODES, mode_split
 from revi.render.compose import (
     client_background,
-    compose,
     composite,
     mask_alpha,
     server_map,
     video_alpha,
 )
+from revi.render.view import compose_uncompressed, split_view
 from revi.scene.state import compute_state
 
 FRAMES = (0, 3, 6)
@@ -31,6 +31,16 @@ def _splits(scene, frame, mode):
     return [mode_split(order, background, k, mode) for k in range(len(order))]
 
 
+def compose(session, frame, client, server):
+    """The split's view from plain ids, rendered and composed without a codec."""
+    scene = session.scene
+    ids = [a.id for a in scene.spec.assets]
+    background = [a.id for a in scene.spec.assets if a.kind == "background"]
+    dynamic = [a for a in ids if scene.assets[a].layout.dims]
+    view = split_view(ids, background, dynamic, client, server)
+    return compose_uncompressed(session, frame, view)
+
+
 def test_shadows_cross_the_split(session, _tiny_scene):
     """The client's characters shade the server's floor: the server draws their shadows."""
     _, server = _splits(_tiny_scene, 3, "client-foreground")[2]
@@ -45,7 +55,7 @@ def test_composites_match_the_reference(session, _tiny_scene, mode):
         made, refs = [], []
         for f in FRAMES:
             client, server = _splits(_tiny_scene, f, mode)[k]
-            made.append(compose(session, f, client, server, mode).frame)
+            made.append(compose(session, f, client, server).frame)
             refs.append(session.render(f).rgb)
         assert psnr(made, refs).min >= 40, (mode, k)
         assert vmaf(made, refs).mean >= 98, (mode, k)  # pooled, as VMAF is reported
@@ -65,7 +75,7 @@ def test_lossy_mask_snaps_noise_and_softens_edges(session, _tiny_scene):
     ((client, server),) = [
         s for s in _splits(_tiny_scene, 3, "client-background") if len(s[1]) == 1
     ]
-    comp = compose(session, 3, client, server, "client-background")
+    comp = compose(session, 3, client, server)
     clean = comp.frame
     mask = comp.server.mask.astype(np.float64) * 255
     rng = np.random.default_rng(0)

@@ -210,7 +210,8 @@ def test_a_mirror_metal_composes_as_the_full_render_shows_it(tmp_path):
     environment map: the composite against the full render."""
     from revi.codec.video import Recipe
     from revi.measure.layers import render_frames
-    from revi.measure.split import ClientView, measure_split
+    from revi.measure.split import measure_split
+    from revi.render.view import SplitView
 
     path = gb.build_material_sample(tmp_path / "metal.glb", METAL)
     scene = import_scene(
@@ -220,7 +221,7 @@ def test_a_mirror_metal_composes_as_the_full_render_shows_it(tmp_path):
     try:
         frames = np.arange(scene.frames)
         reference = render_frames(session, frames).rgb
-        view = ClientView(("metal",), ("background",), (), ("metal", "background"), False, True)
+        view = SplitView(("metal",), ("background",), (), ("metal", "background"), False, True)
         outcome = measure_split(session, frames, view, reference, 30, Recipe(gop=8))
     finally:
         session.close()

@@ -75,11 +75,11 @@ def test_the_client_poses_the_corpus_asset_from_its_weights(host):
     server, composed: as the full render shows it."""
     from revi import render
     from revi.measure.layers import render_frames
-    from revi.measure.split import client_view, measure_split
+    from revi.measure.split import host_view, measure_split
     from revi.profile.measure import _recipe
 
     asset = next(a for a in host.ids if a != "background")
-    view = client_view(host, (asset,), ("background",))
+    view = host_view(host, (asset,), ("background",))
     session = render.open(host.scene)
     try:
         frames = np.arange(host.scene.frames)

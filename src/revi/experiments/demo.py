@@ -105,16 +105,19 @@ def _composites(session, scene, state, frame: int, path: Path) -> dict:
     server layer | client layer | composite | reference. Returns their PSNR (dB)."""
     from revi.codec.quality import psnr
     from revi.control.split import MODES, mode_split
-    from revi.render.compose import compose
+    from revi.render.view import compose_uncompressed, split_view
 
     row = int(np.flatnonzero(state.frames == frame)[0])
     order = state.by_distance(row)
     background = [a.id for a in scene.spec.assets if a.kind == "background"]
+    ids = [a.id for a in scene.spec.assets]
+    dynamic = [a for a in ids if scene.assets[a].layout.dims]
     reference = session.render(frame).rgb
     rows, scores = [], {}
     for mode in MODES:
         client, server = mode_split(order, background, 2, mode)
-        comp = compose(session, frame, client, server, mode)
+        view = split_view(ids, background, dynamic, client, server)
+        comp = compose_uncompressed(session, frame, view)
         rows.append(
             np.concatenate(
                 [

@@ -23,7 +23,7 @@ from revi.codec.video import Recipe
 from revi.control.split import MODES, mode_split, order_ids
 from revi.experiments.plots import figure
 from revi.measure.layers import render_frames
-from revi.measure.split import PROFILE_START_CRF, client_view, measure_split, weights_kbps
+from revi.measure.split import PROFILE_START_CRF, host_view, measure_split, weights_kbps
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 
@@ -63,7 +63,7 @@ def measure_tradeoff(
             client, server = mode_split(nearest, background, k, mode)
             if not client:
                 continue  # the full cloud
-            view = client_view(host, client, server, static_shadows=static_shadows)
+            view = host_view(host, client, server, static_shadows=static_shadows)
             # The full render timed again beside each split: this machine's speed drifts
             # over a minute (everything on the client once read 0.67 of a full render
             # timed at the start).

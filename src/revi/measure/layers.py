@@ -102,20 +102,24 @@ def render_assets(
     session: RenderSession,
     frame: int,
     weights: dict[str, np.ndarray] | None = None,
-    reuse: AssetLayers | None = None,
+    view: tuple[np.ndarray, dict[str, np.ndarray]] | None = None,
 ) -> AssetLayers:
     """Every asset of the scene drawn alone at `frame`, every shadow caster present,
-    posed by `weights` where given (decoded poses: the client's view); with `reuse`, the
-    assets `weights` does not pose are taken from it instead of drawn again (a static
-    background is the same in both views)."""
+    posed by `weights` where given and seen from `view` (camera, lights) where given:
+    the decoded poses and state, the client's view; default the scene's own."""
     ids = tuple(a.id for a in session.scene.spec.assets)
+    camera, lights = view if view is not None else (None, None)
     rgb, depth = [], []
-    for i, a in enumerate(ids):
-        if reuse is not None and a not in (weights or {}):
-            rgb.append(reuse.rgb[i])
-            depth.append(reuse.depth[i])
-            continue
-        x = session.render(frame, visible=[a], background=None, weights=weights, depth=True)
+    for a in ids:
+        x = session.render(
+            frame,
+            visible=[a],
+            background=None,
+            weights=weights,
+            camera=camera,
+            lights=lights,
+            depth=True,
+        )
         rgb.append(x.rgb)
         depth.append(x.depth)
     sky = tuple(session.scene.spec.environment.sky_color)

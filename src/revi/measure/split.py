@@ -1,8 +1,9 @@
-"""One split measured: who draws what (the client its set with the shadows it knows the
-casters of; the server its set with the client's assets as depth-only holdouts, so that it
-knows per pixel what its video shows), the server set encoded at the CRF its rule picks,
-the client set rendered and timed, and the composite the viewer sees, scored against the
-full render.
+"""One split measured: drawn as its view says (`revi.render.view`: the client its set
+with the shadows it knows the casters of, posed and seen as its streams deliver them; the
+server its set with the client's assets as depth-only holdouts, so that it knows per
+pixel what its video shows), the server set encoded at the CRF its rule picks through the
+same stream codecs the producer uses, the client set rendered and timed, and the
+composite the viewer sees, scored against the full render.
 
 Rules for the server layer's rate: "composite" (ours) searches the CRF at which the
 composite is visually lossless; "layer" (the paper's profiling) encodes the layer alone
@@ -17,15 +18,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.codec.bitrate import kbps
-from revi.codec.mask import encode_shown, mask_stream
+from revi.codec.mask import MASK_CRF
 from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
-from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
+from revi.codec.state import received
+from revi.codec.streams import (
+    CodedMaskEncoder,
+    ExactMapDecoder,
+    ExactMapEncoder,
+    VideoDecoder,
+    VideoEncoder,
+)
+from revi.codec.video import Recipe
 from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import AssetLayers, kbps_at_crf
 from revi.measure.rate import composite_quality, reachable_target, search_crf
-from revi.render.compose import composite, mask_alpha, pad_empty, server_map, video_alpha
 from revi.render.layer import Layer, RenderSession
+from revi.render.view import ServerFrame, SplitView, draw_server, split_view
 from revi.scene.host import SceneHost
 
 RATE_RULES = ("composite", "layer")
@@ -42,55 +51,14 @@ class SplitOutcome:
     crf: int | None = None  # the server layer's CRF (None: nothing on the server)
 
 
-@dataclass(frozen=True)
-class ClientView:
-    """Who draws what in a split, and what the client is sent to draw its part."""
-
-    client: tuple[str, ...]
-    server: tuple[str, ...]
-    posed: tuple[str, ...]  # server assets whose poses are sent (their shadows)
-    casters: tuple[str, ...]  # assets whose shadows the client casts (poses it knows)
-    background_on_client: bool
-    exact_mask: bool  # the server sends the exact map of what its video shows (ours)
-
-    @property
-    def server_holdouts(self) -> tuple[str, ...]:
-        """The client's assets the server draws into its depth, to know what it shows."""
-        return self.client if self.exact_mask else ()
-
-    @property
-    def masked(self) -> bool:
-        return mask_sent(self.client, self.server, self.exact_mask, self.background_on_client)
-
-
-def mask_sent(client, server, exact_mask: bool, background_on_client: bool) -> bool:
-    """Whether a mask stream goes out: ours always (both sides drawing), the paper's
-    coded one when the client draws the background."""
-    both = bool(client) and bool(server)
-    return both and (exact_mask or background_on_client)
-
-
-def shadow_casters(ids, dynamic, drawn, posed, static_shadows: bool = True) -> tuple[str, ...]:
-    """Who casts shadows on a side that draws `drawn` and has the poses of `posed` too:
-    those, and the static assets (their geometry is on both sides), unless it draws only
-    dynamic ones and `static_shadows` is False: no static shadow falls on those, and the
-    static shadow pass was about a third of what the nearest character costs."""
-    static = {a for a in ids if a not in dynamic}
-    needed = static_shadows or bool(static & set(drawn))
-    known = set(drawn) | set(posed) | (static if needed else set())
-    return tuple(a for a in ids if a in known)
-
-
-def client_view(
+def host_view(
     host: SceneHost, client, server, coded_mask: bool = False, static_shadows: bool = True
-) -> ClientView:
-    """The split: the server's characters' poses go to the client, whose
-    assets and floor their shadows fall on (cheap to cast: shadow proxies); the casters
-    are `shadow_casters`'."""
-    on_client = bool(host.background() & set(client))
-    posed = tuple(a for a in server if client and a in host.codebooks)
-    casters = shadow_casters(host.ids, host.codebooks, client, posed, static_shadows)
-    return ClientView(tuple(client), tuple(server), posed, casters, on_client, not coded_mask)
+) -> SplitView:
+    """The split's view (`revi.render.view.split_view`) of a scene the server holds:
+    its dynamic assets are those it has codebooks of (whose poses it can send)."""
+    return split_view(
+        host.ids, host.background(), host.codebooks, client, server, coded_mask, static_shadows
+    )
 
 
 STATIC_SHADOW_SAMPLES = 12  # frames the check looks at, spread over the clip
@@ -115,21 +83,32 @@ def static_shadows_reach(host: SceneHost, session: RenderSession) -> bool:
 
 
 def render_client(
-    session: RenderSession, frame: int, view: ClientView, host: SceneHost | None = None, d=None
+    session: RenderSession, frame: int, view: SplitView, host: SceneHost | None = None, d=None
 ) -> Layer | None:
-    """The client's layer of `view` (None: the client draws nothing); with `host`, posed
-    as the client poses it: from the decoded weights of its packets (at `d`, asset ->
-    latent size, default the offered d), not the scene's exact ones."""
+    """The client's layer of `view` (None: the client draws nothing); with `host`, drawn
+    as the client draws it: posed from the decoded weights of its packets (at `d`, asset
+    -> latent size, default the offered d) and seen from the camera and lights as the
+    state stream delivers them, not the scene's exact ones."""
     if not view.client:
         return None
-    poses = decoded_poses(host, (*view.client, *view.posed), frame, d) if host else None
+    if host is None:
+        return session.render(frame, **view.client_draw())
+    camera, lights = received_state(host, frame)
     return session.render(
         frame,
-        visible=view.client,
-        shadow_casters=view.casters,
-        background="scene" if view.background_on_client else None,
-        weights=poses,
+        **view.client_draw(),
+        weights=decoded_poses(host, (*view.client, *view.posed), frame, d),
+        camera=camera,
+        lights=lights,
     )
+
+
+def received_state(host: SceneHost, frame: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The camera and lights of `frame` as the client decodes them from the state
+    stream (`revi.codec.state`)."""
+    ids = [light.id for light in host.scene.spec.lights]
+    camera, lights = received(host.state.camera[frame], [host.state.lights[i][frame] for i in ids])
+    return camera, dict(zip(ids, lights, strict=True))
 
 
 def latents(host: SceneHost, asset: str, frames, d: int | None = None) -> np.ndarray:
@@ -151,79 +130,24 @@ def decoded_poses(host: SceneHost, assets, frame: int, d=None) -> dict[str, np.n
     return poses
 
 
-@dataclass(frozen=True)
-class ServerFrame:
-    """The server's part of a frame: its layer, the frame its video carries (the layer,
-    padded where it is empty when the client draws the background: `pad_empty`) and,
-    with the exact map, the map it sends (`revi.render.compose.server_map`; None: no
-    map)."""
-
-    layer: Layer
-    sent: np.ndarray | None
-    video: np.ndarray
-
-
-def server_frame(draw, cover, view: ClientView) -> ServerFrame:
-    """The server's layer and the exact map it sends with it, however they are drawn:
-    `draw(visible, background, holdouts=())` gives a layer, `cover(visible)` the
-    coverage mask of `visible` alone (no background, shadows not needed)."""
-    background = None if view.background_on_client else "scene"
-    layer = draw(view.server, background, view.server_holdouts)
-    if view.background_on_client:
-        video = pad_empty(layer.rgb, layer.mask)
-        sent = server_map(layer, layer.mask, True) if view.masked and view.exact_mask else None
-        return ServerFrame(layer, sent, video)
-    if not (view.masked and view.exact_mask):
-        return ServerFrame(layer, None, layer.rgb)
-    # Client-foreground: the video keeps what lies behind the client's assets (holes
-    # would cost the encoder their edges); the map needs where they are, drawn alone.
-    drawn = draw(view.server, background)
-    return ServerFrame(drawn, server_map(layer, cover(view.client), False), drawn.rgb)
-
-
-def render_server(session: RenderSession, frame: int, view: ClientView) -> ServerFrame:
-    """`server_frame` drawn by the renderer (the live server's path)."""
-
-    def draw(visible, background, holdouts=()):
-        return session.render(frame, visible=visible, background=background, holdouts=holdouts)
-
-    def cover(visible):  # only the coverage counts: no shadow pass
-        return session.render(frame, visible=visible, shadow_casters=(), background=None).mask
-
-    return server_frame(draw, cover, view)
-
-
-def compose_client(assets: AssetLayers, view: ClientView) -> Layer | None:
+def compose_client(assets: AssetLayers, view: SplitView) -> Layer | None:
     """`render_client`'s layer, composed from the frame's per-asset layers in the
     client's view (posed from decoded weights: `revi.measure.layers.render_assets`)."""
     if not view.client:
         return None
-    return assets.layer(view.client, "scene" if view.background_on_client else None)
+    return assets.layer(view.client, view.client_background)
 
 
-def compose_server(assets: AssetLayers, view: ClientView) -> ServerFrame:
-    """`server_frame` composed from the frame's per-asset layers (exact poses): the
-    same layer and map as `render_server`'s, by depth instead of by drawing."""
-    return server_frame(assets.layer, lambda visible: assets.layer(visible, None).mask, view)
-
-
-def server_alpha(
-    server: ServerFrame, view: ClientView, client: Layer | None, coded: np.ndarray | None = None
-):
-    """Where the composite shows the server's video, as alpha: from the exact map and
-    the client's own coverage (ours), the decoded coded mask's soft alpha (the paper's),
-    or None (the client's assets over the server's frame)."""
-    if not view.masked or client is None:
-        return None
-    if view.exact_mask:
-        return video_alpha(server.sent, client.mask, view.background_on_client)
-    return mask_alpha(coded)
+def compose_server(assets: AssetLayers, view: SplitView) -> ServerFrame:
+    """`draw_server`'s frame composed from the frame's per-asset layers (exact poses):
+    the same layer and map, by depth instead of by drawing."""
+    return view.server_frame(assets.layer, lambda visible: assets.layer(visible, None).mask)
 
 
 def measure_split(
     session: RenderSession,
     frames: Sequence[int],
-    view: ClientView,
+    view: SplitView,
     reference: Sequence[np.ndarray],
     fps: int,
     recipe: Recipe,
@@ -234,7 +158,7 @@ def measure_split(
     """The split rendered directly and scored (`score_split`). With `host`, the
     client's layer is posed from decoded weights, as the client's is."""
     client = [render_client(session, f, view, host) for f in frames]
-    server = [render_server(session, f, view) for f in frames] if view.server else None
+    server = [draw_server(session, f, view) for f in frames] if view.server else None
     timed = [1000 * layer.seconds for layer in client if layer is not None]
     client_ms = float(np.mean(timed)) if timed else 0.0
     return score_split(client, server, view, reference, fps, recipe, rule, start_crf, client_ms)
@@ -243,7 +167,7 @@ def measure_split(
 def score_split(
     client: Sequence[Layer | None],
     server: Sequence[ServerFrame] | None,
-    view: ClientView,
+    view: SplitView,
     reference: Sequence[np.ndarray],
     fps: int,
     recipe: Recipe,
@@ -259,43 +183,64 @@ def score_split(
     through (the client's frames' time, measured by the caller)."""
     if rule not in RATE_RULES:
         raise ValueError(f"rate rule must be one of {RATE_RULES}, got {rule!r}")
-    n = len(client)
-    server_kbps, decoded, crf = 0.0, [None] * n, None
-    alphas: list = [None] * n
-    if view.server:
-        rgb = [part.video for part in server]
-        if view.masked and view.exact_mask:
-            alphas = [server_alpha(x, view, c) for x, c in zip(server, client, strict=True)]
-            packets = [encode_shown(x.sent, i) for i, x in enumerate(server)]
-            server_kbps += kbps(sum(len(p) for p in packets), n, fps)
-        elif view.masked:
-            report = mask_stream([part.layer.mask for part in server], fps)
-            server_kbps += report.kbps
-            alphas = [
-                server_alpha(x, view, c, m)
-                for x, c, m in zip(server, client, report.decoded, strict=True)
-            ]
-        if rule == "layer":
-            crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
-        else:
-            target = reachable_target(VMAF_TARGET, rgb, client, alphas, reference, fps)
-            crf = search_crf(
-                lambda c: composite_quality(
-                    rgb, client, alphas, reference, fps, recipe.with_crf(c)
-                ),
-                target,
-                start_crf,
-                PROFILE_ENCODES,
-            ).crf
-        h, w = rgb[0].shape[:2]
-        units = HevcEncoder(w, h, fps, recipe.with_crf(crf)).encode_all(rgb)
-        decoded = HevcDecoder().decode_all(units)
-        server_kbps += kbps(sum(u.size for u in units), len(units), fps)
-    shown_frames = [
-        composite(d if view.server else None, layer, a)
-        for d, layer, a in zip(decoded, client, alphas, strict=True)
-    ]
-    return SplitOutcome(server_kbps, client_ms, vmaf(shown_frames, list(reference), fps).mean, crf)
+    if not view.server:
+        shown = [view.compose(None, layer, None) for layer in client]
+        return SplitOutcome(0.0, client_ms, vmaf(shown, list(reference), fps).mean)
+    rgb = [part.video for part in server]
+    maps, map_kbps = received_maps(server, view, fps, recipe)
+    masks = [layer.mask if layer is not None else None for layer in client]
+    alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
+    if rule == "layer":
+        crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
+    else:
+        target = reachable_target(VMAF_TARGET, rgb, client, alphas, reference, fps)
+        crf = search_crf(
+            lambda c: composite_quality(rgb, client, alphas, reference, fps, recipe.with_crf(c)),
+            target,
+            start_crf,
+            PROFILE_ENCODES,
+        ).crf
+    shown, layer_kbps = split_composites(rgb, client, maps, view, fps, recipe.with_crf(crf))
+    score = vmaf(shown, list(reference), fps).mean
+    return SplitOutcome(map_kbps + layer_kbps, client_ms, score, crf)
+
+
+def received_maps(
+    server: Sequence[ServerFrame], view: SplitView, fps: int, recipe: Recipe
+) -> tuple[list, float]:
+    """The map of each frame as the client receives it (the exact map, the coded mask's
+    decoded luma, or None: no map this split) and the map stream's kbps, through the
+    stream codecs the producer sends them with."""
+    sent = [view.map_sent(part) for part in server]
+    if not view.masked:
+        return sent, 0.0
+    h, w = server[0].video.shape[:2]
+    if view.exact_mask:
+        encoder, decoder = ExactMapEncoder(), ExactMapDecoder((h, w))
+    else:
+        encoder, decoder = CodedMaskEncoder(w, h, fps, recipe, MASK_CRF), VideoDecoder(gray=True)
+    packets = [encoder.encode(m, i) for i, m in enumerate(sent)]
+    received = [decoder.decode(p, i) for i, p in enumerate(packets)]
+    return received, kbps(sum(len(p) for p in packets), len(packets), fps)
+
+
+def split_composites(
+    server_rgb: Sequence[np.ndarray],
+    client: Sequence[Layer | None],
+    maps: Sequence[np.ndarray | None],
+    view: SplitView,
+    fps: int,
+    recipe: Recipe,
+) -> tuple[list[np.ndarray], float]:
+    """The frames the viewer sees, with the server's layer through `recipe` from a
+    keyframe (as an interval's stream starts) and back, and the layer's kbps: what the
+    measurement core scores."""
+    h, w = server_rgb[0].shape[:2]
+    encoder, decoder = VideoEncoder(w, h, fps, recipe), VideoDecoder()
+    units = [encoder.encode(x, i) for i, x in enumerate(server_rgb)]
+    decoded = [decoder.decode(u, i) for i, u in enumerate(units)]
+    shown = [view.compose(d, layer, m) for d, layer, m in zip(decoded, client, maps, strict=True)]
+    return shown, kbps(sum(len(u) for u in units), len(units), fps)
 
 
 def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> float:
@@ -338,7 +283,7 @@ def marginal_prices(
     frames = list(frames)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
     views = [
-        client_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
+        host_view(host, sequence[:k], sequence[k:], static_shadows=static_shadows)
         for k in range(1, len(sequence) + 1)
     ]
     # More sets for the fit only, the lightest assets' first CALIBRATION_SETS prefixes:
@@ -351,7 +296,7 @@ def marginal_prices(
         lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)
     ]
     views += [
-        client_view(host, s, lightest[len(s) :], static_shadows=static_shadows)
+        host_view(host, s, lightest[len(s) :], static_shadows=static_shadows)
         for s in calibration_sets
     ]
     # Frame by frame, every set in turn: a slow spell of the machine (the client still

@@ -31,16 +31,17 @@ from revi.measure.layers import render_assets, render_frames
 from revi.measure.rate import search_crf
 from revi.measure.split import (
     PROFILE_ENCODES,
-    ClientView,
-    client_view,
     compose_client,
     compose_server,
     decoded_poses,
+    host_view,
+    received_state,
     render_client,
     score_split,
     weights_kbps,
 )
 from revi.profile.trace import AssetRow, SplitRow
+from revi.render.view import SplitView
 from revi.scene.alone import NEUTRAL_GREY
 from revi.scene.host import SceneHost
 
@@ -78,14 +79,14 @@ def _recipe(host: SceneHost) -> Recipe:
     return Recipe(gop=host.scene.spec.interval)
 
 
-def prefix_views(host: SceneHost, frames: np.ndarray) -> dict[tuple[str, int], ClientView]:
+def prefix_views(host: SceneHost, frames: np.ndarray) -> dict[tuple[str, int], SplitView]:
     """Every prefix split of both orders over `frames`: (order, k) -> its view."""
     distances = host.distances(frames)
     views = {}
     for order in ORDERS:
         sequence = order_ids(distances, order)
         for k in range(len(sequence) + 1):
-            views[(order, k)] = client_view(host, sequence[:k], sequence[k:])
+            views[(order, k)] = host_view(host, sequence[:k], sequence[k:])
     return views
 
 
@@ -100,8 +101,10 @@ def measure(shard: Shard) -> ShardResult:
     exact = [render_assets(session, int(f)) for f in frames]
     dynamic = [a for a in host.ids if a in host.codebooks]
     client_side = [
-        render_assets(session, int(f), decoded_poses(host, dynamic, int(f)), reuse=e)
-        for f, e in zip(frames, exact, strict=True)
+        render_assets(
+            session, int(f), decoded_poses(host, dynamic, int(f)), received_state(host, int(f))
+        )
+        for f in frames
     ]
     scored: dict = {}  # client set -> outcome: k = 0 and k = N are the same in both orders
     splits = []

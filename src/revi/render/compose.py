@@ -1,5 +1,6 @@
-"""Compositing the server's and the client's layers (the split itself, by distance, is
-revi.control.split.mode_split).
+"""Compositing the server's and the client's layers: the pixel rules (the split itself, by
+distance, is revi.control.split.mode_split; who draws what in it, and which of these
+rules applies, is `revi.render.view`).
 
 By depth (the default): the server draws the client's assets into its depth as holdouts,
 so it knows per pixel whose surface is nearest, and sends an exact map (`server_map`).
@@ -18,12 +19,9 @@ foreground's coverage, and the client lays the decoded video over its own frame 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from revi.control.split import MODES
-from revi.render.layer import Layer, RenderSession
+from revi.render.layer import Layer
 
 # Pixels a server layer's colours are carried out past its edge (see `pad_empty`).
 # Measured on a 320x180 room orbit, 5 characters, client-background prefixes k = 1..5,
@@ -112,32 +110,3 @@ def video_alpha(sent: np.ndarray, client_mask: np.ndarray, background_on_client:
     if background_on_client:
         return sent.astype(np.float32)
     return (~client_mask | sent).astype(np.float32)
-
-
-@dataclass
-class Composite:
-    frame: np.ndarray  # (H, W, 3) what the client shows
-    server: Layer
-    client: Layer
-
-
-def compose(
-    session: RenderSession,
-    frame: int,
-    client: tuple[str, ...],
-    server: tuple[str, ...],
-    mode: str,
-) -> Composite:
-    """Render both sides of a split (uncompressed) and compose them as `mode` does.
-
-    Geometry is on both sides: every asset casts its shadows on each side's render."""
-    if mode not in MODES:
-        raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
-    on_server = mode == "client-foreground"  # which side draws the scene's background
-    server_layer = session.render(
-        frame, visible=server, background="scene" if on_server else None, holdouts=client
-    )
-    client_layer = session.render(frame, visible=client, background=None if on_server else "scene")
-    sent = server_map(server_layer, client_layer.mask, not on_server)
-    shows = video_alpha(sent, client_layer.mask, not on_server)
-    return Composite(composite(server_layer.rgb, client_layer, shows), server_layer, client_layer)

@@ -16,18 +16,25 @@ import numpy as np
 
 from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
-from revi.codec.mask import decode_shown
-from revi.codec.video import AccessUnit, HevcDecoder
-from revi.codec.weights import FrameDecoder, WeightDecoder
+from revi.codec.state import state_from_vector
+from revi.codec.streams import (
+    Decoder,
+    ExactMapDecoder,
+    PoseDecoder,
+    StateDecoder,
+    VideoDecoder,
+)
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate, set_time
-from revi.measure.split import mask_sent, shadow_casters
-from revi.render.compose import composite, mask_alpha, video_alpha
+from revi.render.view import SplitView, split_view
 from revi.scene.scene import Scene
 from revi.stream.link import LinkMeter
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
-from revi.stream.wire import Chunk, ChunkType, ProtocolError, state_from_vector
+from revi.stream.wire import Chunk, ChunkType, ProtocolError
+
+MEDIA = (ChunkType.STATE, ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS, ChunkType.SHADOW)
+POSES = (ChunkType.WEIGHTS, ChunkType.SHADOW)
 
 
 @dataclass
@@ -49,7 +56,7 @@ class PlayOptions:
 class FrameRecord:
     frame: int
     interval: int
-    bytes: dict[str, int]
+    bytes: dict[ChunkType, int]  # payload bytes per stream
     client_ms: float
     theta: float
     client: tuple[str, ...]
@@ -95,10 +102,9 @@ class ClientPipeline:
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}
         self.renderer = renderer or render.open(scene)
+        self.dynamic = [a.id for a in welcome.assets if a.dims]  # those with control weights
         self.codebooks: dict[str, Codebook] = {}
-        self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
-        self.pose_decoders: dict[ChunkType, FrameDecoder] = {}  # once the models are in
-        self.state_decoder = WeightDecoder()
+        self.decoders: dict[ChunkType, Decoder] = self._decoders()
         by_time = options.target_kbps is None and not options.follow_link
         ceiling = options.target_kbps if options.target_kbps is not None else math.inf
         self.link = LinkMeter(ceiling=ceiling, budget=ceiling) if options.follow_link else None
@@ -118,13 +124,13 @@ class ClientPipeline:
         self.manifest: Manifest | None = None
         self.request: Request | None = None
         self.active: Accepted | None = None  # the split the server confirmed
+        self.view: SplitView | None = None  # what the active split looks like
         self.frames: list[FrameRecord] = []
         self.intervals: list[IntervalRecord] = []
         self.composites: list[np.ndarray] = []
         self.errors: list = []  # the server's non-fatal error messages, in order
         self._pending: list[Chunk] = []
-        self._last_server_rgb: np.ndarray | None = None
-        self._last_mask: np.ndarray | None = None
+        self._last: dict[ChunkType, object] = {}  # the video and map last received
 
     def resume(self, welcome: Welcome) -> None:
         """The session goes on at `welcome.resumed_at` after a dropped connection: the
@@ -139,10 +145,22 @@ class ClientPipeline:
             self.composites.append(shown)
             interval = frame // self.welcome.interval
             self.frames.append(FrameRecord(frame, interval, {}, 0.0, self.control.theta, (), True))
-        self.video, self.mask = HevcDecoder(), HevcDecoder(gray=True)
-        self.pose_decoders.clear()
-        self.state_decoder = WeightDecoder()
+        self.decoders = self._decoders()
         self._pending = []
+
+    def _decoders(self) -> dict[ChunkType, Decoder]:
+        """A decoder per media stream (the pose streams' once the models are in)."""
+        shape = (self.welcome.height, self.welcome.width)
+        coded = self.welcome.mask == "video"
+        table: dict[ChunkType, Decoder] = {
+            ChunkType.STATE: StateDecoder(),
+            ChunkType.VIDEO: VideoDecoder(),
+            ChunkType.MASK: VideoDecoder(gray=True) if coded else ExactMapDecoder(shape),
+        }
+        if self.codebooks:
+            steps = {self.ids.index(a): cb.step for a, cb in self.codebooks.items()}
+            table |= {kind: PoseDecoder(steps) for kind in POSES}
+        return table
 
     # ---- offline part: decoders ----
     def add_model(self, chunk: Chunk) -> None:
@@ -152,6 +170,7 @@ class ClientPipeline:
             self.codebooks[self.ids[chunk.stream]] = Codebook.from_bytes(chunk.payload)
         except ValueError as err:
             raise ProtocolError(f"model of {self.ids[chunk.stream]}: {err}") from None
+        self.decoders = self._decoders()
 
     # ---- per interval: the decision ----
     @staticmethod
@@ -194,6 +213,16 @@ class ClientPipeline:
         """The server's word on the split; a kept split (a refused or late request) is
         what the frames follow, so the record follows it too."""
         self.active = accepted
+        w = self.welcome
+        self.view = split_view(
+            self.ids,
+            self.background,
+            self.dynamic,
+            accepted.client,
+            accepted.server,
+            w.mask == "video",
+            w.static_shadows,
+        )
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
             m = self.manifest
@@ -231,7 +260,7 @@ class ClientPipeline:
         n, fps = len(frames), self.welcome.fps
         rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
         rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
-        rec.weights_kbps = kbps(sum(f.bytes.get("weights", 0) for f in frames), n, fps)
+        rec.weights_kbps = kbps(sum(f.bytes.get(ChunkType.WEIGHTS, 0) for f in frames), n, fps)
         if self.link is not None:
             timed = [f for f in frames if f.arrival_s is not None]
             budget = self.link.observe(
@@ -265,13 +294,7 @@ class ClientPipeline:
             record = self._frame(chunk.frame, chunks, late)
             record.arrival_s = arrival_s
             return record
-        if chunk.type not in (
-            ChunkType.VIDEO,
-            ChunkType.MASK,
-            ChunkType.WEIGHTS,
-            ChunkType.SHADOW,
-            ChunkType.STATE,
-        ):
+        if chunk.type not in MEDIA:
             raise ProtocolError(f"unexpected {chunk.type.name} chunk during frame {chunk.frame}")
         if self._pending and self._pending[0].frame != chunk.frame:
             raise ProtocolError(
@@ -285,30 +308,21 @@ class ClientPipeline:
             raise ProtocolError(f"frame {frame} before any manifest and split")
         if frame // self.welcome.interval != self.active.interval:
             raise ProtocolError(f"frame {frame} outside interval {self.active.interval}")
-        sizes: dict[str, int] = {}
-        weights: dict[str, np.ndarray] = {}
-        state = None
-        for c in chunks:
-            sizes[c.type.name.lower()] = len(c.payload)
-            if c.type == ChunkType.STATE:
-                state = state_from_vector(
-                    self._packet(self.state_decoder, c, "state"), len(self.welcome.lights)
-                )
-            elif c.type == ChunkType.VIDEO:
-                self._last_server_rgb = self._decode(self.video, c)
-            elif c.type == ChunkType.MASK:
-                self._last_mask = self._mask(c)
-            else:
-                weights |= self._poses(c)
-        if state is None:
+        sizes = {c.type: len(c.payload) for c in chunks}
+        got = {c.type: self._decode(c) for c in chunks}
+        if ChunkType.STATE not in got:
             raise ProtocolError(f"frame {frame} has no state chunk")
+        self._last |= {k: v for k, v in got.items() if k in (ChunkType.VIDEO, ChunkType.MASK)}
+        poses = {}
+        for kind in POSES:
+            poses |= got.get(kind, {})
         client = tuple(self.active.client)
         ms = 0.0
         late = late and bool(self.composites)  # the first frame is always shown
         if late:  # skipped, never queued: the last frame stays on screen
             self.composites.append(self.composites[-1])
         else:
-            out, ms = self._show(frame, state, weights)
+            out, ms = self._show(frame, got[ChunkType.STATE], poses)
             self.composites.append(out)
         record = FrameRecord(
             frame, self.active.interval, sizes, ms, self.control.theta, client, late
@@ -316,78 +330,48 @@ class ClientPipeline:
         self.frames.append(record)
         return record
 
-    def _show(self, frame: int, state, weights: dict) -> tuple[np.ndarray, float]:
+    def _decode(self, chunk: Chunk):
+        """A media chunk through its stream's decoder; the state as (camera, lights) and
+        pose packets as control weights by asset."""
+        what = chunk.type.name.lower()
+        decoder = self.decoders.get(chunk.type)
+        if decoder is None:
+            raise ProtocolError(f"{what} chunk of frame {chunk.frame} before any model")
+        try:
+            value = decoder.decode(chunk.payload, chunk.frame)
+            if chunk.type == ChunkType.STATE:
+                return state_from_vector(value, len(self.welcome.lights))
+        except CodecError as err:
+            raise ProtocolError(f"{what}: {err}") from None
+        if chunk.type in POSES:
+            return {
+                self.ids[i]: self.codebooks[self.ids[i]].weights(y)[0] for i, y in value.items()
+            }
+        return value
+
+    def _show(self, frame: int, state, poses: dict) -> tuple[np.ndarray, float]:
+        """The frame as the split's view composes it: the client's set drawn from the
+        poses and view it received, over or under the server's last video."""
         camera, lights = state
-        client, server = list(self.active.client), list(self.active.server)
-        bg_here = bool(self.background & set(client))
-        if server and self._last_server_rgb is None:
+        view = self.view
+        video, shown_map = self._last.get(ChunkType.VIDEO), self._last.get(ChunkType.MASK)
+        if view.server and video is None:
             raise ProtocolError(f"frame {frame}: the server set has no video")
-        if not client:
-            return self._last_server_rgb.copy(), 0.0
-        # Shadows: every asset whose pose this side knows; static ones unless the server
-        # found that their shadows fall on no dynamic asset and none is drawn here.
-        casters = shadow_casters(
-            self.ids, self.codebooks, client, weights, self.welcome.static_shadows
-        )
+        if view.masked and shown_map is None:
+            raise ProtocolError(f"frame {frame}: the split needs the mask stream")
+        if not view.client:
+            return video.copy(), 0.0
+        missing = [a for a in (*view.client, *view.posed) if a in self.dynamic and a not in poses]
+        if missing:
+            raise ProtocolError(f"frame {frame}: no poses for {missing}")
         layer = self.renderer.render(
             frame,
-            visible=client,
-            shadow_casters=casters,
-            background="scene" if bg_here else None,
-            weights=weights,
+            **view.client_draw(),
+            weights=poses,
             camera=camera,
             lights=dict(zip(self.welcome.lights, lights, strict=True)),
         )
-        masked = mask_sent(client, server, self.welcome.mask == "depth", bg_here)
-        if masked and self._last_mask is None:
-            raise ProtocolError(f"frame {frame}: the split needs the mask stream")
-        alpha = None
-        if masked:  # the exact map (ours) with the client's own coverage, or a coded alpha
-            exact = self.welcome.mask == "depth"
-            alpha = video_alpha(self._last_mask, layer.mask, bg_here) if exact else self._last_mask
-        out = composite(self._last_server_rgb if server else None, layer, alpha)
-        return out, layer.seconds * 1000
-
-    def _mask(self, chunk: Chunk) -> np.ndarray:
-        """The exact map (ours: `revi.render.compose.server_map`), or the coded mask's soft
-        alpha (the paper's)."""
-        if self.welcome.mask == "video":
-            return mask_alpha(self._decode(self.mask, chunk))
-        try:
-            frame, shown = decode_shown(chunk.payload, (self.welcome.height, self.welcome.width))
-        except CodecError as err:
-            raise ProtocolError(f"mask: {err}") from None
-        if frame != chunk.frame:
-            raise ProtocolError(f"mask: packet of frame {frame} in chunk of {chunk.frame}")
-        return shown
-
-    def _decode(self, decoder: HevcDecoder, chunk: Chunk) -> np.ndarray:
-        image = decoder.decode(AccessUnit(chunk.payload, chunk.frame, False))
-        if image is None:
-            raise ProtocolError(f"frame {chunk.frame}: {chunk.type.name} unit did not decode")
-        return image
-
-    def _poses(self, chunk: Chunk) -> dict[str, np.ndarray]:
-        """A pose packet (the client set's weights, or the server assets' poses) as
-        control weights by asset."""
-        if chunk.type not in self.pose_decoders:
-            steps = {self.ids.index(a): cb.step for a, cb in self.codebooks.items()}
-            self.pose_decoders[chunk.type] = FrameDecoder(steps)
-        what = chunk.type.name.lower()
-        try:
-            latents = self.pose_decoders[chunk.type].decode(chunk.payload, chunk.frame)
-        except CodecError as err:
-            raise ProtocolError(f"{what}: {err}") from None
-        return {self.ids[i]: self.codebooks[self.ids[i]].weights(y)[0] for i, y in latents.items()}
-
-    def _packet(self, decoder: WeightDecoder, chunk: Chunk, what: str) -> np.ndarray:
-        try:
-            y, frame = decoder.decode(chunk.payload)
-        except CodecError as err:
-            raise ProtocolError(f"{what}: {err}") from None
-        if frame != chunk.frame:
-            raise ProtocolError(f"{what}: packet of frame {frame} in chunk of {chunk.frame}")
-        return y
+        return view.compose(video, layer, shown_map), layer.seconds * 1000
 
     def close(self) -> None:
         self.renderer.close()

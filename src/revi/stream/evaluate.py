@@ -20,6 +20,7 @@ from revi.codec.frames import write_mp4
 from revi.codec.quality import vmaf
 from revi.codec.video import HevcEncoder, Recipe
 from revi.stream.client import ClientPipeline
+from revi.stream.wire import ChunkType
 
 
 def evaluate(
@@ -108,14 +109,14 @@ def _weights_per_character(pipe: ClientPipeline, fps: int) -> float:
     (0 when the client rendered no character)."""
     dynamic = set(pipe.codebooks)
     char_frames = sum(len(dynamic & set(f.client)) for f in pipe.frames)
-    return kbps(sum(f.bytes.get("weights", 0) for f in pipe.frames), char_frames, fps)
+    return kbps(sum(f.bytes.get(ChunkType.WEIGHTS, 0) for f in pipe.frames), char_frames, fps)
 
 
 def _kbps_by_stream(pipe: ClientPipeline, frames: int, fps: int) -> dict[str, float]:
     totals: dict[str, int] = {}
     for f in pipe.frames:
-        for name, size in f.bytes.items():
-            kind = name.split(":")[0]
+        for stream, size in f.bytes.items():
+            kind = stream.name.lower()
             totals[kind] = totals.get(kind, 0) + size
     return {k: kbps(v, frames, fps) for k, v in sorted(totals.items())}
 
@@ -167,7 +168,16 @@ class MetricsLog:
 
 
 def _plain(record: dict) -> dict:
-    return {k: list(v) if isinstance(v, tuple) else v for k, v in record.items()}
+    """A record as JSON takes it: tuples as lists, streams by name."""
+    return {k: _plain_value(v) for k, v in record.items()}
+
+
+def _plain_value(v):
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, dict):
+        return {k.name.lower() if isinstance(k, ChunkType) else k: x for k, x in v.items()}
+    return v
 
 
 def _write_text(path: Path, text: str) -> None:

@@ -1,65 +1,104 @@
-"""The server's frame producer: per frame, the media chunks of the interval's split (the
-state, the server set's video (and coded mask, the paper's way), the client set's weights,
-and the poses of the server assets the client draws as holdouts and shadow casters),
-rendered and encoded at the interval's CRF."""
+"""The server's frame producer: per frame, the media chunks of the interval's split,
+drawn as its view says (`revi.render.view`) and encoded by a table of stream codecs
+(`revi.codec.streams`), one per chunk type: the state (camera and lights), the server
+set's video, its map (exact, or the paper's coded mask), the client set's weights, and
+the poses of the server assets whose shadows the client casts."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
-from revi.codec.mask import encode_shown, mask_recipe, to_luma
-from revi.codec.video import HevcEncoder, Recipe
-from revi.codec.weights import FrameEncoder, WeightEncoder
-from revi.measure.split import ClientView, latents, render_server
+from revi.codec.state import state_vector
+from revi.codec.streams import (
+    CodedMaskEncoder,
+    Encoder,
+    ExactMapEncoder,
+    PoseEncoder,
+    StateEncoder,
+    VideoEncoder,
+)
+from revi.codec.video import Recipe
+from revi.measure.split import latents
 from revi.render.layer import RenderSession
+from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
-from revi.stream.wire import STATE_STEP, Chunk, ChunkType, state_vector
+from revi.stream.wire import Chunk, ChunkType
+
+# The order a frame's chunks go out in; END follows them.
+STREAM_ORDER = (
+    ChunkType.STATE,
+    ChunkType.VIDEO,
+    ChunkType.MASK,
+    ChunkType.WEIGHTS,
+    ChunkType.SHADOW,
+)
 
 
 class FrameProducer:
-    def __init__(self, host: SceneHost, renderer: RenderSession, recipe: Recipe, mask_crf: int):
+    def __init__(
+        self,
+        host: SceneHost,
+        renderer: RenderSession,
+        recipe: Recipe,
+        mask_crf: int,
+        coded_mask: bool = False,
+    ):
         self.host, self.renderer, self.recipe = host, renderer, recipe
-        w, h = renderer.size
-        self.video = HevcEncoder(w, h, host.scene.fps, recipe)
-        self.mask = HevcEncoder(w, h, host.scene.fps, mask_recipe(recipe, mask_crf))
+        self.mask_crf, self.coded_mask = mask_crf, coded_mask
         steps = {host.ids.index(a): cb.step for a, cb in host.codebooks.items()}
         # One pose packet per frame for the client set, one for the server assets whose
-        # poses the client needs (holdouts, shadows).
-        self.poses = {ChunkType.WEIGHTS: FrameEncoder(steps), ChunkType.SHADOW: FrameEncoder(steps)}
-        self.state = WeightEncoder(STATE_STEP)
+        # poses the client needs (shadows); both keep their coder state across intervals.
+        self.encoders: dict[ChunkType, Encoder] = {
+            ChunkType.STATE: StateEncoder(),
+            ChunkType.WEIGHTS: PoseEncoder(steps),
+            ChunkType.SHADOW: PoseEncoder(steps),
+        }
         self.render_seconds: list[float] = []
-        self.view: ClientView | None = None
+        self.view: SplitView | None = None
         self.d: dict[str, int] = {}
 
-    def start_interval(self, view: ClientView, d: dict[str, int], crf: int) -> None:
-        """The interval's split and the server layer's CRF: a new layer encoder when the
-        CRF changes (the interval starts on a keyframe, whose headers the decoder takes
-        as a clean restart)."""
+    def start_interval(self, view: SplitView, d: dict[str, int], crf: int) -> None:
+        """The interval's split and the server layer's CRF. The video (and coded mask)
+        start on fresh encoders, from a keyframe, as the measurement core's encodes of
+        the interval do (`revi.measure.split.split_composites`), so the stream is the
+        one whose composite the server scored; the decoder takes the keyframe's headers
+        as a clean restart."""
         self.view, self.d = view, d
-        if crf != self.video.recipe.crf:
-            w, h = self.renderer.size
-            self.video = HevcEncoder(w, h, self.host.scene.fps, replace(self.recipe, crf=crf))
+        w, h = self.renderer.size
+        fps = self.host.scene.fps
+        self.encoders[ChunkType.VIDEO] = VideoEncoder(w, h, fps, self.recipe.with_crf(crf))
+        self.encoders[ChunkType.MASK] = (
+            CodedMaskEncoder(w, h, fps, self.recipe, self.mask_crf)
+            if self.coded_mask
+            else ExactMapEncoder()
+        )
 
     def chunks(self, frame: int) -> list[Chunk]:
         """Everything the client needs to show `frame`, in order, END last."""
-        view = self.view
-        chunks = [self._state_chunk(frame)]
+        values = self._values(frame)
+        chunks = [
+            Chunk(kind, 0, frame, self.encoders[kind].encode(values[kind], frame))
+            for kind in STREAM_ORDER
+            if kind in values
+        ]
+        return [*chunks, Chunk(ChunkType.END, 0, frame, b"")]
+
+    def _values(self, frame: int) -> dict[ChunkType, object]:
+        """What each stream carries at `frame` (a stream with nothing is absent)."""
+        view, host = self.view, self.host
+        lights = [host.state.lights[light.id][frame] for light in host.scene.spec.lights]
+        values: dict[ChunkType, object] = {
+            ChunkType.STATE: state_vector(host.state.camera[frame], lights)
+        }
         if view.server:
-            part = render_server(self.renderer, frame, view)
-            layer = part.layer
-            self.render_seconds.append(layer.seconds)
-            chunks.append(Chunk(ChunkType.VIDEO, 0, frame, self.video.encode(part.video).data))
-            if part.sent is not None:
-                chunks.append(Chunk(ChunkType.MASK, 0, frame, encode_shown(part.sent, frame)))
-            elif view.masked:
-                unit = self.mask.encode(to_luma(layer.mask))
-                chunks.append(Chunk(ChunkType.MASK, 0, frame, unit.data))
+            part = draw_server(self.renderer, frame, view)
+            self.render_seconds.append(part.layer.seconds)
+            values[ChunkType.VIDEO] = part.video
+            if view.masked:
+                values[ChunkType.MASK] = view.map_sent(part)
         for kind, assets in ((ChunkType.WEIGHTS, view.client), (ChunkType.SHADOW, view.posed)):
-            latents = self._latents(assets, frame)
-            if latents:
-                chunks.append(Chunk(kind, 0, frame, self.poses[kind].encode(latents)))
-        chunks.append(Chunk(ChunkType.END, 0, frame, b""))
-        return chunks
+            poses = self._latents(assets, frame)
+            if poses:
+                values[kind] = poses
+        return values
 
     def _latents(self, assets, frame: int) -> dict[int, object]:
         """Stream id -> latent at the client's d (the offered d for the others)."""
@@ -69,7 +108,7 @@ class FrameProducer:
             if a in self.host.codebooks
         }
 
-    def _state_chunk(self, frame: int) -> Chunk:
-        lights = [self.host.state.lights[light.id][frame] for light in self.host.scene.spec.lights]
-        packet = self.state.encode(state_vector(self.host.state.camera[frame], lights), frame)
-        return Chunk(ChunkType.STATE, 0, frame, packet.data)
+    @property
+    def video_recipe(self) -> Recipe:
+        """The video's recipe this interval (its codec resolved where it was "auto")."""
+        return self.encoders[ChunkType.VIDEO].recipe

@@ -19,15 +19,9 @@ from revi.codec.mask import MASK_CRF
 from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
 from revi.measure.rate import RateChoice, composite_quality, reachable_target, search_crf
-from revi.measure.split import (
-    ClientView,
-    client_view,
-    render_client,
-    render_server,
-    server_alpha,
-    static_shadows_reach,
-)
+from revi.measure.split import host_view, received_maps, render_client, static_shadows_reach
 from revi.render.pool import RendererPool
+from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
     MASK_METHODS,
@@ -119,13 +113,11 @@ class ServerSession:
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
         self._probe = self._measure(first)
-        self.producer = FrameProducer(host, self.renderer, self.recipe, options.mask_crf)
+        self.producer = self._producer()
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
-        full_cloud = client_view(
-            host, (), tuple(host.ids), options.mask == "video", self.static_shadows
-        )
+        full_cloud = self._view(self.split)
         self.producer.start_interval(full_cloud, {}, self.layer_crf)
         self._requested = -1
         self.manifest: Manifest | None = None
@@ -133,7 +125,15 @@ class ServerSession:
     def restart_streams(self) -> None:
         """Fresh encoders for every stream (a resumed session: the client lost the
         frames the old ones predicted from), the split kept until the next request."""
-        self.producer = FrameProducer(self.host, self.renderer, self.recipe, self.options.mask_crf)
+        self.producer = self._producer()
+
+    def _producer(self) -> FrameProducer:
+        coded = self.options.mask == "video"
+        return FrameProducer(self.host, self.renderer, self.recipe, self.options.mask_crf, coded)
+
+    def _view(self, split: RequestedSplit) -> SplitView:
+        coded = self.options.mask == "video"
+        return host_view(self.host, split.client, split.server, coded, self.static_shadows)
 
     @property
     def client(self) -> tuple[str, ...]:
@@ -183,7 +183,7 @@ class ServerSession:
         if index > 0:
             self._probe = self._measure(probe_frames(*self.host.intervals()[index - 1]))
         video = VideoRepresentation(
-            codec=self.producer.video.recipe.codec,
+            codec=self.producer.video_recipe.codec,
             width=self.width,
             height=self.height,
             fps=self.fps,
@@ -245,8 +245,8 @@ class ServerSession:
         server layer's CRF (searched on the interval's first frames so that the composite
         meets the target), and the message saying what the frames follow."""
         frames = self.host.interval_frames(index)
-        split, coded = self.split, self.options.mask == "video"
-        view = client_view(self.host, split.client, split.server, coded, self.static_shadows)
+        split = self.split
+        view = self._view(split)
         choice = self._layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
         self.layer_crf = choice.crf
         self.rate_log.append(choice)
@@ -262,7 +262,7 @@ class ServerSession:
             rate_ms=choice.ms,
         )
 
-    def _layer_rate(self, view: ClientView, frames: list[int]) -> RateChoice:
+    def _layer_rate(self, view: SplitView, frames: list[int]) -> RateChoice:
         """The server layer's CRF: searched on the composite from the last one, or (a
         fixed CRF, the "scene" rule, nothing on the server, or nothing on the client: the
         layer is then the full cloud) the full scene's."""
@@ -274,9 +274,11 @@ class ServerSession:
         reference = [self.renderer.render(f).rgb for f in frames]
         # The client's part as the client will draw it: posed from the decoded weights.
         client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
-        parts = [render_server(self.renderer, f, view) for f in frames]
+        parts = [draw_server(self.renderer, f, view) for f in frames]
         server = [x.video for x in parts]
-        alphas = [server_alpha(x, view, c) for x, c in zip(parts, client, strict=True)]
+        maps, _ = received_maps(parts, view, self.fps, self.recipe)
+        masks = [layer.mask if layer is not None else None for layer in client]
+        alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
 
         def score(c: int) -> tuple[float, float]:
             recipe = self.recipe.with_crf(c)

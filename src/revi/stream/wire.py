@@ -20,8 +20,6 @@ import struct
 from dataclasses import dataclass
 from enum import IntEnum
 
-import numpy as np
-
 MAGIC = b"RV"
 WIRE_VERSION = 1
 HEADER = struct.Struct(">2sBBIII")
@@ -79,26 +77,3 @@ def unpack(message: bytes) -> Chunk:
             f"{len(message) - HEADER.size} arrived"
         )
     return Chunk(kind, stream, frame, bytes(message[HEADER.size :]))
-
-
-# The camera and the dynamic lights travel as one more control-weight stream (the paper
-# counts moving lights among the control weights): camera position (3), camera rotation
-# (quaternion, 4), then x, y, z, intensity per light, quantised to STATE_STEP.
-STATE_STEP = 1e-4
-
-
-def state_vector(camera: np.ndarray, lights: list[np.ndarray]) -> np.ndarray:
-    from revi.scene.transforms import matrix_to_quaternion
-
-    camera = np.asarray(camera, np.float64)
-    parts = [camera[:3, 3], matrix_to_quaternion(camera[:3, :3])]
-    return np.concatenate(parts + [np.asarray(x, np.float64).reshape(4) for x in lights])
-
-
-def state_from_vector(v: np.ndarray, lights: int) -> tuple[np.ndarray, list[np.ndarray]]:
-    from revi.scene.transforms import trs_matrices
-
-    if v.shape != (7 + 4 * lights,) or not np.all(np.isfinite(v)):
-        raise ProtocolError(f"state vector has {v.size} numbers, expected {7 + 4 * lights}")
-    camera = trs_matrices(v[:3], v[3:7], np.ones(3))
-    return camera, list(v[7:].reshape(lights, 4))
