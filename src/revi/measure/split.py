@@ -333,18 +333,17 @@ def server_chain_kbps(
     half out of the frame, cost a black layer its whole bits, where the server's layer,
     which draws the room behind it instead, saved 7%. `full_rgb`: the whole scene's
     renders of `frames`, when the caller has them."""
-    background = host.background()
     if full_rgb is None:
         full_rgb = [session.render(f).rgb for f in frames]
     before = kbps_at_crf(list(full_rgb), host.scene.fps, recipe)  # S0: the whole scene
     saved = {}
     for k, asset in enumerate(sequence, start=1):
-        server, on_client = sequence[k:], bool(background & set(sequence[:k]))
+        view = host_view(host, sequence[:k], sequence[k:])
         rgb = [
-            session.render(f, visible=server, background=None if on_client else "scene").rgb
+            session.render(f, visible=view.server, background=view.server_background).rgb
             for f in frames
         ]
-        now = kbps_at_crf(rgb, host.scene.fps, recipe) if server else 0.0
+        now = kbps_at_crf(rgb, host.scene.fps, recipe) if view.server else 0.0
         # Codec noise can make a step negative; an asset never saves less than nothing.
         saved[asset] = max(before - now, 0.0)
         before = min(before, now)
