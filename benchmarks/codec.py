@@ -18,6 +18,7 @@ from revi import render  # noqa: E402
 from revi.codec import quality  # noqa: E402
 from revi.codec.bitrate import kbps  # noqa: E402
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe  # noqa: E402
+from revi.measure.rate import visually_lossless  # noqa: E402
 from revi.scene.scenarios import ClipSpec, make_scene  # noqa: E402
 
 FRAMES = 120
@@ -58,7 +59,7 @@ def _row(w: int, h: int) -> dict:
     }
     if w == 640:
         quality._SEARCH_CACHE.clear()
-        result, search_s = _timed(lambda: quality.visually_lossless(frames, 60, recipe=recipe))
+        result, search_s = _timed(lambda: visually_lossless(frames, 60, recipe=recipe))
         row["visually_lossless_search_s"] = round(search_s, 2)
         row["visually_lossless"] = {
             "crf": result.crf,

@@ -21,9 +21,10 @@ import numpy as np  # noqa: E402
 from _timing import median_seconds, print_figures  # noqa: E402
 
 from revi import render  # noqa: E402
-from revi.codec.quality import _SEARCH_CACHE, VMAF_TARGET, visually_lossless  # noqa: E402
+from revi.codec.quality import _SEARCH_CACHE, VMAF_TARGET  # noqa: E402
 from revi.compaction.codebook import fit_codebook  # noqa: E402
 from revi.measure.layers import render_alone, render_frames  # noqa: E402
+from revi.measure.rate import visually_lossless  # noqa: E402
 from revi.measure.split import measure_split, weights_kbps  # noqa: E402
 from revi.profile.measure import Shard, _recipe, measure, prefix_views  # noqa: E402
 from revi.profile.run import profile  # noqa: E402

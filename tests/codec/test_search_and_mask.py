@@ -3,8 +3,9 @@ import pytest
 
 from revi.codec.errors import CodecError
 from revi.codec.mask import DEPTH_HEADER, MASK_CRF, decode_shown, encode_shown, mask_stream
-from revi.codec.quality import _SEARCH_CACHE, encoded_quality, visually_lossless
+from revi.codec.quality import _SEARCH_CACHE, encoded_quality
 from revi.codec.video import Recipe
+from revi.measure.rate import visually_lossless
 
 
 def test_visually_lossless_is_the_least_bits_crf_at_the_target(renders):

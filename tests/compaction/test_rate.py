@@ -7,7 +7,8 @@ import pytest
 
 from revi.compaction.data import avatar_weights
 from revi.compaction.models import PCA
-from revi.compaction.rate import rate_search, smallest_d
+from revi.compaction.rate import smallest_d
+from revi.measure.rate import rate_search
 
 SIZE = (64, 36)
 D_MAX = 4  # d = 1, 2, 4 (and 3 when bisecting): a handful of renders per search

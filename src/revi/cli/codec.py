@@ -20,7 +20,7 @@ def encode(
 ) -> None:
     """Visually-lossless HEVC (low-latency recipe) per interval: CRF, kbps, VMAF."""
     from revi.codec.frames import read_frames
-    from revi.codec.quality import interval_report
+    from revi.measure.rate import interval_report
 
     report = interval_report(read_frames(source), fps, target_vmaf, interval, preset)
     if as_json:

@@ -68,7 +68,7 @@ def weights_rate(
     as_json: AsJson = False,
 ) -> None:
     """The smallest d whose render is visually lossless (VMAF >= q): Fig. 3b."""
-    from revi.compaction.rate import held_out_rate
+    from revi.measure.rate import held_out_rate
 
     r = held_out_rate(data, model, q, frames, parse_size(size))
     report = r.to_json()

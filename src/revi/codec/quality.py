@@ -143,21 +143,10 @@ def _drain(sink) -> None:
             return
 
 
-# ---- visually-lossless search ---------------------------------------------------------
+# ---- encodes scored, cached by content (for the CRF searches of revi.measure.rate) ------
 
 VMAF_TARGET = 95.0
 _SEARCH_CACHE: dict[tuple, tuple[float, float]] = {}
-
-
-@dataclass(frozen=True)
-class VisuallyLossless:
-    """The least-bits CRF whose VMAF reaches the target, for one interval."""
-
-    crf: int
-    kbps: float
-    vmaf: float
-    hit_limit: bool  # the search ran into the end of the CRF range
-    tried: tuple[tuple[int, float, float], ...]  # (crf, vmaf, kbps) in search order
 
 
 def content_hash(frames: Sequence[np.ndarray]) -> str:
@@ -182,81 +171,6 @@ def encoded_quality(frames: Sequence[np.ndarray], fps: int, recipe) -> tuple[flo
         rate = kbps(sum(u.size for u in units), len(frames), fps)
         _SEARCH_CACHE[key] = (vmaf(decoded, list(frames), fps).mean, rate)
     return _SEARCH_CACHE[key]
-
-
-def visually_lossless(
-    frames: Sequence[np.ndarray],
-    fps: int = 60,
-    target_vmaf: float = VMAF_TARGET,
-    recipe=None,
-    crf_range: tuple[int, int] = (0, 51),
-) -> VisuallyLossless:
-    """Bisection over the integer CRF for the largest (least-bits) CRF with VMAF >= target.
-
-    VMAF falls as CRF rises (checked by the tests on renders), so the feasible CRFs are a
-    prefix of the range and bisection finds its end in about log2(52) = 6 encodes."""
-    from revi.codec.video import Recipe
-
-    recipe = recipe or Recipe()
-    lo, hi = crf_range
-    tried: list[tuple[int, float, float]] = []
-    best: tuple[int, float, float] | None = None
-    while lo <= hi:
-        mid = (lo + hi) // 2
-        score, kbps = encoded_quality(frames, fps, recipe.with_crf(mid))
-        tried.append((mid, round(score, 3), round(kbps, 3)))
-        if score >= target_vmaf:
-            best, lo = (mid, score, kbps), mid + 1
-        else:
-            hi = mid - 1
-    if best is None:  # even the best quality misses the target: report the range's end
-        score, kbps = encoded_quality(frames, fps, recipe.with_crf(crf_range[0]))
-        return VisuallyLossless(crf_range[0], kbps, score, True, tuple(tried))
-    crf, score, kbps = best
-    return VisuallyLossless(crf, kbps, score, crf == crf_range[1], tuple(tried))
-
-
-def interval_report(
-    frames: Sequence[np.ndarray],
-    fps: int = 60,
-    target_vmaf: float = VMAF_TARGET,
-    interval: int = 120,
-    preset: str = "ultrafast",
-) -> dict:
-    """`revi encode`: the visually-lossless CRF, kbps and VMAF of each interval of
-    `frames` (cropped to even sizes, as 4:2:0 needs), the total kbps and the speed of one
-    encode of the whole clip at the recipe (frames per second)."""
-    import time
-
-    from revi.codec.video import HevcEncoder, Recipe
-
-    h, w = frames[0].shape[:2]
-    frames = [f[: h - h % 2, : w - w % 2] for f in frames]
-    recipe = Recipe(preset=preset, gop=interval)
-    rows = []
-    for k, start in enumerate(range(0, len(frames), interval)):
-        r = visually_lossless(frames[start : start + interval], fps, target_vmaf, recipe)
-        rows.append(
-            {
-                "interval": k,
-                "crf": r.crf,
-                "kbps": round(r.kbps, 2),
-                "vmaf": round(r.vmaf, 3),
-                "hit_limit": r.hit_limit,
-            }
-        )
-    t0 = time.perf_counter()
-    HevcEncoder(frames[0].shape[1], frames[0].shape[0], fps, recipe).encode_all(frames)
-    speed = len(frames) / (time.perf_counter() - t0)
-    total_kbits = sum(
-        r["kbps"] * min(interval, len(frames) - r["interval"] * interval) / fps for r in rows
-    )
-    return {
-        "intervals": rows,
-        "frames": len(frames),
-        "kbps": round(total_kbits / (len(frames) / fps), 2),
-        "encode_fps": round(speed, 1),
-    }
 
 
 def quality_report(

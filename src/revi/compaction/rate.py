@@ -1,128 +1,100 @@
-"""The perceptual rate search (the paper's eq. 1): the smallest d whose rendered
-reconstruction is visually lossless, VMAF(render(decode(encode(w, d)))) >= q against
-render(w), on frames kept apart from training.
+"""The one monotone search over integers, which every rate pick uses: the smallest latent
+size d that passes (`smallest_d`: the codebook's geometric check, and the paper's eq. 1,
+rendered, in `revi.measure.rate.rate_search`), the largest visually-lossless CRF and the
+server layer's CRF (`revi.measure.rate`).
 
-Search: d = 1, 2, 4, ... until the target is met (logarithmic, as the paper proposes),
-then bisection between the last miss and the first hit, then a local check that d - 1
-misses. Each d costs one decode, one render pass and one VMAF.
+It lives here, not in `revi.measure`, because the codebook (this stage) needs it too; it
+only calls what it is given.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
-import numpy as np
-
-from revi.codec.quality import vmaf
-from revi.codec.weights import (
-    WeightDecoder,
-    WeightEncoder,
-    choose_step,
-    packets_kbps,
-    round_trip,
-)
-from revi.scene.alone import alone_scene
-from revi.scene.asset import Asset
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
-class RateResult:
-    d: int
-    n: int
-    vmaf: float
-    kbps: float  # the weight bitstream at d
-    curve: tuple[tuple[int, float], ...]  # (d, VMAF) in the order tried
-    hit_limit: bool  # even d_max missed the target
+class Search(Generic[T]):
+    """Where a monotone search ended."""
+
+    value: int  # the passing value at the crossing (none passed: the one tried nearest)
+    hit_limit: bool  # no value tried passed
+    tried: tuple[tuple[int, T], ...]  # (value, score) in the order tried
 
     @property
-    def compaction(self) -> float:
-        return self.n / self.d
-
-    def to_json(self) -> dict:
-        return {
-            "d": self.d,
-            "n": self.n,
-            "compaction": round(self.compaction, 2),
-            "kbps": round(self.kbps, 2),
-            "vmaf": round(self.vmaf, 3),
-            "hit_limit": self.hit_limit,
-            "curve": [[d, round(v, 3)] for d, v in sorted(self.curve)],
-        }
+    def score(self) -> T:
+        """The score at `value`."""
+        return dict(self.tried)[self.value]
 
 
-def rate_search(
-    asset: Asset,
-    model,
-    W: np.ndarray,
-    q: float = 95.0,
-    size: tuple[int, int] = (256, 256),
-    fps: int = 30,
-    bits: int = 10,
-) -> RateResult:
-    """W: (F, n) vectors of `asset` in the layout the model was trained on (control
-    weights or per-vertex positions), frames not used in training."""
-    from revi import render
+def monotone_search(
+    score: Callable[[int], T],
+    passes: Callable[[T], bool],
+    lo: int,
+    hi: int,
+    passes_high: bool = False,
+    start: int | None = None,
+    step: int = 1,
+    max_tries: int | None = None,
+) -> Search[T]:
+    """The crossing of a monotone `passes(score(x))` over lo..hi: the largest passing x
+    where the low values pass (CRF: quality falls as it rises), the smallest where the
+    high ones do (`passes_high`; d: quality rises with it). Each x is scored once.
 
-    scene = alone_scene(asset, size)
-    lo, hi = asset.rest_bounds()
-    extent = float(np.max(hi - lo))
-    cam = scene.spec.camera.model_copy(update={"radius": 2.2 * extent, "height": 0.0})
-    scene.spec = scene.spec.model_copy(update={"camera": cam})
-    session = render.open(scene, size)
-    reference = [session.render(0, weights={asset.id: w}).rgb for w in W]
-    scores: dict[int, float] = {}
+    From `start`, steps of `step`, doubling, away from what `start` showed until the
+    crossing is passed (or the range ends), then bisection; without `start`, bisection
+    of the whole range. At most `max_tries` values are scored (None: no cap)."""
+    tried: dict[int, T] = {}
 
-    def score(d: int) -> float:
-        if d not in scores:  # through the bitstream's quantisation, as the client sees it
-            Y = model.encode(W, d)
-            W_hat = model.decode(round_trip(Y, choose_step(Y, bits)))
-            frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
-            scores[d] = vmaf(frames, reference, fps).mean
-        return scores[d]
+    def ok(x: int) -> bool:
+        if x not in tried:
+            tried[x] = score(x)
+        return passes(tried[x])
 
-    d, hit_limit = smallest_d(model.d_max, lambda d: score(d) >= q)
-    return _result(asset, model, W, d, scores, fps, bits, hit_limit=hit_limit)
+    def room() -> bool:
+        return max_tries is None or len(tried) < max_tries
+
+    to_fail = -1 if passes_high else 1  # the direction in which values stop passing
+    pass_end, fail_end = (hi, lo) if passes_high else (lo, hi)
+    good: int | None = None
+    bad: int | None = None
+    if start is not None:
+        x = min(max(start, lo), hi)
+        good, bad = (x, None) if ok(x) else (None, x)
+        while (good is None or bad is None) and room():
+            if good is None:  # towards the passing end
+                if bad == pass_end:
+                    break
+                x = min(max(bad - to_fail * step, lo), hi)
+                good, bad = (x, bad) if ok(x) else (None, x)
+            else:  # towards the failing end, while it still passes
+                if good == fail_end:
+                    break
+                x = min(max(good + to_fail * step, lo), hi)
+                good, bad = (x, None) if ok(x) else (good, x)
+            step *= 2
+    # Beyond either end, a virtual pass and a virtual fail: the crossing is between them.
+    real_good = good is not None
+    good = pass_end - to_fail if good is None else good
+    bad = fail_end + to_fail if bad is None else bad
+    while abs(bad - good) > 1 and room():
+        mid = (good + bad) // 2
+        if ok(mid):
+            good, real_good = mid, True
+        else:
+            bad = mid
+    if real_good:
+        return Search(good, False, tuple(tried.items()))
+    return Search(max(tried) if passes_high else min(tried), True, tuple(tried.items()))
 
 
-def held_out_rate(
-    data: str, model_path, q: float = 95.0, frames: int = 60, size: tuple[int, int] = (256, 256)
-) -> RateResult:
-    """`revi weights rate`: rate_search on `frames` held-out frames, evenly spaced, of
-    `data` (a source of load_asset_weights) with the model saved at `model_path`."""
-    from revi.compaction.data import load_asset_weights
-    from revi.compaction.models import load_model
-
-    asset, weights = load_asset_weights(data)
-    test = weights.test[:: max(1, len(weights.test) // frames)][:frames]
-    return rate_search(asset, load_model(model_path), test, q=q, size=size)
-
-
-def smallest_d(d_max: int, passes) -> tuple[int, bool]:
+def smallest_d(d_max: int, passes: Callable[[int], bool]) -> tuple[int, bool]:
     """The smallest d in 1..d_max with passes(d), assuming passing is monotone in d:
-    d = 1, 2, 4, ... until one passes (logarithmic, as the paper proposes), bisection
-    between the last miss and the first pass, then the local check that d - 1 misses
-    (bisection already tried it unless d is the first power of two tried).
+    d = 1, 2, 4, ... until one passes (logarithmic, as the paper proposes), then
+    bisection between the last miss and the first pass, whose end has tried d - 1.
     Returns (d, hit_limit); hit_limit means even d_max missed, and d is d_max."""
-    d, miss = 1, 0
-    while d < d_max and not passes(d):
-        miss, d = d, min(2 * d, d_max)
-    if not passes(d):
-        return d, True
-    lo_d, hi_d = miss, d  # lo_d misses (or is 0), hi_d passes
-    while hi_d - lo_d > 1:
-        mid = (lo_d + hi_d) // 2
-        lo_d, hi_d = (lo_d, mid) if passes(mid) else (mid, hi_d)
-    if hi_d > 1:
-        passes(hi_d - 1)  # the local check: one fewer must miss
-    return hi_d, False
-
-
-def _result(asset, model, W, d, scores, fps, bits, hit_limit) -> RateResult:
-    Y = model.encode(W, d)
-    enc, dec = WeightEncoder(choose_step(Y, bits)), WeightDecoder()
-    packets = [enc.encode(y, i) for i, y in enumerate(Y)]
-    for p in packets:  # the stream must decode: this is what the client would receive
-        dec.decode(p.data)
-    return RateResult(
-        d, W.shape[1], scores[d], packets_kbps(packets, fps), tuple(scores.items()), hit_limit
-    )
+    search = monotone_search(passes, bool, 1, d_max, passes_high=True, start=1)
+    return search.value, search.hit_limit

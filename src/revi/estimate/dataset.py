@@ -16,10 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from revi.codec.bitrate import kbps
-from revi.codec.quality import VMAF_TARGET, visually_lossless
+from revi.codec.quality import VMAF_TARGET
 from revi.codec.video import HevcEncoder, Recipe
 from revi.compaction.codebook import fit_codebook
 from revi.estimate.features import LATENTS, WINDOW, frame_features, windowed
+from revi.measure.rate import visually_lossless
 from revi.scene.alone import alone_scene
 from revi.scene.host import scene_dirs
 from revi.scene.scene import Scene
@@ -101,14 +102,14 @@ def alone_clip(scene: Scene, asset_id: str, frames: int, variant: int, seed: int
 
 
 def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
-    """Render and encode one alone clip; its samples every `stride` frames."""
+    """Render and encode one alone clip (at the first interval's visually-lossless CRF);
+    its samples every `stride` frames."""
     from revi import render
 
     (asset_id,) = clip.assets
     fps, interval = clip.spec.fps, clip.spec.interval
-    session = render.open(clip)
-    layers = [session.render(f) for f in range(clip.frames)]
-    session.close()
+    with render.open(clip) as session:
+        layers = [session.render(f) for f in range(clip.frames)]
     rgb = [layer.rgb for layer in layers]
     recipe = Recipe(gop=interval)
     crf = visually_lossless(rgb[:interval], fps, VMAF_TARGET, recipe).crf

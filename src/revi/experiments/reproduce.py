@@ -146,7 +146,7 @@ def _fig3(out: Path, settings: dict, seed: int) -> dict:
     autoencoder; Fig. 3b: the perceptual rate search on the kit's head avatar (PCA)."""
     from revi.compaction.data import load_weights
     from revi.compaction.models import held_out_curves, make_model
-    from revi.compaction.rate import held_out_rate
+    from revi.measure.rate import held_out_rate
 
     folder = out / "compaction"
     folder.mkdir(parents=True, exist_ok=True)

@@ -18,11 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from revi.codec.quality import VMAF_TARGET, visually_lossless
+from revi.codec.quality import VMAF_TARGET
 from revi.codec.video import Recipe
 from revi.control.split import MODES, mode_split, order_ids
 from revi.experiments.plots import figure
 from revi.measure.layers import render_frames
+from revi.measure.rate import visually_lossless
 from revi.measure.split import PROFILE_START_CRF, host_view, measure_split, weights_kbps
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost

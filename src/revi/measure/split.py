@@ -19,7 +19,7 @@ import numpy as np
 
 from revi.codec.bitrate import kbps
 from revi.codec.mask import MASK_CRF
-from revi.codec.quality import VMAF_TARGET, visually_lossless, vmaf
+from revi.codec.quality import VMAF_TARGET, vmaf
 from revi.codec.state import received
 from revi.codec.streams import (
     CodedMaskEncoder,
@@ -32,7 +32,7 @@ from revi.codec.video import Recipe
 from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import AssetLayers, kbps_at_crf
-from revi.measure.rate import composite_quality, reachable_target, search_crf
+from revi.measure.rate import layer_crf, visually_lossless
 from revi.render.layer import Layer, RenderSession
 from revi.render.view import ServerFrame, SplitView, draw_server, split_view
 from revi.scene.host import SceneHost
@@ -193,13 +193,8 @@ def score_split(
     if rule == "layer":
         crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
     else:
-        target = reachable_target(VMAF_TARGET, rgb, client, alphas, reference, fps)
-        crf = search_crf(
-            lambda c: composite_quality(rgb, client, alphas, reference, fps, recipe.with_crf(c)),
-            target,
-            start_crf,
-            PROFILE_ENCODES,
-        ).crf
+        layers = (rgb, client, alphas, reference, fps, recipe)
+        crf = layer_crf(*layers, VMAF_TARGET, start_crf, max_encodes=PROFILE_ENCODES).crf
     shown, layer_kbps = split_composites(rgb, client, maps, view, fps, recipe.with_crf(crf))
     score = vmaf(shown, list(reference), fps).mean
     return SplitOutcome(map_kbps + layer_kbps, client_ms, score, crf)

@@ -23,12 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
-from revi.codec.quality import VMAF_TARGET, encoded_quality, visually_lossless
+from revi.codec.quality import VMAF_TARGET, encoded_quality
 from revi.codec.video import Recipe
 from revi.compaction.codebook import load_host
 from revi.control.split import ORDERS, order_ids
 from revi.measure.layers import render_assets, render_frames
-from revi.measure.rate import search_crf
+from revi.measure.rate import search_crf, visually_lossless
 from revi.measure.split import (
     PROFILE_ENCODES,
     compose_client,

@@ -16,9 +16,8 @@ import numpy as np
 
 from revi import render
 from revi.codec.mask import MASK_CRF
-from revi.codec.quality import visually_lossless
 from revi.codec.video import Recipe
-from revi.measure.rate import RateChoice, composite_quality, reachable_target, search_crf
+from revi.measure.rate import RateChoice, layer_crf, visually_lossless
 from revi.measure.split import host_view, received_maps, render_client, static_shadows_reach
 from revi.render.pool import RendererPool
 from revi.render.view import SplitView, draw_server
@@ -279,15 +278,9 @@ class ServerSession:
         maps, _ = received_maps(parts, view, self.fps, self.recipe)
         masks = [layer.mask if layer is not None else None for layer in client]
         alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
-
-        def score(c: int) -> tuple[float, float]:
-            recipe = self.recipe.with_crf(c)
-            return composite_quality(server, client, alphas, reference, self.fps, recipe)
-
         target = self.options.target_vmaf + self.options.vmaf_margin
-        floor = self.options.target_vmaf
-        target = reachable_target(target, server, client, alphas, reference, self.fps, floor)
-        choice = search_crf(score, target, self.layer_crf)
+        layers = (server, client, alphas, reference, self.fps, self.recipe)
+        choice = layer_crf(*layers, target, self.layer_crf, floor=self.options.target_vmaf)
         return replace(choice, ms=1000 * (time.perf_counter() - started))
 
     def frame_chunks(self, frame: int) -> list[Chunk]:
