@@ -91,10 +91,10 @@ def main() -> None:
                         if json.loads(line)["kind"] == "interval"
                     ]
                     row[mode] = {
-                        "vmaf_mean": round(summary["vmaf"], 2),
-                        "vmaf_min": round(summary["vmaf_min"], 2),
-                        "saving": round(summary["bitrate_saving"], 4),
-                        "mean_client_time": round(summary["mean_client_time"], 3),
+                        "vmaf_mean": round(summary.vmaf, 2),
+                        "vmaf_min": round(summary.vmaf_min, 2),
+                        "saving": round(summary.bitrate_saving, 4),
+                        "mean_client_time": round(summary.mean_client_time, 3),
                         "client_sets": [i["client"] for i in intervals],
                     }
             finally:

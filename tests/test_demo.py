@@ -24,7 +24,7 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
     for run in TWO_RUNS:
         name = run.name
         summary = json.loads((tmp_path / name / "summary.json").read_text())
-        assert summary == result["runs"][name]
+        assert summary == result["runs"][name].to_json()
         assert (summary["mode"], summary["target_time"], summary["frames"]) == (
             run.mode,
             run.theta,

@@ -31,6 +31,5 @@ def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     assert everything.kbps < 0.2 * full[0].kbps
     rows = list(csv.DictReader(write_csv(points, tmp_path / "tradeoff.csv").open()))
     assert len(rows) == len(points)
-    summary = {"mean_client_time": 0.4, "mean_kbps": 0.5 * full[0].kbps}
-    png = plot_tradeoff(points, {"a run": summary}, tmp_path / "fig1.png", "test")
+    png = plot_tradeoff(points, {"a run": (0.4, 0.5 * full[0].kbps)}, tmp_path / "fig1.png", "test")
     assert Image.open(png).size[0] > 300

@@ -40,7 +40,7 @@ def test_end_to_end_saves_bits_and_looks_like_the_full_render(server, stream_sce
     out = tmp_path / "play"
     summary = play(server, stream_scene, out, PlayOptions("client-background", 0.5), token=TOKEN)
     on_disk = json.loads((out / "summary.json").read_text())
-    assert on_disk["bitrate_saving"] == pytest.approx(summary["bitrate_saving"])
+    assert on_disk == summary.to_json()
     assert on_disk["intervals"] == 2 and on_disk["frames"] == 16
     # The background on the client, the server's characters at their searched CRF and
     # the exact map: measured 78% here (42% before composing by depth).
@@ -68,12 +68,12 @@ def test_two_clients_at_once_get_their_own_sessions(server, stream_scene, tmp_pa
         )
 
     fg, bg = asyncio.run(both())
-    assert (fg["mode"], bg["mode"]) == ("client-foreground", "client-background")
-    assert fg["vmaf"] >= 95 and bg["vmaf"] >= 95
+    assert (fg.mode, bg.mode) == ("client-foreground", "client-background")
+    assert fg.vmaf >= 95 and bg.vmaf >= 95
     for run in (fg, bg):  # the exact map goes out whenever both sides draw something
-        both_sides = any(0 < k < 4 for k in run["k"])  # 4 assets: 3 characters, the stage
-        assert ("mask" in run["kbps_by_stream"]) == both_sides, run["k"]
-    assert fg["frames"] == bg["frames"] == 16
+        both_sides = any(0 < k < 4 for k in run.k)  # 4 assets: 3 characters, the stage
+        assert ("mask" in run.kbps_by_stream) == both_sides, run.k
+    assert fg.frames == bg.frames == 16
 
 
 def test_a_wrong_token_is_refused(server, stream_scene, tmp_path):
@@ -131,7 +131,7 @@ def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_pa
     summary = play(
         server, stream_scene, tmp_path / "after", PlayOptions("client-foreground", 0.5), token=TOKEN
     )
-    assert summary["frames"] == 16
+    assert summary.frames == 16
 
 
 def test_real_time_paces_and_counts_late_frames(server, stream_scene, tmp_path):
@@ -142,8 +142,8 @@ def test_real_time_paces_and_counts_late_frames(server, stream_scene, tmp_path):
         PlayOptions("client-background", 0.5, realtime=True),
         token=TOKEN,
     )
-    assert summary["frames"] == 16
-    assert 0 <= summary["late_frames"] < 16
+    assert summary.frames == 16
+    assert 0 <= summary.late_frames < 16
     lines = [json.loads(x) for x in (tmp_path / "rt" / "metrics.jsonl").read_text().splitlines()]
     arrivals = [x["arrival_s"] for x in lines if x["kind"] == "frame"]
     # Paced at 30 fps: frame 15 cannot arrive before 15/30 s after frame 0.

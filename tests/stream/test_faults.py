@@ -147,10 +147,10 @@ def test_a_dropped_connection_resumes_at_the_next_interval(tmp_path, caplog):
         summary, kept, admitted = asyncio.run(_dropped_and_resumed(scene, tmp_path / "play"))
     logged = [r.getMessage() for r in caplog.records]
     assert any("dropped" in x for x in logged) and any("resumed at interval" in x for x in logged)
-    assert summary["frames"] == 24 and kept == {} and admitted == 0
+    assert summary.frames == 24 and kept == {} and admitted == 0
     lines = [json.loads(x) for x in (tmp_path / "play" / "metrics.jsonl").read_text().splitlines()]
     frames = [x for x in lines if x["kind"] == "frame"]
     lost = [x["frame"] for x in frames if x["late"]]
     assert [x["frame"] for x in frames] == list(range(24))
     assert lost and max(lost) < 16  # the interval after the resume was shown
-    assert summary["vmaf"] > 60  # the lost frames repeat the last one shown
+    assert summary.vmaf > 60  # the lost frames repeat the last one shown

@@ -1,3 +1,5 @@
+import json
+
 import numpy as np
 import pytest
 
@@ -146,11 +148,12 @@ def test_the_client_follows_its_target(stream_host):
 def test_the_evaluation_reuses_the_full_renders_of_another_run(stream_host, tmp_path):
     """A second run of the same scene and frames scores against the renders the first
     left in the cache, without rendering them again, and gets the same summary."""
-    from revi.stream.evaluate import evaluate
+    from revi.stream.evaluate import RunSummary, evaluate
 
     pipe = run_in_process(stream_host, PlayOptions(mode="client-background", target_time=0.5))
     first, reference = evaluate(pipe, 1.0, tmp_path)
     assert len(list(tmp_path.glob("*.npz"))) == 1
+    assert RunSummary.from_json(json.loads(json.dumps(first.to_json()))) == first
 
     def no_render(*args, **kwargs):
         raise AssertionError("rendered the reference again")

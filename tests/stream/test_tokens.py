@@ -67,7 +67,7 @@ def test_a_tls_server_streams_to_a_client_that_trusts_its_certificate(stream_sce
         with pytest.raises(StreamError, match="certificate is not trusted.*--cafile"):
             play(url, stream_scene, tmp_path / "untrusted", options)
         summary = play(url, stream_scene, tmp_path / "play", options, cafile=cert)
-        assert summary["frames"] == 16 and summary["late_frames"] == 0
+        assert summary.frames == 16 and summary.late_frames == 0
     finally:
         server.terminate()
         server.wait(timeout=10)

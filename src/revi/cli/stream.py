@@ -174,9 +174,9 @@ def play(
     token = session_token(token, token_file)
     summary = run(url, scene, out, options, token, reference_cache, cafile)
     if as_json:
-        print_json(summary)
+        print_json(summary.to_json())
     else:
-        typer.echo(f"{summary['scene']} {headline(summary)}")
+        typer.echo(f"{summary.scene} {headline(summary)}")
 
 
 def schema(

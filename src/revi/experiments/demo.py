@@ -27,6 +27,7 @@ from PIL import Image, ImageDraw
 from revi.scene.inspect import scene_report
 from revi.scene.scenarios import ClipSpec, make_scene
 from revi.scene.state import SceneState, compute_state
+from revi.stream.evaluate import RunSummary
 
 
 @dataclass(frozen=True)
@@ -199,7 +200,11 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     figures = {}
     if plan.tradeoff:  # the demo scene's (a minute here; the still one's would be another)
         t0, camera = time.perf_counter(), clip.camera
-        runs = {r.name: summaries[r.name] for r in plan.runs if r.camera == camera}
+        runs = {
+            r.name: (summaries[r.name].mean_client_time, summaries[r.name].mean_kbps)
+            for r in plan.runs
+            if r.camera == camera
+        }
         figures[camera] = _tradeoff(scene_dir, out / f"tradeoff-{camera}", runs, camera)
         print(f"Fig. 1, {camera} camera ({time.perf_counter() - t0:.0f} s)", flush=True)
     note = (
@@ -220,7 +225,7 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
     return {"seconds": total, "runs": summaries}
 
 
-def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict:
+def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> RunSummary:
     """One `revi serve` + `revi play` run; its summary (the full renders the evaluation
     scores against are kept in `references` for the other runs of the scene)."""
     server, url = start_server(scene_dir, run.paper)
@@ -245,11 +250,14 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> dict
     finally:
         server.terminate()
         server.wait(timeout=30)
-    return json.loads(result.stdout)
+    return RunSummary.from_json(json.loads(result.stdout))
 
 
-def _tradeoff(scene_dir: Path, out: Path, runs: dict[str, dict], camera: str) -> Path:
-    """Fig. 1 of one scene: tradeoff.csv and fig1.png (the runs as stars) under `out`."""
+def _tradeoff(
+    scene_dir: Path, out: Path, runs: dict[str, tuple[float, float]], camera: str
+) -> Path:
+    """Fig. 1 of one scene: tradeoff.csv and fig1.png (the runs, name -> mean client time
+    and kbps, as stars) under `out`."""
     from revi import render
     from revi.compaction.codebook import fit_codebook
     from revi.experiments.tradeoff import measure_tradeoff, plot_tradeoff, window, write_csv

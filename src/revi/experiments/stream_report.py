@@ -10,11 +10,12 @@ from pathlib import Path
 import numpy as np
 
 from revi.experiments.plots import figure
+from revi.stream.evaluate import RunSummary
 
 
-def load_run(folder: Path) -> tuple[dict, list[dict], list[dict]]:
+def load_run(folder: Path) -> tuple[RunSummary, list[dict], list[dict]]:
     """(summary, frame records, interval records) of one `revi play --out` folder."""
-    summary = json.loads((folder / "summary.json").read_text())
+    summary = RunSummary.from_json(json.loads((folder / "summary.json").read_text()))
     lines = [json.loads(x) for x in (folder / "metrics.jsonl").read_text().splitlines()]
     return (
         summary,
@@ -34,7 +35,7 @@ def plot_run(folder: Path, title: str) -> Path:
     return path
 
 
-def _plot_intervals(axes, summary: dict, intervals: list[dict]) -> None:
+def _plot_intervals(axes, summary: RunSummary, intervals: list[dict]) -> None:
     t = np.array([i["interval"] for i in intervals])
     ax = axes[0]
     ax.plot(t, [i["full_cloud_kbps_measured"] for i in intervals], "k-o", label="full cloud")
@@ -43,7 +44,7 @@ def _plot_intervals(axes, summary: dict, intervals: list[dict]) -> None:
     ax.set(xlabel="interval", ylabel="kbps", title="bitrate", ylim=(0, None))
     ax.legend(fontsize=8)
     ax = axes[1]
-    target = summary["target_time"]
+    target = summary.target_time
     if target is not None:
         ax.axhline(target, color="g", ls="--", label=f"target {target}")
     ax.step(t, [i["theta"] for i in intervals], "C1", where="mid", label="theta_t")
@@ -72,16 +73,16 @@ def _plot_intervals(axes, summary: dict, intervals: list[dict]) -> None:
     ax.set(xlabel="interval", title="split (blue: client renders it)")
 
 
-def headline(s: dict) -> str:
+def headline(s: RunSummary) -> str:
     return (
-        f"{s['mode']}: {s['mean_kbps']:.0f} kbps against {s['full_cloud_kbps']:.0f} full "
-        f"cloud (saving {100 * s['bitrate_saving']:.1f}%), client time "
-        f"{s['mean_client_time']:.2f} of the full render, VMAF {s['vmaf']:.1f} "
-        f"(min {s['vmaf_min']:.1f}), k per interval {s['k']}"
+        f"{s.mode}: {s.mean_kbps:.0f} kbps against {s.full_cloud_kbps:.0f} full "
+        f"cloud (saving {100 * s.bitrate_saving:.1f}%), client time "
+        f"{s.mean_client_time:.2f} of the full render, VMAF {s.vmaf:.1f} "
+        f"(min {s.vmaf_min:.1f}), k per interval {list(s.k)}"
     )
 
 
-def _comparison(pairs, summaries: dict[str, dict]) -> str:
+def _comparison(pairs, summaries: dict[str, RunSummary]) -> str:
     """Ours against the paper's configuration, run by run: where the bits went."""
     head = (
         "<tr><th>configuration</th><th>server</th><th>saving</th><th>client time</th>"
@@ -92,18 +93,19 @@ def _comparison(pairs, summaries: dict[str, dict]) -> str:
         for name, who in ((paper, "paper's"), (ours, "ours")):
             if name not in summaries:
                 continue
-            s, streams = summaries[name], summaries[name]["kbps_by_stream"]
+            s = summaries[name]
+            streams = s.kbps_by_stream
             poses = streams.get("weights", 0) + streams.get("shadow", 0)
             cells = (
                 ours,
                 who,
-                f"{100 * s['bitrate_saving']:.1f}%",
-                f"{s['mean_client_time']:.2f}",
-                f"{s['vmaf']:.1f} ({s['vmaf_min']:.1f})",
+                f"{100 * s.bitrate_saving:.1f}%",
+                f"{s.mean_client_time:.2f}",
+                f"{s.vmaf:.1f} ({s.vmaf_min:.1f})",
                 f"{streams.get('video', 0):.0f}",
                 f"{streams.get('mask', 0):.0f}",
                 f"{poses:.0f}",
-                f"{s['weights_kbps_per_client_character']:.2f}",
+                f"{s.weights_kbps_per_client_character:.2f}",
             )
             rows.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells))
     return "<h2>Ours against the paper's configuration</h2><p>kbps by stream.</p>" + (
@@ -141,28 +143,28 @@ as stars (whole clip). The numbers: <a href="{csv_rel}">{csv_rel.name}</a>.</p>
                 f"<td>{html.escape(str(v))}</td>"
                 for v in (
                     name,
-                    s["mode"],
-                    s["target_time"],
-                    f"{s['mean_kbps']:.0f}",
-                    f"{s['full_cloud_kbps']:.0f}",
-                    f"{100 * s['bitrate_saving']:.1f}%",
-                    f"{s['mean_client_time']:.2f}",
-                    f"{s['vmaf']:.1f}",
-                    f"{s['vmaf_min']:.1f}",
-                    s["late_frames"],
-                    " ".join(map(str, s["k"])),
+                    s.mode,
+                    s.target_time,
+                    f"{s.mean_kbps:.0f}",
+                    f"{s.full_cloud_kbps:.0f}",
+                    f"{100 * s.bitrate_saving:.1f}%",
+                    f"{s.mean_client_time:.2f}",
+                    f"{s.vmaf:.1f}",
+                    f"{s.vmaf_min:.1f}",
+                    s.late_frames,
+                    " ".join(map(str, s.k)),
                 )
             )
             + "</tr>"
         )
-        kbps = ", ".join(f"{k} {v:.0f}" for k, v in s["kbps_by_stream"].items())
+        kbps = ", ".join(f"{k} {v:.0f}" for k, v in s.kbps_by_stream.items())
         sections.append(f"""
-<h2>{html.escape(name)}: {html.escape(s["mode"])}, target {s["target_time"]}</h2>
+<h2>{html.escape(name)}: {html.escape(s.mode)}, target {s.target_time}</h2>
 <p>{html.escape(headline(s))}. Streams (kbps): {html.escape(kbps)}.</p>
 <img src="{rel}/report.png" alt="per-interval plots of {html.escape(name)}" width="100%">
 <p>The composite the client showed:</p>
 <video src="{rel}/composite.mp4" controls loop muted width="640"></video>
-<p>Its worst frame (VMAF {s["vmaf_min"]:.1f}): composite | full render | difference x4</p>
+<p>Its worst frame (VMAF {s.vmaf_min:.1f}): composite | full render | difference x4</p>
 <img src="{rel}/worst.png" alt="worst frame of {html.escape(name)}" width="100%">""")
     head = (
         "<tr><th>run</th><th>mode</th><th>target</th><th>kbps</th><th>full cloud</th>"

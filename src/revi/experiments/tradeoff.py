@@ -97,10 +97,13 @@ def write_csv(points: Sequence[TradeoffPoint], path: Path) -> Path:
 
 
 def plot_tradeoff(
-    points: Sequence[TradeoffPoint], runs: dict[str, dict], path: Path, title: str
+    points: Sequence[TradeoffPoint],
+    runs: dict[str, tuple[float, float]],
+    path: Path,
+    title: str,
 ) -> Path:
-    """kbps against client time per mode, k at each point; each run (name -> summary)
-    as a star at its mean client time and kbps."""
+    """kbps against client time per mode, k at each point; each run (name -> its mean
+    client time and kbps over the clip) as a star."""
     full = next(p for p in points if p.mode == "full cloud")
     with figure(path, figsize=(7, 4.5)) as (_, ax):
         for mode, style in zip(MODES, ("o-", "s-"), strict=True):
@@ -115,10 +118,10 @@ def plot_tradeoff(
                     xytext=(4, 4),
                     fontsize=8,
                 )
-        for name, s in runs.items():
+        for name, (client_time, kbps) in runs.items():
             ax.plot(
-                s["mean_client_time"],
-                s["mean_kbps"],
+                client_time,
+                kbps,
                 "*",
                 markersize=13,
                 label=f"{name} (whole clip)",

@@ -9,7 +9,7 @@ scene's true poses: evaluation only, never part of what is shown.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +22,50 @@ from revi.codec.video import HevcEncoder, Recipe
 from revi.stream.client import ClientPipeline
 
 
+@dataclass(frozen=True)
+class RunSummary:
+    """What one `revi play` run was worth: summary.json and `--json`, whose keys are the
+    field names, in this order (docs/ and the tests read them)."""
+
+    scene: str
+    mode: str
+    target_time: float | None  # None under a kbps budget
+    target_kbps: float | None
+    follow_link: bool
+    frames: int
+    late_frames: int
+    intervals: int
+    mean_kbps: float  # all the client received
+    full_cloud_kbps: float  # the full render through the session's recipe
+    bitrate_saving: float  # 1 - received bytes / the full cloud's
+    kbps_by_stream: dict[str, float]  # "video", "mask", "weights", ...
+    weights_kbps_per_client_character: float
+    mean_client_time: float  # client render time / full render time, frames shown
+    mean_client_ms: float
+    client_full_render_ms: float  # the client's full render, median per frame
+    server_full_render_ms: float
+    vmaf: float  # the composite against the full render, mean
+    vmaf_min: float
+    vmaf_worst_frame: int
+    k: tuple[int, ...]  # assets on the client, per interval
+    crf: int | None
+    wall_seconds: float
+    errors: tuple[dict, ...]  # the server's non-fatal error messages
+
+    def to_json(self) -> dict:
+        """The JSON object of summary.json and `--json` (plain dicts and lists)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        return out | {"k": list(self.k), "errors": [dict(e) for e in self.errors]}
+
+    @classmethod
+    def from_json(cls, data: dict) -> RunSummary:
+        """A summary back from its JSON object (a summary.json, a `--json` line)."""
+        return cls(**data | {"k": tuple(data["k"]), "errors": tuple(data["errors"])})
+
+
 def evaluate(
     pipe: ClientPipeline, seconds: float, reference_cache: Path | None = None
-) -> tuple[dict, list[np.ndarray]]:
+) -> tuple[RunSummary, list[np.ndarray]]:
     """(summary, the reference frames); `reference_cache`: a folder where the full renders
     of the same scene and frames are kept and reused (several runs of one scene)."""
     frames = [f.frame for f in pipe.frames]
@@ -55,31 +96,32 @@ def evaluate(
         if i.interval == f.interval
     ]
     worst = int(np.argmin(scores.per_frame))
-    return {
-        "scene": pipe.welcome.scene,
-        "mode": pipe.options.mode,
-        "target_time": None if pipe.control.budget == "kbps" else pipe.options.target_time,
-        "target_kbps": pipe.options.target_kbps,
-        "follow_link": pipe.options.follow_link,
-        "frames": len(frames),
-        "late_frames": len(frames) - len(shown),
-        "intervals": len(pipe.intervals),
-        "mean_kbps": kbps(revi_bytes, len(frames), fps),
-        "full_cloud_kbps": kbps(full_bytes, len(frames), fps),
-        "bitrate_saving": 1 - revi_bytes / full_bytes,
-        "kbps_by_stream": _kbps_by_stream(pipe, len(frames), fps),
-        "weights_kbps_per_client_character": _weights_per_character(pipe, fps),
-        "mean_client_time": float(np.mean(rel)) if rel else 0.0,
-        "mean_client_ms": float(np.mean([f.client_ms for f in shown])) if shown else 0.0,
-        "client_full_render_ms": full_ms,
-        "server_full_render_ms": float(np.mean([i.full_render_ms for i in pipe.intervals])),
-        "vmaf": scores.mean,
-        "vmaf_min": scores.min,
-        "vmaf_worst_frame": frames[worst],
-        "k": [len(i.client) for i in pipe.intervals],
-        "crf": m.video.crf,
-        "wall_seconds": seconds,
-    }, ref_rgb
+    return RunSummary(
+        scene=pipe.welcome.scene,
+        mode=pipe.options.mode,
+        target_time=None if pipe.control.budget == "kbps" else pipe.options.target_time,
+        target_kbps=pipe.options.target_kbps,
+        follow_link=pipe.options.follow_link,
+        frames=len(frames),
+        late_frames=len(frames) - len(shown),
+        intervals=len(pipe.intervals),
+        mean_kbps=kbps(revi_bytes, len(frames), fps),
+        full_cloud_kbps=kbps(full_bytes, len(frames), fps),
+        bitrate_saving=1 - revi_bytes / full_bytes,
+        kbps_by_stream=_kbps_by_stream(pipe, len(frames), fps),
+        weights_kbps_per_client_character=_weights_per_character(pipe, fps),
+        mean_client_time=float(np.mean(rel)) if rel else 0.0,
+        mean_client_ms=float(np.mean([f.client_ms for f in shown])) if shown else 0.0,
+        client_full_render_ms=full_ms,
+        server_full_render_ms=float(np.mean([i.full_render_ms for i in pipe.intervals])),
+        vmaf=scores.mean,
+        vmaf_min=scores.min,
+        vmaf_worst_frame=frames[worst],
+        k=tuple(len(i.client) for i in pipe.intervals),
+        crf=m.video.crf,
+        wall_seconds=seconds,
+        errors=tuple(e.model_dump() for e in pipe.errors),
+    ), ref_rgb
 
 
 def _reference(
@@ -120,14 +162,14 @@ def _kbps_by_stream(pipe: ClientPipeline, frames: int, fps: int) -> dict[str, fl
     return {k: kbps(v, frames, fps) for k, v in sorted(totals.items())}
 
 
-def write_outputs(pipe: ClientPipeline, summary: dict, reference: list, out: Path) -> Path:
+def write_outputs(pipe: ClientPipeline, summary: RunSummary, reference: list, out: Path) -> Path:
     """DIR/composite.mp4, DIR/metrics.jsonl (frames, then intervals), DIR/summary.json,
     and DIR/worst.png: the composite, the reference and their difference (x4) at the
     frame of lowest VMAF. Written to temporary names and renamed, so an interrupted run
     leaves no half files."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    i = [f.frame for f in pipe.frames].index(summary["vmaf_worst_frame"])
+    i = [f.frame for f in pipe.frames].index(summary.vmaf_worst_frame)
     diff = np.abs(pipe.composites[i].astype(int) - reference[i].astype(int)) * 4
     strip = np.concatenate([pipe.composites[i], reference[i], np.clip(diff, 0, 255)], axis=1)
     Image.fromarray(strip.astype(np.uint8)).save(out / "worst.png")
@@ -135,7 +177,7 @@ def write_outputs(pipe: ClientPipeline, summary: dict, reference: list, out: Pat
     write_mp4(pipe.composites, tmp, pipe.welcome.fps)
     tmp.replace(out / "composite.mp4")
     _write_text(out / "metrics.jsonl", metrics_lines(pipe.frames, pipe.intervals))
-    _write_text(out / "summary.json", json.dumps(summary, indent=2) + "\n")
+    _write_text(out / "summary.json", json.dumps(summary.to_json(), indent=2) + "\n")
     return out
 
 

@@ -12,7 +12,7 @@ import aiohttp
 from revi.scene.host import scene_hash
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions, clock
-from revi.stream.evaluate import MetricsLog, evaluate, write_outputs
+from revi.stream.evaluate import MetricsLog, RunSummary, evaluate, write_outputs
 from revi.stream.manifest import (
     Accepted,
     Ack,
@@ -37,7 +37,7 @@ def play(
     token: str | None = None,
     reference_cache: Path | None = None,
     cafile: Path | None = None,
-) -> dict:
+) -> RunSummary:
     """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
     and return the summary (`reference_cache`: see `evaluate`; `cafile`: a certificate
     to trust for wss://, besides the system's)."""
@@ -52,7 +52,7 @@ async def play_async(
     token: str | None = None,
     reference_cache: Path | None = None,
     cafile: Path | None = None,
-) -> dict:
+) -> RunSummary:
     scene_dir = Path(scene_dir)
     from revi import render
 
@@ -91,7 +91,6 @@ async def play_async(
             await ws.close()
     try:
         summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
-        summary["errors"] = [e.model_dump() for e in pipe.errors]
         write_outputs(pipe, summary, reference, Path(out))
     finally:
         pipe.close()
