@@ -1,8 +1,8 @@
-"""Frame sequences on disk: a folder of PNG frames, or a video file, read and written."""
+"""Frame sequences on disk: a folder of PNG frames or a video file read, an mp4 written."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +11,6 @@ from PIL import Image, UnidentifiedImageError
 from revi.codec.errors import CodecError
 from revi.codec.fpu import clear_mmx_state
 from revi.codec.video import decode_file
-from revi.render.layer import RenderSession
 
 
 def read_frames(path: str | Path) -> list[np.ndarray]:
@@ -36,24 +35,6 @@ def read_frames(path: str | Path) -> list[np.ndarray]:
                 f"frame's {frames[0].shape[1::-1]}"
             )
     return frames
-
-
-def write_frames(
-    session: RenderSession,
-    frames: Iterable[int],
-    visible: Sequence[str],
-    out: Path,
-    video: bool = False,
-    fps: int = 60,
-) -> Path:
-    """Render `visible` at each frame; PNGs into folder `out`, or an mp4 at path `out`."""
-    frames = list(frames)
-    if not video:
-        out.mkdir(parents=True, exist_ok=True)
-        for f in frames:
-            Image.fromarray(session.render(f, visible=visible).rgb).save(out / f"frame_{f:05d}.png")
-        return out
-    return write_mp4((session.render(f, visible=visible).rgb for f in frames), out, fps)
 
 
 def write_mp4(frames: Iterable[np.ndarray], out: Path, fps: int = 60) -> Path:
