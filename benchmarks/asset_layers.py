@@ -51,25 +51,24 @@ def main() -> None:
         folder = Path(tmp) / "clip"
         write_scene(CLIP, folder, glb=False)
         host = SceneHost.load(folder)
-        session = render.open(host.scene)
-        splits = _splits(host)
+        with render.open(host.scene) as session:
+            splits = _splits(host)
 
-        def direct() -> None:
-            for f in FRAMES:
-                for client, server in splits:
-                    session.render(f, visible=client, background=None)
-                    session.render(f, visible=server, holdouts=client)
+            def direct() -> None:
+                for f in FRAMES:
+                    for client, server in splits:
+                        session.render(f, visible=client, background=None)
+                        session.render(f, visible=server, holdouts=client)
 
-        def composed() -> None:
-            for f in FRAMES:
-                assets = render_assets(session, f)
-                for client, server in splits:
-                    assets.layer(client, None)
-                    assets.layer(server, "scene", client)
+            def composed() -> None:
+                for f in FRAMES:
+                    assets = render_assets(session, f)
+                    for client, server in splits:
+                        assets.layer(client, None)
+                        assets.layer(server, "scene", client)
 
-        direct_s = median_seconds(direct, repeats=3)
-        composed_s = median_seconds(composed, repeats=3)
-        session.close()
+            direct_s = median_seconds(direct, repeats=3)
+            composed_s = median_seconds(composed, repeats=3)
     print_figures(
         {
             "assets": len(host.ids),

@@ -43,9 +43,8 @@ def _row(w: int, h: int) -> dict:
         seed=2,
     )
     scene = make_scene(clip)
-    session = render.open(scene)
-    frames = [session.render(f).rgb for f in range(FRAMES)]
-    session.close()
+    with render.open(scene) as session:
+        frames = [session.render(f).rgb for f in range(FRAMES)]
     recipe = Recipe(crf=28, gop=120)
     units, enc_s = _timed(lambda: HevcEncoder(w, h, 60, recipe).encode_all(frames))
     decoded, dec_s = _timed(lambda: HevcDecoder().decode_all(units))
@@ -57,7 +56,7 @@ def _row(w: int, h: int) -> dict:
         "kbps_at_crf28": round(kbps(sum(u.size for u in units), FRAMES, 60), 1),
     }
     if w == 640:
-        quality._SEARCH_CACHE.clear()
+        quality.clear_search_cache()
         result, search_s = _timed(lambda: quality.visually_lossless(frames, 60, recipe=recipe))
         row["visually_lossless_search_s"] = round(search_s, 2)
         row["visually_lossless"] = {

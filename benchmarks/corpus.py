@@ -43,14 +43,13 @@ def serve(scene_dir: Path) -> tuple[subprocess.Popen, str]:
 
 def frame_ms(scene: Scene, repeats: int) -> float:
     """Median ms of a full render, over every frame, `repeats` passes."""
-    session = render.open(scene)
-    times = []
-    for _ in range(repeats):
-        for f in range(scene.frames):
-            start = time.perf_counter()
-            session.render(f)
-            times.append(time.perf_counter() - start)
-    session.close()
+    with render.open(scene) as session:
+        times = []
+        for _ in range(repeats):
+            for f in range(scene.frames):
+                start = time.perf_counter()
+                session.render(f)
+                times.append(time.perf_counter() - start)
     return 1000 * sorted(times)[len(times) // 2]
 
 

@@ -46,19 +46,18 @@ def main() -> None:
     chars = [a.id for a in scene.spec.assets if a.kind == "character"]
     figures = {"characters": {c: scene.assets[c].vertex_count for c in chars}}
     for size in ((320, 180), (640, 360)):
-        session = render.open(scene, size)
-        sets = {
-            "one character": chars[:1],
-            "five characters": chars[:5],
-            "background": ["room"],
-            "full TPV": ["room", *chars],
-        }
-        row = {name: _ms(session, ids) for name, ids in sets.items()}
-        alone = sum(_ms(session, [a])["median_ms"] for a in ["room", *chars])
-        row["sum of assets alone_ms"] = round(alone, 1)
-        row["full / sum"] = round(row["full TPV"]["median_ms"] / alone, 3)
-        figures[f"{size[0]}x{size[1]}"] = row
-        session.close()
+        with render.open(scene, size) as session:
+            sets = {
+                "one character": chars[:1],
+                "five characters": chars[:5],
+                "background": ["room"],
+                "full TPV": ["room", *chars],
+            }
+            row = {name: _ms(session, ids) for name, ids in sets.items()}
+            alone = sum(_ms(session, [a])["median_ms"] for a in ["room", *chars])
+            row["sum of assets alone_ms"] = round(alone, 1)
+            row["full / sum"] = round(row["full TPV"]["median_ms"] / alone, 3)
+            figures[f"{size[0]}x{size[1]}"] = row
     print_figures(figures)
 
 

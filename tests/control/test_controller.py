@@ -92,9 +92,7 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling)
         mode="client-foreground",
         mask="video",
     )
-    renderer = render.open(tiny_scene)
     options = PlayOptions("client-foreground", 0.4, ceiling=ceiling)
-    pipe = ClientPipeline(welcome, tiny_scene, options, renderer)
     video = VideoRepresentation(
         codec="libx265",
         width=64,
@@ -106,7 +104,8 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling)
         target_vmaf=95,
     )
     previous = None
-    try:
+    with render.open(tiny_scene) as renderer:
+        pipe = ClientPipeline(welcome, tiny_scene, options, renderer)
         for t, interval in enumerate(trace.intervals(clip)):
             rows = assets[(clip, interval)]
             priced = {r.asset: r for r in (previous or rows)}
@@ -157,8 +156,6 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling)
             pipe.on_interval_end()
             assert pipe.control.theta == pytest.approx(simulated.steps[t].theta, abs=1e-12)
             previous = rows
-    finally:
-        renderer.close()
     assert len({s.k for s in simulated.steps}) > 1  # the decisions moved: a real test
 
 

@@ -13,11 +13,8 @@ def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     the client more costs it more time; the composites stay close to the full render;
     the CSV and the plot are written."""
     host = stream_host
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         points = measure_tradeoff(host, session, window(host, 6))
-    finally:
-        session.close()
     n = len(host.ids)
     full = [p for p in points if p.mode == "full cloud"]
     assert len(full) == 1 and full[0].k == 0 and full[0].kbps > 0

@@ -11,9 +11,8 @@ from revi.measure.split import decoded_poses
 
 @pytest.fixture(scope="module")
 def session(stream_host):
-    s = render.open(stream_host.scene)
-    yield s
-    s.close()
+    with render.open(stream_host.scene) as s:
+        yield s
 
 
 def test_any_set_is_the_depth_composite_of_its_assets(session, stream_host):

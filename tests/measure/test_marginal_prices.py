@@ -18,8 +18,7 @@ def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mod
     host = stream_host
     frames = list(range(4))
     recipe = Recipe(gop=host.scene.spec.interval).with_crf(24)
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         prices = marginal_prices(host, session, frames, mode, recipe)
         order = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
         assert prices.order == tuple(order)
@@ -40,8 +39,6 @@ def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mod
         if mode == "client-background":
             assert order[0] in host.background()
             assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:])
-    finally:
-        session.close()
 
 
 def test_chain_costs_price_by_the_fitted_model_not_by_noisy_steps():

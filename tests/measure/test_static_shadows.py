@@ -9,11 +9,8 @@ def test_static_shadows_are_checked_by_rendering_and_dropped_only_where_they_fal
     of characters only keeps the static casters unless told they shadow nothing; a view
     that draws the background always keeps them (it receives their shadows)."""
     host = stream_host
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         assert not static_shadows_reach(host, session)  # the sun is above the stage
-    finally:
-        session.close()
     chars = [a for a in host.ids if a in host.codebooks]
     statics = [a for a in host.ids if a not in host.codebooks]
     rest = [a for a in host.ids if a != chars[0]]
@@ -38,8 +35,5 @@ def test_a_light_from_under_the_floor_makes_the_floor_shadow_the_characters(stre
         light["position"] = [0.5, -6.0, 0.3]
     (folder / "scene.json").write_text(json.dumps(spec))
     host = SceneHost.load(folder, lambda asset, weights, fps, pixel_m: object())
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         assert static_shadows_reach(host, session)
-    finally:
-        session.close()

@@ -12,9 +12,11 @@ pytestmark = pytest.mark.skipif(
 
 @pytest.fixture(scope="module")
 def sessions(_tiny_scene):
-    blender = render.open(_tiny_scene, (64, 36), backend="blender")
-    yield blender, render.open(_tiny_scene, (64, 36))
-    blender.close()
+    with (
+        render.open(_tiny_scene, (64, 36), backend="blender") as blender,
+        render.open(_tiny_scene, (64, 36)) as pygfx,
+    ):
+        yield blender, pygfx
 
 
 def test_blender_draws_what_pygfx_draws_where_pygfx_draws_it(sessions, _tiny_scene):
@@ -49,9 +51,8 @@ def test_blender_reflects_the_same_environment_on_a_metal(tmp_path):
     scene = import_scene([path], background=None, seconds=0.25, fps=4, size=(64, 64)).scene
     layers = []
     for backend in ("blender", "pygfx"):
-        session = render.open(scene, backend=backend)
-        layers.append(session.render(0, visible=["metal"], background=None))
-        session.close()
+        with render.open(scene, backend=backend) as session:
+            layers.append(session.render(0, visible=["metal"], background=None))
     for layer in layers:
         rgb = layer.rgb[layer.mask].astype(float)
         ys = np.nonzero(layer.mask)[0]

@@ -21,7 +21,8 @@ FRAMES = (0, 3, 6)
 
 @pytest.fixture(scope="module")
 def session(_tiny_scene):
-    return render.open(_tiny_scene, (64, 36))
+    with render.open(_tiny_scene, (64, 36)) as session:
+        yield session
 
 
 def _splits(scene, frame, mode):

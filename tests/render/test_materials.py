@@ -33,11 +33,8 @@ def _render(path, environment="sky", frame=0):
     scene = import_scene(
         [path], background=None, seconds=0.25, fps=4, size=SIZE, environment=environment
     ).scene
-    session = render.open(scene)
-    try:
+    with render.open(scene) as session:
         return session.render(frame, visible=[scene.spec.assets[0].id], background=None)
-    finally:
-        session.close()
 
 
 def _checker(n: int = 8) -> np.ndarray:
@@ -216,12 +213,9 @@ def test_a_mirror_metal_composes_as_the_full_render_shows_it(tmp_path):
     scene = import_scene(
         [path], background="stage", camera="orbit", seconds=8 / 30, fps=30, size=(96, 54)
     ).scene
-    session = render.open(scene)
-    try:
+    with render.open(scene) as session:
         frames = np.arange(scene.frames)
         reference = render_frames(session, frames).rgb
         view = ClientView(("metal",), ("background",), (), ("metal", "background"), False, True)
         outcome = measure_split(session, frames, view, reference, 30, Recipe(gop=8))
-    finally:
-        session.close()
     assert outcome.composite_vmaf >= 95, outcome

@@ -10,7 +10,8 @@ from revi.scene.state import compute_state
 
 @pytest.fixture(scope="module")
 def session(_tiny_scene):
-    return render.open(_tiny_scene, (64, 36))
+    with render.open(_tiny_scene, (64, 36)) as session:
+        yield session
 
 
 def _characters(scene):
@@ -112,13 +113,13 @@ def test_imported_mixamo_export_renders_in_place_with_shadows(tmp_path):
 
     path = gb.build_mixamo_character(tmp_path / "hero.glb", vertices=1500, morph_targets=2).path
     scene = import_scene([path], background="stage", seconds=0.5, fps=8, size=(96, 54)).scene
-    session = render.open(scene)
     state = compute_state(scene, [2])
-    layer = session.render(2, visible=["hero"], background=None)
+    with render.open(scene) as session:
+        layer = session.render(2, visible=["hero"], background=None)
+        lit = session.render(2, visible=["background"], shadow_casters=["background"]).rgb
+        shaded = session.render(2, visible=["background"]).rgb
     ys, xs = np.nonzero(layer.mask)
     x0, y0, x1, y1 = state.assets["hero"].screen_box[0]
     assert xs.size > 30
     assert np.all((xs >= x0 - 1) & (xs <= x1 + 1) & (ys >= y0 - 1) & (ys <= y1 + 1))
-    lit = session.render(2, visible=["background"], shadow_casters=["background"]).rgb
-    shaded = session.render(2, visible=["background"]).rgb
     assert (np.abs(lit.astype(int) - shaded).sum(axis=2) > 30).sum() >= 3

@@ -68,19 +68,19 @@ def rate_search(
     extent = float(np.max(hi - lo))
     cam = scene.spec.camera.model_copy(update={"radius": 2.2 * extent, "height": 0.0})
     scene.spec = scene.spec.model_copy(update={"camera": cam})
-    session = render.open(scene, size)
-    reference = [session.render(0, weights={asset.id: w}).rgb for w in W]
     scores: dict[int, float] = {}
+    with render.open(scene, size) as session:
+        reference = [session.render(0, weights={asset.id: w}).rgb for w in W]
 
-    def score(d: int) -> float:
-        if d not in scores:  # through the bitstream's quantisation, as the client sees it
-            Y = model.encode(W, d)
-            W_hat = model.decode(round_trip(Y, choose_step(Y, bits)))
-            frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
-            scores[d] = vmaf(frames, reference, fps).mean
-        return scores[d]
+        def score(d: int) -> float:
+            if d not in scores:  # through the bitstream's quantisation, as the client sees it
+                Y = model.encode(W, d)
+                W_hat = model.decode(round_trip(Y, choose_step(Y, bits)))
+                frames = [session.render(0, weights={asset.id: w}).rgb for w in W_hat]
+                scores[d] = vmaf(frames, reference, fps).mean
+            return scores[d]
 
-    d, hit_limit = smallest_d(model.d_max, lambda d: score(d) >= q)
+        d, hit_limit = smallest_d(model.d_max, lambda d: score(d) >= q)
     return _result(asset, model, W, d, scores, fps, bits, hit_limit=hit_limit)
 
 

@@ -142,14 +142,14 @@ def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
     scene.save(out / "scene")
     scene.export_glb(out / "scene.glb")
     state = compute_state(scene)
-    session = render.open(scene)
     picks = [0, scene.frames // 2, scene.frames - 1]
-    frames = [session.render(f).rgba for f in picks]
+    with render.open(scene) as session:
+        frames = [session.render(f).rgba for f in picks]
+        composites = _composites(session, scene, state, picks[1], out / "composite.png")
     Image.fromarray(np.concatenate([f[..., :3] for f in frames], axis=1)).save(out / "preview.png")
     _boxes_overlay(frames[1], state, picks[1]).save(out / "state.png")
     report = scene_report(scene, out / "scene")
-    report["composites"] = _composites(session, scene, state, picks[1], out / "composite.png")
-    session.close()
+    report["composites"] = composites
     (out / "report.json").write_text(json.dumps(report, indent=2, sort_keys=True) + "\n")
     return out / "scene"
 
@@ -266,12 +266,9 @@ def _tradeoff(
 
     out.mkdir(parents=True, exist_ok=True)
     host = SceneHost.load(scene_dir, fit_codebook)
-    session = render.open(host.scene)
-    try:
-        frames = window(host)
+    frames = window(host)
+    with render.open(host.scene) as session:
         points = measure_tradeoff(host, session, frames, static_shadows_reach(host, session))
-    finally:
-        session.close()
     write_csv(points, out / "tradeoff.csv")
     title = f"Every prefix split, {camera} camera, frames {frames[0]}-{frames[-1]} (Fig. 1)"
     return plot_tradeoff(points, runs, out / "fig1.png", title)
