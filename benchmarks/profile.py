@@ -21,11 +21,11 @@ import numpy as np  # noqa: E402
 from _timing import median_seconds, print_figures  # noqa: E402
 
 from revi import render  # noqa: E402
-from revi.codec.quality import _SEARCH_CACHE, VMAF_TARGET, visually_lossless  # noqa: E402
+from revi.codec.quality import VMAF_TARGET, clear_search_cache, visually_lossless  # noqa: E402
 from revi.compaction.codebook import fit_codebook  # noqa: E402
 from revi.measure.layers import render_alone, render_frames  # noqa: E402
 from revi.measure.split import measure_split, weights_kbps  # noqa: E402
-from revi.profile.measure import Shard, _recipe, measure, prefix_views  # noqa: E402
+from revi.profile.measure import Shard, measure, prefix_views, profile_recipe  # noqa: E402
 from revi.profile.run import profile  # noqa: E402
 from revi.scene.host import SceneHost  # noqa: E402
 from revi.scene.scenarios import ClipSpec, write_scene  # noqa: E402
@@ -48,7 +48,7 @@ CLIP = ClipSpec(
 def direct_shard(host: SceneHost, session, interval: int) -> None:
     """The interval as the previous profiler measured it: every split rendered."""
     frames = host.interval_frames(interval)
-    fps, recipe = host.scene.fps, _recipe(host)
+    fps, recipe = host.scene.fps, profile_recipe(host)
     full = render_frames(session, frames)
     visually_lossless(full.rgb, fps, VMAF_TARGET, recipe)
     for view in prefix_views(host, frames).values():
@@ -66,20 +66,19 @@ def main() -> None:
         folder = Path(tmp) / "bench"
         write_scene(CLIP, folder, glb=False)
         host = SceneHost.load(folder, fit_codebook)
-        session = render.open(host.scene)
-        shard = Shard(str(folder), "bench", 0)
+        with render.open(host.scene) as session:
+            shard = Shard(str(folder), "bench", 0)
 
-        def composed() -> None:
-            _SEARCH_CACHE.clear()  # the encodes cached by content: each run pays them all
-            measure(shard)
+            def composed() -> None:
+                clear_search_cache()  # the encodes cached by content: each run pays them all
+                measure(shard)
 
-        def direct() -> None:
-            _SEARCH_CACHE.clear()
-            direct_shard(host, session, 0)
+            def direct() -> None:
+                clear_search_cache()
+                direct_shard(host, session, 0)
 
-        composed_s = median_seconds(composed, repeats=args.repeats)
-        direct_s = median_seconds(direct, repeats=args.repeats)
-        session.close()
+            composed_s = median_seconds(composed, repeats=args.repeats)
+            direct_s = median_seconds(direct, repeats=args.repeats)
         figures = {
             "assets": len(host.ids),
             "splits": len(prefix_views(host, np.asarray(host.interval_frames(0)))),

@@ -3,8 +3,8 @@ import pytest
 
 from revi.codec.errors import CodecError
 from revi.codec.mask import DEPTH_HEADER, MASK_CRF, decode_shown, encode_shown, mask_stream
-from revi.codec.quality import _SEARCH_CACHE, encoded_quality, visually_lossless
-from revi.codec.video import Recipe
+from revi.codec.quality import encoded_quality, visually_lossless
+from revi.codec.video import HevcEncoder, Recipe
 
 
 def test_visually_lossless_is_the_least_bits_crf_at_the_target(renders):
@@ -19,12 +19,25 @@ def test_visually_lossless_is_the_least_bits_crf_at_the_target(renders):
     assert 4 <= len(result.tried) <= 7  # bisection, not a sweep
 
 
-def test_search_results_are_cached_by_content(renders):
+def test_search_results_are_cached_by_content(renders, monkeypatch):
+    """A second search over the same content (other arrays, equal pixels) encodes nothing
+    and finds what the first did; other content is encoded afresh."""
     frames, _ = renders
-    visually_lossless(frames, fps=30, recipe=Recipe(gop=16))
-    size = len(_SEARCH_CACHE)
-    again = visually_lossless([f.copy() for f in frames], fps=30, recipe=Recipe(gop=16))
-    assert len(_SEARCH_CACHE) == size and again.crf >= 0
+    encoded = []
+    encode = HevcEncoder.encode
+
+    def counted(self, frame):
+        encoded.append(frame.shape)
+        return encode(self, frame)
+
+    monkeypatch.setattr(HevcEncoder, "encode", counted)
+    clip = [np.ascontiguousarray(f[:, ::-1]) for f in frames[:8]]  # content no test has seen
+    first = visually_lossless(clip, fps=30, recipe=Recipe(gop=8))
+    assert len(encoded) == 8 * len(first.tried)  # every CRF tried: one encode of 8 frames
+    again = visually_lossless([f.copy() for f in clip], fps=30, recipe=Recipe(gop=8))
+    assert again == first and len(encoded) == 8 * len(first.tried)
+    visually_lossless(clip[:4], fps=30, recipe=Recipe(gop=8))
+    assert len(encoded) > 8 * len(first.tried)
 
 
 def test_unreachable_target_reports_the_range_limit(renders):

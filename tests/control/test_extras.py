@@ -17,11 +17,16 @@ def test_dither_meets_a_target_between_splits_on_average():
     assert abs(np.mean(times) - theta) < 0.01
 
 
-def test_dither_in_the_simulator_tracks_closer():
+def test_dither_in_the_simulator_meets_the_target_closer_on_average_under_the_ceiling():
+    """With theta held under the target (the ceiling), water-filling alone stays under it
+    (mean 0.479 against 0.5 on this trace) where dithering meets it (0.497), and so saves
+    more bits (0.409 against 0.392). Without the ceiling AIMD meets the mean by itself, and
+    dithering did not track closer: tracking error 0.096 against 0.087 here."""
     trace = synthetic_trace(seed=2, clips=2, intervals=24, characters=6)
-    plain = simulate(trace, "revi-norf", 0.5)
-    dithered = simulate(trace, "revi-norf", 0.5, dither=True)
-    assert dithered.tracking_error <= plain.tracking_error + 0.02
+    plain = simulate(trace, "revi-norf", 0.5, ceiling=True)
+    dithered = simulate(trace, "revi-norf", 0.5, dither=True, ceiling=True)
+    assert abs(dithered.mean_client_c - 0.5) < 0.5 * abs(plain.mean_client_c - 0.5)
+    assert dithered.bitrate_saving > plain.bitrate_saving
 
 
 def test_occlusion_aware_takes_a_far_asset_that_overlaps_nothing():

@@ -23,9 +23,19 @@ def test_dataset_has_real_targets_and_windowed_features(data, tmp_path):
     np.testing.assert_array_equal(back.X, data.X)
     assert back.interval == data.interval == 8
     assert list(back.clips) == list(data.clips)
-    # Nearer assets cost more bits: the character clips vary with the camera distance.
-    chars = data.assets != "stage"
-    assert np.std(data.y[chars, 0]) > 0
+    # Nearer assets cost more bits: in each character clip whose camera closes in or
+    # backs off (by over 10%), kbps falls as the distance grows (the features' last frame:
+    # asset location 4:7, camera location 19:22). Measured on this data: three such clips
+    # (16-22% closer over the clip), correlations -0.98 to -0.99.
+    last = data.X[:, -PER_FRAME:]
+    distance = np.linalg.norm(last[:, 19:22] - last[:, 4:7], axis=1)
+    moving = 0
+    for clip in np.unique(data.clips[data.assets != "stage"]):
+        at = data.clips == clip
+        if np.ptp(distance[at]) > 0.1 * distance[at].min():
+            moving += 1
+            assert np.corrcoef(distance[at], data.y[at, 0])[0, 1] < -0.8, clip
+    assert moving >= 2
 
 
 @pytest.mark.parametrize("kind", ["rf", "svr", "gbm"])

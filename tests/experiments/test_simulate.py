@@ -61,7 +61,16 @@ def test_oracle_never_exceeds_the_target_and_time_varying_targets(trace):
         assert tracked.tracking_error < 0.25
     with pytest.raises(ValueError, match="policy"):
         simulate(trace, "random", 0.5)
-    assert set(POLICIES) == {"revi-rf", "revi-norf", "fixed-k", "oracle"}
+
+
+def test_every_policy_plays_every_interval_and_fixed_k_keeps_its_k(trace):
+    """Each policy decides each of the trace's 32 intervals; fixed-k never moves, the
+    others follow the costs."""
+    for policy in POLICIES:
+        s = simulate(trace, policy, 0.5, k=3)
+        assert s.policy == policy and len(s.steps) == 2 * 16
+        ks = {step.k for step in s.steps}
+        assert (ks == {3}) if policy == "fixed-k" else (len(ks) > 1), (policy, ks)
 
 
 def test_cli_simulate_sweep_json():

@@ -43,52 +43,54 @@ def test_an_unreachable_target_reports_its_limit():
 def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_scene):
     """Client-background on the tiny scene: the client's exact background and one
     character, the server's other character through the codec."""
-    session = render.open(_tiny_scene, (64, 36))
     chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
     frames = range(4)
-    reference = [session.render(f).rgb for f in frames]
-    client = [session.render(f, visible=["stage", chars[0]]) for f in frames]
-    layers = [
-        session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
-        for f in frames
-    ]
+    with render.open(_tiny_scene, (64, 36)) as session:
+        reference = [session.render(f).rgb for f in frames]
+        client = [session.render(f, visible=["stage", chars[0]]) for f in frames]
+        layers = [
+            session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
+            for f in frames
+        ]
     server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
     recipe = Recipe(gop=4)
     good, good_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(10))
     bad, bad_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(45))
     assert good > bad and good_kbps > bad_kbps
     assert good >= 97
-    session.close()
 
 
 def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny_scene):
     """With the client's exact render the target stands; with a client layer drawn a frame
     late (a stand-in for poses a little off), the composite cannot reach 99 whatever the
     server's CRF, and the target becomes the uncompressed composite's VMAF less a margin."""
+    from revi.codec.quality import vmaf
     from revi.measure.rate import CEILING_MARGIN, MIN_HEADROOM, reachable_target
+    from revi.render.compose import composite
 
-    session = render.open(_tiny_scene, (64, 36))
     chars = [a.id for a in _tiny_scene.spec.assets if a.kind == "character"]
     frames = range(1, 6)
-    reference = [session.render(f).rgb for f in frames]
-    layers = [
-        session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
-        for f in frames
-    ]
+    with render.open(_tiny_scene, (64, 36)) as session:
+        reference = [session.render(f).rgb for f in frames]
+        layers = [
+            session.render(f, visible=chars[1:], background=None, holdouts=["stage", chars[0]])
+            for f in frames
+        ]
+        exact = [session.render(f, visible=["stage", chars[0]]) for f in frames]
+        late = [session.render(f - 1, visible=["stage", chars[0]]) for f in frames]
     server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
-    exact = [session.render(f, visible=["stage", chars[0]]) for f in frames]
-    late = [session.render(f - 1, visible=["stage", chars[0]]) for f in frames]
     assert reachable_target(95.0, server, exact, alphas, reference, 30) == 95.0
+    # The best the late client allows: the server layer composed uncompressed.
+    shown = [composite(s, c, a) for s, c, a in zip(server, late, alphas, strict=True)]
+    best = vmaf(shown, reference, 30).mean
+    assert best < 99.0  # the client's part alone keeps the composite from the target
     lowered = reachable_target(99.0, server, late, alphas, reference, 30)
-    ceiling = lowered + CEILING_MARGIN
-    assert lowered < 99.0 and ceiling < 99.0 + CEILING_MARGIN
+    assert lowered == pytest.approx(best - CEILING_MARGIN)
     # With a floor (the nominal target under a margin), not below it while it can be
     # reached; where it cannot, just under what can.
-    best = lowered + CEILING_MARGIN
     floor = best - 1.0
     assert reachable_target(99.0, server, late, alphas, reference, 30, floor) == pytest.approx(
         floor
     )
     beyond = reachable_target(99.0, server, late, alphas, reference, 30, floor=best + 1)
     assert beyond == pytest.approx(best - MIN_HEADROOM)
-    session.close()

@@ -96,20 +96,25 @@ def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir, tmp
     from revi.compaction.codebook import fit_codebook
     from revi.measure.layers import render_frames
     from revi.measure.split import measure_split
-    from revi.profile.measure import Shard, _recipe, measure, prefix_views
+    from revi.profile.measure import Shard, measure, prefix_views, profile_recipe
     from revi.scene.host import SceneHost
 
     result = measure(Shard(str(tiny_dir), "tiny", 0))
     host = SceneHost.load(tiny_dir, fit_codebook)
-    session = render.open(host.scene)
-    frames = host.interval_frames(0)
-    reference = render_frames(session, frames).rgb
-    views = prefix_views(host, frames)
-    rows = {(r.order, r.k): r for r in result.splits}
-    for key in (("nearest-first", 1), ("farthest-first", 1), ("farthest-first", 2)):
-        direct = measure_split(
-            session, frames, views[key], reference, host.scene.fps, _recipe(host), host=host
-        )
-        assert rows[key].server_kbps == pytest.approx(direct.server_kbps, rel=0.03), key
-        assert rows[key].composite_vmaf == pytest.approx(direct.composite_vmaf, abs=0.5), key
-    session.close()
+    with render.open(host.scene) as session:
+        frames = host.interval_frames(0)
+        reference = render_frames(session, frames).rgb
+        views = prefix_views(host, frames)
+        rows = {(r.order, r.k): r for r in result.splits}
+        for key in (("nearest-first", 1), ("farthest-first", 1), ("farthest-first", 2)):
+            direct = measure_split(
+                session,
+                frames,
+                views[key],
+                reference,
+                host.scene.fps,
+                profile_recipe(host),
+                host=host,
+            )
+            assert rows[key].server_kbps == pytest.approx(direct.server_kbps, rel=0.03), key
+            assert rows[key].composite_vmaf == pytest.approx(direct.composite_vmaf, abs=0.5), key

@@ -76,16 +76,15 @@ def test_the_client_poses_the_corpus_asset_from_its_weights(host):
     from revi import render
     from revi.measure.layers import render_frames
     from revi.measure.split import client_view, measure_split
-    from revi.profile.measure import _recipe
+    from revi.profile.measure import profile_recipe
 
     asset = next(a for a in host.ids if a != "background")
     view = client_view(host, (asset,), ("background",))
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         frames = np.arange(host.scene.frames)
         reference = render_frames(session, frames).rgb
-        outcome = measure_split(session, frames, view, reference, FPS, _recipe(host), host=host)
-    finally:
-        session.close()
+        outcome = measure_split(
+            session, frames, view, reference, FPS, profile_recipe(host), host=host
+        )
     assert outcome.client_ms > 0 and outcome.server_kbps > 0
     assert outcome.composite_vmaf >= 95, outcome

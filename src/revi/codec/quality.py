@@ -149,6 +149,12 @@ VMAF_TARGET = 95.0
 _SEARCH_CACHE: dict[tuple, tuple[float, float]] = {}
 
 
+def clear_search_cache() -> None:
+    """Forget every (VMAF, kbps) kept by `encoded_quality`: a benchmark that times the
+    searches makes each run pay its encodes."""
+    _SEARCH_CACHE.clear()
+
+
 @dataclass(frozen=True)
 class VisuallyLossless:
     """The least-bits CRF whose VMAF reaches the target, for one interval."""

@@ -74,7 +74,8 @@ def _context(scene_dir: str, codebooks: str | None):
     return host, render.open(host.scene)
 
 
-def _recipe(host: SceneHost) -> Recipe:
+def profile_recipe(host: SceneHost) -> Recipe:
+    """The profiler's encoder recipe: the default one, a keyframe every interval."""
     return Recipe(gop=host.scene.spec.interval)
 
 
@@ -91,7 +92,7 @@ def prefix_views(host: SceneHost, frames: np.ndarray) -> dict[tuple[str, int], C
 
 def measure(shard: Shard) -> ShardResult:
     host, session = _context(shard.scene_dir, shard.codebooks)
-    fps, recipe = host.scene.fps, _recipe(host)
+    fps, recipe = host.scene.fps, profile_recipe(host)
     frames = host.interval_frames(shard.interval)
     views = prefix_views(host, frames)
     full = render_frames(session, frames)
@@ -168,7 +169,7 @@ def _assets(
     alone on a neutral grey at its visually-lossless CRF (searched from the full
     scene's). The video's frames are the asset's pixels of the exact view, so the
     shadows other assets cast on it stay on it: a render per asset and frame saved."""
-    fps, recipe = host.scene.fps, _recipe(host)
+    fps, recipe = host.scene.fps, profile_recipe(host)
     rows = []
     for a in host.ids:
         rgb = [e.layer([a], NEUTRAL_GREY).rgb for e in exact]
