@@ -43,14 +43,13 @@ def serve(scene_dir: Path) -> tuple[subprocess.Popen, str]:
 
 def frame_ms(scene: Scene, repeats: int) -> float:
     """Median ms of a full render, over every frame, `repeats` passes."""
-    session = render.open(scene)
-    times = []
-    for _ in range(repeats):
-        for f in range(scene.frames):
-            start = time.perf_counter()
-            session.render(f)
-            times.append(time.perf_counter() - start)
-    session.close()
+    with render.open(scene) as session:
+        times = []
+        for _ in range(repeats):
+            for f in range(scene.frames):
+                start = time.perf_counter()
+                session.render(f)
+                times.append(time.perf_counter() - start)
     return 1000 * sorted(times)[len(times) // 2]
 
 
@@ -91,10 +90,10 @@ def main() -> None:
                         if json.loads(line)["kind"] == "interval"
                     ]
                     row[mode] = {
-                        "vmaf_mean": round(summary["vmaf"], 2),
-                        "vmaf_min": round(summary["vmaf_min"], 2),
-                        "saving": round(summary["bitrate_saving"], 4),
-                        "mean_client_time": round(summary["mean_client_time"], 3),
+                        "vmaf_mean": round(summary.vmaf, 2),
+                        "vmaf_min": round(summary.vmaf_min, 2),
+                        "saving": round(summary.bitrate_saving, 4),
+                        "mean_client_time": round(summary.mean_client_time, 3),
                         "client_sets": [i["client"] for i in intervals],
                     }
             finally:

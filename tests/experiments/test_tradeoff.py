@@ -13,11 +13,8 @@ def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     the client more costs it more time; the composites stay close to the full render;
     the CSV and the plot are written."""
     host = stream_host
-    session = render.open(host.scene)
-    try:
+    with render.open(host.scene) as session:
         points = measure_tradeoff(host, session, window(host, 6))
-    finally:
-        session.close()
     n = len(host.ids)
     full = [p for p in points if p.mode == "full cloud"]
     assert len(full) == 1 and full[0].k == 0 and full[0].kbps > 0
@@ -31,6 +28,5 @@ def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     assert everything.kbps < 0.2 * full[0].kbps
     rows = list(csv.DictReader(write_csv(points, tmp_path / "tradeoff.csv").open()))
     assert len(rows) == len(points)
-    summary = {"mean_client_time": 0.4, "mean_kbps": 0.5 * full[0].kbps}
-    png = plot_tradeoff(points, {"a run": summary}, tmp_path / "fig1.png", "test")
+    png = plot_tradeoff(points, {"a run": (0.4, 0.5 * full[0].kbps)}, tmp_path / "fig1.png", "test")
     assert Image.open(png).size[0] > 300
