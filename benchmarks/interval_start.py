@@ -53,7 +53,7 @@ def one_session(host: SceneHost, prices: str) -> dict[str, list[float]]:
         intervals = host.intervals()
         for i in range(1, len(intervals)):
             before = probe_frames(*intervals[i - 1])
-            probe_ms, _ = _ms(lambda before=before: session._measure(before))
+            probe_ms, _ = _ms(lambda before=before: session.measure(before))
             manifest_ms, manifest = _ms(lambda i=i: session.make_manifest(i))
             ids = [a.id for a in manifest.assets]
             client = [a.id for a in manifest.assets if a.kind == "background"]

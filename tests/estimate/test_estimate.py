@@ -84,7 +84,7 @@ def test_the_server_takes_its_estimates_from_a_trained_estimator(data, tmp_path)
         m = session.make_manifest(1)
     finally:
         session.close()
-    assert m.estimator == "rf" and session._probe.c_ms == {}  # no alone renders
+    assert m.estimator == "rf" and session.probe.c_ms == {}  # no alone renders
     assert all(a.c > 0 and a.b_vid > 0 for a in m.assets)
 
 

@@ -101,6 +101,7 @@ class ClientPipeline:
         self.welcome, self.scene, self.options = welcome, scene, options
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}
+        self._owns_renderer = renderer is None  # close only what it opened
         self.renderer = renderer or render.open(scene)
         self.dynamic = [a.id for a in welcome.assets if a.dims]  # those with control weights
         self.codebooks: dict[str, Codebook] = {}
@@ -374,7 +375,8 @@ class ClientPipeline:
         return view.compose(video, layer, shown_map), layer.seconds * 1000
 
     def close(self) -> None:
-        self.renderer.close()
+        if self._owns_renderer:
+            self.renderer.close()
 
 
 def clock() -> float:

@@ -57,44 +57,48 @@ async def play_async(
     from revi import render
 
     scene = Scene.load(scene_dir)
-    local_hash = scene_hash(scene_dir)
-    renderer = render.open(scene)  # before connecting: pipelines compile here, not live
-    headers = {"Authorization": f"Bearer {token}"} if token else {}
-    started = time.perf_counter()
-    async with aiohttp.ClientSession() as http:
+    # Opened before connecting (pipelines compile here, not live), closed however the
+    # session ends, a refused connection included.
+    with render.open(scene) as renderer:
+        local_hash = scene_hash(scene_dir)
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        started = time.perf_counter()
+        async with aiohttp.ClientSession() as http:
 
-        def connect():
-            return _connect(http, url, headers, cafile)
+            def connect():
+                return _connect(http, url, headers, cafile)
 
-        ws = await connect()
-        try:
-            await ws.send_str(Hello(mode=options.mode, realtime=options.realtime).model_dump_json())
-            welcome = await _expect_welcome(ws)
-            if welcome.scene_hash != local_hash:
-                raise StreamError(
-                    f"{scene_dir} is not the server's scene {welcome.scene!r} "
-                    "(content hash differs)"
-                )
-            pipe = ClientPipeline(welcome, scene, options, renderer)
-            log = MetricsLog(Path(out) / "metrics.jsonl")
+            ws = await connect()
             try:
-                while True:
-                    try:
-                        await _session(ws, pipe, log)
-                        break
-                    except (_Dropped, ConnectionError, aiohttp.ClientConnectionError):
-                        await ws.close()
-                        ws = await _resume(connect, pipe)
+                await ws.send_str(
+                    Hello(mode=options.mode, realtime=options.realtime).model_dump_json()
+                )
+                welcome = await _expect_welcome(ws)
+                if welcome.scene_hash != local_hash:
+                    raise StreamError(
+                        f"{scene_dir} is not the server's scene {welcome.scene!r} "
+                        "(content hash differs)"
+                    )
+                pipe = ClientPipeline(welcome, scene, options, renderer)
+                log = MetricsLog(Path(out) / "metrics.jsonl")
+                try:
+                    while True:
+                        try:
+                            await _session(ws, pipe, log)
+                            break
+                        except (_Dropped, ConnectionError, aiohttp.ClientConnectionError):
+                            await ws.close()
+                            ws = await _resume(connect, pipe)
+                finally:
+                    log.close()
             finally:
-                log.close()
+                await ws.close()
+        try:
+            summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
+            write_outputs(pipe, summary, reference, Path(out))
         finally:
-            await ws.close()
-    try:
-        summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
-        write_outputs(pipe, summary, reference, Path(out))
-    finally:
-        pipe.close()
-    return summary
+            pipe.close()
+        return summary
 
 
 class _Dropped(Exception):

@@ -111,7 +111,7 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
-        self._probe = self._measure(first)
+        self._probe = self.measure(first)
         self.producer = self._producer()
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
@@ -180,7 +180,7 @@ class ServerSession:
     def make_manifest(self, index: int) -> Manifest:
         """The manifest of interval `index`, from the previous interval's probe."""
         if index > 0:
-            self._probe = self._measure(probe_frames(*self.host.intervals()[index - 1]))
+            self._probe = self.measure(probe_frames(*self.host.intervals()[index - 1]))
         video = VideoRepresentation(
             codec=self.producer.video_recipe.codec,
             width=self.width,
@@ -197,7 +197,12 @@ class ServerSession:
         )
         return self.manifest
 
-    def _measure(self, frames: list[int]) -> Probe:
+    @property
+    def probe(self) -> Probe:
+        """The last probe: the prices of the manifest most recently made."""
+        return self._probe
+
+    def measure(self, frames: list[int]) -> Probe:
         """The probe: the whole scene always, each asset's price unless an estimator
         predicts them."""
         prices = None if self.estimator is not None else self.options.prices
