@@ -5,7 +5,7 @@ import pytest
 
 from revi import render
 from revi.codec.video import Recipe
-from revi.measure.rate import composite_quality, search_crf
+from revi.measure.rate import CompositeFrames, search_crf
 
 
 def _falling(threshold: int):
@@ -54,8 +54,9 @@ def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_
         ]
     server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
     recipe = Recipe(gop=4)
-    good, good_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(10))
-    bad, bad_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(45))
+    frames = CompositeFrames(server, client, alphas, reference, 30)
+    good, good_kbps = frames.quality(recipe.with_crf(10))
+    bad, bad_kbps = frames.quality(recipe.with_crf(45))
     assert good > bad and good_kbps > bad_kbps
     assert good >= 97
 
@@ -79,18 +80,17 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
         exact = [session.render(f, visible=["stage", chars[0]]) for f in frames]
         late = [session.render(f - 1, visible=["stage", chars[0]]) for f in frames]
     server, alphas = [x.rgb for x in layers], [x.mask.astype(np.float32) for x in layers]
-    assert reachable_target(95.0, server, exact, alphas, reference, 30) == 95.0
+    assert reachable_target(95.0, CompositeFrames(server, exact, alphas, reference, 30)) == 95.0
+    late_frames = CompositeFrames(server, late, alphas, reference, 30)
     # The best the late client allows: the server layer composed uncompressed.
     shown = [composite(s, c, a) for s, c, a in zip(server, late, alphas, strict=True)]
     best = vmaf(shown, reference, 30).mean
     assert best < 99.0  # the client's part alone keeps the composite from the target
-    lowered = reachable_target(99.0, server, late, alphas, reference, 30)
+    lowered = reachable_target(99.0, late_frames)
     assert lowered == pytest.approx(best - CEILING_MARGIN)
     # With a floor (the nominal target under a margin), not below it while it can be
     # reached; where it cannot, just under what can.
     floor = best - 1.0
-    assert reachable_target(99.0, server, late, alphas, reference, 30, floor) == pytest.approx(
-        floor
-    )
-    beyond = reachable_target(99.0, server, late, alphas, reference, 30, floor=best + 1)
+    assert reachable_target(99.0, late_frames, floor) == pytest.approx(floor)
+    beyond = reachable_target(99.0, late_frames, floor=best + 1)
     assert beyond == pytest.approx(best - MIN_HEADROOM)

@@ -6,12 +6,7 @@ picks the layer's CRF."""
 import numpy as np
 import pytest
 
-from revi.measure.split import (
-    host_view,
-    received_maps,
-    render_client,
-    split_composites,
-)
+from revi.measure.split import composite_frames, host_view, render_client
 from revi.render.view import draw_server
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions
@@ -66,15 +61,8 @@ def test_a_client_from_the_messages_shows_what_the_server_scored(
         renderer = server.renderer
         layers = [render_client(renderer, f, view, stream_host, accepted.d) for f in frames]
         parts = [draw_server(renderer, f, view) for f in frames]
-        maps, _ = received_maps(parts, view, server.fps, server.recipe)
-        scored, _ = split_composites(
-            [p.video for p in parts],
-            layers,
-            maps,
-            view,
-            server.fps,
-            server.recipe.with_crf(accepted.crf),
-        )
+        frames_scored, _ = composite_frames(parts, layers, view, [], server.fps, server.recipe)
+        scored, _ = frames_scored.shown(server.recipe.with_crf(accepted.crf))
         for f, (shown, want) in enumerate(zip(pipe.composites, scored, strict=True)):
             differ = np.any(shown != want, axis=2)
             assert not differ.any(), f"frame {f}: {int(differ.sum())} pixels differ"

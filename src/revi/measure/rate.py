@@ -14,7 +14,8 @@ import numpy as np
 
 from revi.codec.bitrate import kbps
 from revi.codec.quality import VMAF_TARGET, encoded_quality, vmaf
-from revi.codec.video import HevcDecoder, HevcEncoder, Recipe
+from revi.codec.streams import VideoDecoder, VideoEncoder
+from revi.codec.video import HevcEncoder, Recipe
 from revi.codec.weights import WeightDecoder, WeightEncoder, choose_step, packets_kbps, round_trip
 from revi.compaction.rate import monotone_search, smallest_d
 from revi.render.compose import composite
@@ -40,31 +41,40 @@ class RateChoice:
     ms: float = 0.0  # what the search cost, rendering included (filled in by its caller)
 
 
-def composite_quality(
-    server_rgb: Sequence[np.ndarray],
-    client: Sequence[Layer | None],
-    alphas: Sequence[np.ndarray | None],
-    reference: Sequence[np.ndarray],
-    fps: int,
-    recipe: Recipe,
-) -> tuple[float, float]:
-    """(VMAF mean of the composite, the server layer's kbps) with the layer through
-    `recipe` and back; the client's layers are exact (its own render), `alphas` where the
-    video shows."""
-    h, w = server_rgb[0].shape[:2]
-    units = HevcEncoder(w, h, fps, recipe).encode_all(list(server_rgb))
-    decoded = HevcDecoder().decode_all(units)
-    shown = [composite(d, layer, a) for d, layer, a in zip(decoded, client, alphas, strict=True)]
-    return vmaf(shown, list(reference), fps).mean, kbps(sum(u.size for u in units), len(units), fps)
+@dataclass(frozen=True)
+class CompositeFrames:
+    """A split's frames as rate control scores them: the server layer's video frames,
+    the client's layers (its exact render), where the video shows (alpha; None: the
+    client's assets over the video), and the full render to score against."""
+
+    server: Sequence[np.ndarray]
+    client: Sequence[Layer | None]
+    alphas: Sequence[np.ndarray | None]
+    reference: Sequence[np.ndarray]
+    fps: int
+
+    def shown(self, recipe: Recipe | None = None) -> tuple[list[np.ndarray], float]:
+        """(the frames the viewer sees, the layer's kbps): the layer through `recipe`
+        from a keyframe and back (as an interval's stream starts), or uncompressed."""
+        decoded, rate = list(self.server), 0.0
+        if recipe is not None:
+            h, w = self.server[0].shape[:2]
+            encoder, decoder = VideoEncoder(w, h, self.fps, recipe), VideoDecoder()
+            units = [encoder.encode(x, i) for i, x in enumerate(self.server)]
+            decoded = [decoder.decode(u, i) for i, u in enumerate(units)]
+            rate = kbps(sum(len(u) for u in units), len(units), self.fps)
+        parts = zip(decoded, self.client, self.alphas, strict=True)
+        return [composite(d, layer, a) for d, layer, a in parts], rate
+
+    def quality(self, recipe: Recipe | None = None) -> tuple[float, float]:
+        """(VMAF mean of `shown(recipe)` against the full render, the layer's kbps)."""
+        shown, rate = self.shown(recipe)
+        return vmaf(shown, list(self.reference), self.fps).mean, rate
 
 
 def reachable_target(
     target: float,
-    server_rgb: Sequence[np.ndarray],
-    client: Sequence[Layer | None],
-    alphas: Sequence[np.ndarray | None],
-    reference: Sequence[np.ndarray],
-    fps: int,
+    frames: CompositeFrames,
     floor: float | None = None,
     margin: float = CEILING_MARGIN,
 ) -> float:
@@ -74,8 +84,7 @@ def reachable_target(
     safety margin). VMAF losses do not add: where the client's part costs 1.3 points, a
     layer that keeps the composite at the full cloud's score must be near-lossless (CRF 10
     where the full cloud takes 14 on the still camera), and no CRF buys the error back."""
-    shown = [composite(s, layer, a) for s, layer, a in zip(server_rgb, client, alphas, strict=True)]
-    best = vmaf(shown, list(reference), fps).mean
+    best, _ = frames.quality()
     aim = min(target, max(best - margin, floor) if floor is not None else best - margin)
     # Where even the floor is out of reach (five near characters decoded), aim just under
     # what is reachable: a search for the unreachable ends at CRF 0 (3,999 kbps, against
@@ -101,11 +110,7 @@ def search_crf(
 
 
 def layer_crf(
-    server_rgb: Sequence[np.ndarray],
-    client: Sequence[Layer | None],
-    alphas: Sequence[np.ndarray | None],
-    reference: Sequence[np.ndarray],
-    fps: int,
+    frames: CompositeFrames,
     recipe: Recipe,
     target: float,
     start: int,
@@ -114,12 +119,8 @@ def layer_crf(
 ) -> RateChoice:
     """The server layer's CRF: the largest at which the composite reaches `target`, or
     what `reachable_target` lowers it to (not under `floor`), searched from `start`."""
-    aim = reachable_target(target, server_rgb, client, alphas, reference, fps, floor)
-
-    def score(crf: int) -> tuple[float, float]:
-        return composite_quality(server_rgb, client, alphas, reference, fps, recipe.with_crf(crf))
-
-    return search_crf(score, aim, start, max_encodes)
+    aim = reachable_target(target, frames, floor)
+    return search_crf(lambda crf: frames.quality(recipe.with_crf(crf)), aim, start, max_encodes)
 
 
 # ---- visually-lossless CRF ------------------------------------------------------------

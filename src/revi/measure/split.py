@@ -26,13 +26,12 @@ from revi.codec.streams import (
     ExactMapDecoder,
     ExactMapEncoder,
     VideoDecoder,
-    VideoEncoder,
 )
 from revi.codec.video import Recipe
 from revi.codec.weights import frame_packets_kbps, round_trip
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import AssetLayers, kbps_at_crf
-from revi.measure.rate import layer_crf, visually_lossless
+from revi.measure.rate import CompositeFrames, layer_crf, visually_lossless
 from revi.render.layer import Layer, RenderSession
 from revi.render.view import ServerFrame, SplitView, draw_server, split_view
 from revi.scene.host import SceneHost
@@ -186,17 +185,12 @@ def score_split(
     if not view.server:
         shown = [view.compose(None, layer, None) for layer in client]
         return SplitOutcome(0.0, client_ms, vmaf(shown, list(reference), fps).mean)
-    rgb = [part.video for part in server]
-    maps, map_kbps = received_maps(server, view, fps, recipe)
-    masks = [layer.mask if layer is not None else None for layer in client]
-    alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
+    frames, map_kbps = composite_frames(server, client, view, reference, fps, recipe)
     if rule == "layer":
-        crf = visually_lossless(rgb, fps, VMAF_TARGET, recipe).crf
+        crf = visually_lossless(frames.server, fps, VMAF_TARGET, recipe).crf
     else:
-        layers = (rgb, client, alphas, reference, fps, recipe)
-        crf = layer_crf(*layers, VMAF_TARGET, start_crf, max_encodes=PROFILE_ENCODES).crf
-    shown, layer_kbps = split_composites(rgb, client, maps, view, fps, recipe.with_crf(crf))
-    score = vmaf(shown, list(reference), fps).mean
+        crf = layer_crf(frames, recipe, VMAF_TARGET, start_crf, max_encodes=PROFILE_ENCODES).crf
+    score, layer_kbps = frames.quality(recipe.with_crf(crf))
     return SplitOutcome(map_kbps + layer_kbps, client_ms, score, crf)
 
 
@@ -219,23 +213,21 @@ def received_maps(
     return received, kbps(sum(len(p) for p in packets), len(packets), fps)
 
 
-def split_composites(
-    server_rgb: Sequence[np.ndarray],
+def composite_frames(
+    server: Sequence[ServerFrame],
     client: Sequence[Layer | None],
-    maps: Sequence[np.ndarray | None],
     view: SplitView,
+    reference: Sequence[np.ndarray],
     fps: int,
     recipe: Recipe,
-) -> tuple[list[np.ndarray], float]:
-    """The frames the viewer sees, with the server's layer through `recipe` from a
-    keyframe (as an interval's stream starts) and back, and the layer's kbps: what the
-    measurement core scores."""
-    h, w = server_rgb[0].shape[:2]
-    encoder, decoder = VideoEncoder(w, h, fps, recipe), VideoDecoder()
-    units = [encoder.encode(x, i) for i, x in enumerate(server_rgb)]
-    decoded = [decoder.decode(u, i) for i, u in enumerate(units)]
-    shown = [view.compose(d, layer, m) for d, layer, m in zip(decoded, client, maps, strict=True)]
-    return shown, kbps(sum(len(u) for u in units), len(units), fps)
+) -> tuple[CompositeFrames, float]:
+    """A split's frames as the measurement core scores them (the maps as the client
+    receives them, and the alpha its view makes of them), and the map stream's kbps."""
+    maps, map_kbps = received_maps(server, view, fps, recipe)
+    masks = [layer.mask if layer is not None else None for layer in client]
+    alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
+    videos = [part.video for part in server]
+    return CompositeFrames(videos, client, alphas, reference, fps), map_kbps
 
 
 def weights_kbps(host: SceneHost, ids: Sequence[str], frames: np.ndarray) -> float:

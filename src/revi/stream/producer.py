@@ -58,7 +58,7 @@ class FrameProducer:
     def start_interval(self, view: SplitView, d: dict[str, int], crf: int) -> None:
         """The interval's split and the server layer's CRF. The video (and coded mask)
         start on fresh encoders, from a keyframe, as the measurement core's encodes of
-        the interval do (`revi.measure.split.split_composites`), so the stream is the
+        the interval do (`revi.measure.rate.CompositeFrames.shown`), so the stream is the
         one whose composite the server scored; the decoder takes the keyframe's headers
         as a clean restart."""
         self.view, self.d = view, d

@@ -18,7 +18,7 @@ from revi import render
 from revi.codec.mask import MASK_CRF
 from revi.codec.video import Recipe
 from revi.measure.rate import RateChoice, layer_crf, visually_lossless
-from revi.measure.split import host_view, received_maps, render_client, static_shadows_reach
+from revi.measure.split import composite_frames, host_view, render_client, static_shadows_reach
 from revi.render.pool import RendererPool
 from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
@@ -279,13 +279,10 @@ class ServerSession:
         # The client's part as the client will draw it: posed from the decoded weights.
         client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
         parts = [draw_server(self.renderer, f, view) for f in frames]
-        server = [x.video for x in parts]
-        maps, _ = received_maps(parts, view, self.fps, self.recipe)
-        masks = [layer.mask if layer is not None else None for layer in client]
-        alphas = [view.alpha(m, c) for m, c in zip(maps, masks, strict=True)]
+        scored, _ = composite_frames(parts, client, view, reference, self.fps, self.recipe)
         target = self.options.target_vmaf + self.options.vmaf_margin
-        layers = (server, client, alphas, reference, self.fps, self.recipe)
-        choice = layer_crf(*layers, target, self.layer_crf, floor=self.options.target_vmaf)
+        floor = self.options.target_vmaf
+        choice = layer_crf(scored, self.recipe, target, self.layer_crf, floor)
         return replace(choice, ms=1000 * (time.perf_counter() - started))
 
     def frame_chunks(self, frame: int) -> list[Chunk]:
