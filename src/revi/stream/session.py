@@ -124,7 +124,9 @@ class ServerSession:
     def restart_streams(self) -> None:
         """Fresh encoders for every stream (a resumed session: the client lost the
         frames the old ones predicted from), the split kept until the next request."""
+        view, d = self.producer.view, self.producer.d
         self.producer = self._producer()
+        self.producer.start_interval(view, d, self.layer_crf)
 
     def _producer(self) -> FrameProducer:
         coded = self.options.mask == "video"
