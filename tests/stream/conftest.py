@@ -7,10 +7,13 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from revi.scene.host import SceneHost
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import unpack
+from tests.fixtures.calibrate import Calibration, calibrate
 
 
 def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:
@@ -43,3 +46,11 @@ def start_server(scene_dir, *args: str) -> tuple[subprocess.Popen, str]:
         proc.kill()
         raise RuntimeError(f"revi serve did not start: {proc.stderr.read()}")
     return proc, json.loads(line)["listening"]
+
+
+@pytest.fixture(scope="module")
+def calibration(stream_host) -> Calibration:
+    """This machine's frame rate for the module's realtime sessions, measured first."""
+    measured = calibrate(stream_host)
+    print(f"\ncalibration: {measured.show()}")
+    return measured

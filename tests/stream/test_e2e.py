@@ -8,6 +8,7 @@ import json
 import aiohttp
 import pytest
 
+from revi.scene.scenarios import write_scene
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import (
     Accepted,
@@ -20,6 +21,8 @@ from revi.stream.manifest import (
 )
 from revi.stream.play import play, play_async
 from revi.stream.wire import StreamError
+from tests.conftest import STREAM_CLIP
+from tests.fixtures.calibrate import SERVER_ARGS
 
 from .conftest import start_server
 
@@ -134,17 +137,39 @@ def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_pa
     assert summary["frames"] == 16
 
 
-def test_real_time_paces_and_counts_late_frames(server, stream_scene, tmp_path):
-    summary = play(
-        server,
-        stream_scene,
-        tmp_path / "rt",
-        PlayOptions("client-background", 0.5, realtime=True),
-        token=TOKEN,
-    )
-    assert summary["frames"] == 16
-    assert 0 <= summary["late_frames"] < 16
+def test_real_time_paces_and_counts_late_frames(calibration, tmp_path):
+    """At the frame rate this machine was just measured to sustain (twice this one), the
+    server paces the frames and the client counts late only what the playout clock
+    says is late: at most the first frame after an interval's start (the server's pause,
+    its probe)."""
+    fps, scene = calibration.fps, tmp_path / "scene"
+    write_scene(calibration.clip(STREAM_CLIP, 16, "realtime"), scene, glb=False)
+    proc, url = start_server(scene, *SERVER_ARGS)
+    try:
+        options = PlayOptions("client-background", 0.5, realtime=True)
+        summary = play(url, scene, tmp_path / "rt", options)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
     lines = [json.loads(x) for x in (tmp_path / "rt" / "metrics.jsonl").read_text().splitlines()]
-    arrivals = [x["arrival_s"] for x in lines if x["kind"] == "frame"]
-    # Paced at 30 fps: frame 15 cannot arrive before 15/30 s after frame 0.
-    assert arrivals[0] == 0 and arrivals[-1] >= 15 / 30 - 0.02
+    frames = [x for x in lines if x["kind"] == "frame"]
+    late = [sum(f["late"] for f in frames if f["interval"] == i) for i in (0, 1)]
+    print(f"\nrealtime at {fps} fps: {json.dumps({'late_by_interval': late, **summary})}")
+    assert summary["frames"] == 16 and summary["late_frames"] == sum(late)
+    assert late[0] == 0 and late[1] <= 1, late
+    arrivals = [f["arrival_s"] for f in frames]
+    assert arrivals[0] == 0 and [f["late"] for f in frames] == _late_by_the_clock(arrivals, fps)
+    # Paced: interval 0 starts on the setup's probe, within a frame of the clock, so its
+    # frames keep the clip's rate (unpaced, they came at the machine's, twice as fast).
+    assert arrivals[7] - arrivals[0] >= 6 / fps, arrivals
+
+
+def _late_by_the_clock(arrivals: list[float], fps: int) -> list[bool]:
+    """Which frames come more than a frame behind the playout clock, which each late
+    frame moves to itself (`revi play --realtime`'s rule)."""
+    clock, late = 0.0, []
+    for frame, arrival in enumerate(arrivals):
+        lag = arrival - (clock + frame / fps)
+        late.append(lag > 1 / fps)
+        clock += lag if late[-1] else 0.0
+    return late

@@ -1,8 +1,10 @@
 """Network faults between a real `revi serve` and a real `revi play --realtime
 --follow-link`, each in its own network namespace (tests/fixtures/netns.py): the link's
 bandwidth halved mid-session with tbf, 5% loss (iptables) and 100 ms +- 50 ms jitter
-(NFQUEUE). Each fault's late frames, VMAF and recovery time are printed (`pytest -s`);
-the bandwidth fault must move work to the client. Skipped, with the reason, where
+(NFQUEUE). The clips run at the frame rate this machine was just measured to sustain
+(tests/fixtures/calibrate.py), and each fault is judged against the same run before it:
+its late frames, the VMAF of the frames shown and the recovery time are printed (`pytest
+-s`); the bandwidth fault must move work to the client. Skipped, with the reason, where
 namespaces or a fault cannot be made."""
 
 from __future__ import annotations
@@ -20,11 +22,13 @@ from tests.fixtures import netns
 
 REASON = netns.unavailable()
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
-# 15 fps (what this CPU makes in real time), 8-frame intervals. (clip seconds, the
-# interval the fault begins with): the bandwidth fault needs room for the client to find
-# the narrower link and settle (the first link is set after interval 0); loss and jitter
-# are judged on the intervals they touch.
-RUNS = {"bandwidth-halved": (7.0, 4), "loss-5%": (4.0, 2), "jitter-100ms": (4.0, 2)}
+# (intervals of the clip, the interval the fault begins with): the bandwidth fault needs
+# room for the client to find the narrower link and settle (the first link is set after
+# interval 0); loss and jitter are judged on the intervals they touch.
+RUNS = {"bandwidth-halved": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
+# The bandwidth fault's recovery: the link meter measures the narrower link over the
+# interval it bites, and the next manifest moves the split: that next interval is back.
+RECOVERY_INTERVALS = 1
 
 
 @pytest.fixture(scope="module")
@@ -35,45 +39,57 @@ def pair():
 
 
 @pytest.fixture(scope="module")
-def scenes(tmp_path_factory):
-    made: dict[float, Path] = {}
+def scenes(tmp_path_factory, calibration):
+    made: dict[int, Path] = {}
 
-    def scene(seconds: float) -> Path:
-        if seconds not in made:
-            update = {"name": "net", "seconds": seconds, "fps": 15, "interval": 8}
-            made[seconds] = tmp_path_factory.mktemp("net") / "scene"
-            write_scene(STREAM_CLIP.model_copy(update=update), made[seconds], glb=False)
-        return made[seconds]
+    def scene(intervals: int) -> Path:
+        if intervals not in made:
+            clip = calibration.clip(STREAM_CLIP, intervals * STREAM_CLIP.interval, "net")
+            made[intervals] = tmp_path_factory.mktemp("net") / "scene"
+            write_scene(clip, made[intervals], glb=False)
+        return made[intervals]
 
     return scene
 
 
 @pytest.mark.parametrize("fault", sorted(netns.FAULTS))
-def test_a_network_fault_is_measured_and_survived(pair, scenes, tmp_path, fault):
+def test_a_network_fault_is_measured_and_survived(pair, scenes, calibration, tmp_path, fault):
     missing = pair.supports(fault)
     if missing:
         pytest.skip(missing)
-    seconds, at = RUNS[fault]
-    report = netns.run_fault(pair, scenes(seconds), tmp_path / "play", fault, at)
+    intervals, at = RUNS[fault]
+    report = netns.run_fault(pair, scenes(intervals), tmp_path / "play", fault, at)
     print(f"\n{fault}: {json.dumps(report)}")
     assert report["applied_at_interval"] == at
-    # Survived: at most a late frame an interval more than before the fault. Each
-    # interval's first frame is late anyway (the server's own pause, its probe), and a
-    # late frame repeats the last one shown, which holds the VMAF of these short
-    # clips near 90.
-    late = report["late_by_interval"]
-    assert statistics.mean(late[at:]) <= max(late[1:at]) + 1, report
-    assert report["vmaf"] >= 85, report
-    if fault == "loss-5%":  # the fault was there: packets dropped, TCP sent them again
-        assert report["rule_packets"] > 0 and report["tcp_retransmits"] > 0, report
-    if fault == "jitter-100ms":  # every packet held, the frames' spacing disturbed
-        assert report["rule_packets"] > 0, report
-        assert report["jitter_ms"][1] > report["jitter_ms"][0] + 10, report
+    # Before the fault, at the calibrated rate: at most the frame of each interval's
+    # start (the server's pause, its probe) late, none behind it.
+    late, vmaf = report["late_by_interval"], report["vmaf_by_interval"]
+    base = max(late[1:at])
+    assert base <= 1, f"the calibrated rate was not kept before the fault: {report}"
     if fault == "bandwidth-halved":
-        settled = slice(at + 3, None)  # the link measured, the split moved
+        # The narrower link bit (the stream it could not carry came, after the fault or
+        # at once), the link meter measured it over that interval and the next manifest
+        # moved the split: from then on no more late frames than before the fault, and
+        # the stream under the link, with more of the work on the client.
+        bitten, judged = report["bitten_at_interval"], report["recovered_at_interval"]
+        assert bitten is not None and judged is not None, report
+        assert judged - bitten <= RECOVERY_INTERVALS, report
         kbps, full = report["kbps"], report["full_cloud_kbps"]
-        assert statistics.median(kbps[settled]) < netns.LINK_AFTER * full, report
         assert statistics.median(kbps[1:at]) > netns.LINK_AFTER * full, report
         sizes = [len(c) for c in report["client"]]
-        assert statistics.median(sizes[settled]) > statistics.median(sizes[:at]), report
-        assert report["recovery_s"] is not None and report["recovery_s"] < 3.0, report
+        assert statistics.median(sizes[judged:]) > statistics.median(sizes[:at]), report
+    else:
+        # Survived: from the fault on, no more late frames than before it but those the
+        # fault makes itself.
+        judged = at
+        extra = netns.late_allowance(fault, calibration.fps, report)
+        assert sum(late[at:]) <= base * len(late[at:]) + extra, report
+    # The typical interval after the fault (late frames repeat the one before them) is
+    # as good as the worst before it.
+    assert statistics.median(vmaf[judged:]) >= min(vmaf[:at]), report
+    if fault == "loss-5%":  # the fault was there: packets dropped, TCP sent them again
+        assert report["rule_packets"] > 0 and report["tcp_retransmits"] > 0, report
+    if fault == "jitter-100ms":  # every packet held, the frames' spacing disturbed by a
+        # good part of the fault's own spread (2/3 J: two uniform delays' mean difference)
+        assert report["rule_packets"] > 0, report
+        assert report["jitter_ms"][1] > report["jitter_ms"][0] + netns.JITTER_MS / 5, report

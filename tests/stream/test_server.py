@@ -41,19 +41,20 @@ async def _two_clients(scene_dir) -> dict:
     ):
         first = await http.ws_connect(url)
         await first.send_str(Hello(mode="client-background").model_dump_json())
-        sent = time.perf_counter()
         welcome = asyncio.create_task(_first_message(first))
-        await asyncio.sleep(0.3)  # the first session is being set up now
+        while not server.admitted:  # until the first session's setup has begun
+            await asyncio.sleep(0.01)
         second = await http.ws_connect(url)
         await second.send_str('{"type": "ack", "frame": 0}')  # not a hello
         error, answered = await _first_message(second)
+        setting_up = not server.sessions  # the first one's setup not done yet
         await second.close()
         hello_back, welcomed = await welcome
         await first.close()
     return {
         "error": error,
         "welcome": hello_back,
-        "setup_s": welcomed - sent,
+        "setting_up": setting_up,
         "lead_s": welcomed - answered,
     }
 
@@ -62,9 +63,9 @@ def test_a_client_is_answered_while_another_session_is_set_up(stream_scene):
     r = asyncio.run(_two_clients(stream_scene))
     assert isinstance(r["welcome"], Welcome)
     assert isinstance(r["error"], ErrorMessage) and r["error"].code == "protocol"
-    assert r["setup_s"] > 1.0, r  # the setup took long enough to block a loop visibly
-    # The second client's answer came during the first one's setup, not after it.
-    assert r["lead_s"] > 0.5, r
+    # The second client's answer came during the first one's setup, not after it
+    # (however long the setup takes on this machine).
+    assert r["setting_up"] and r["lead_s"] > 0, r
 
 
 async def _oversized(scene_dir) -> tuple[object, object]:
@@ -123,7 +124,8 @@ async def _over_the_cap(scene_dir) -> dict:
     ):
         first = await http.ws_connect(url)
         await first.send_str(Hello(mode="client-background").model_dump_json())
-        welcome, _ = await _first_message(first)  # admitted; it waits for acks now
+        hello_sent = time.perf_counter()
+        welcome, set_up = await _first_message(first)  # admitted; it waits for acks now
         second = await http.ws_connect(url)
         asked = time.perf_counter()
         await second.send_str(Hello(mode="client-background").model_dump_json())
@@ -138,14 +140,20 @@ async def _over_the_cap(scene_dir) -> dict:
         await third.send_str(Hello(mode="client-background").model_dump_json())
         again, _ = await _first_message(third)
         await third.close()
-    return {"welcome": welcome, "busy": busy, "answer_s": answered - asked, "again": again}
+    return {
+        "welcome": welcome,
+        "setup_s": set_up - hello_sent,
+        "busy": busy,
+        "answer_s": answered - asked,
+        "again": again,
+    }
 
 
 def test_a_client_over_the_session_cap_is_told_busy_at_once(stream_scene):
     r = asyncio.run(_over_the_cap(stream_scene))
     assert isinstance(r["welcome"], Welcome)
     assert isinstance(r["busy"], ErrorMessage) and r["busy"].code == "busy" and r["busy"].fatal
-    assert r["answer_s"] < 1.0, r  # no setup ran for it
+    assert r["answer_s"] < r["setup_s"], r  # no setup ran for it: sooner than the first's
     assert isinstance(r["again"], Welcome)  # the ended session's place is free again
 
 
