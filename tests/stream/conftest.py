@@ -13,7 +13,7 @@ from revi.scene.host import SceneHost
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import unpack
-from tests.fixtures.calibrate import Calibration, calibrate
+from tests.fixtures.calibrate import FRACTION, Calibration, calibrate
 
 
 def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:
@@ -53,4 +53,7 @@ def calibration(stream_host) -> Calibration:
     """This machine's frame rate for the module's realtime sessions, measured first."""
     measured = calibrate(stream_host)
     print(f"\ncalibration: {measured.show()}")
+    if measured.fps > FRACTION * measured.sustained_fps:
+        why = f"this machine sustains {measured.sustained_fps} fps now: under {1 / FRACTION:g}"
+        pytest.skip(f"{why}, too slow to stream at {FRACTION:g} of it")
     return measured
