@@ -11,7 +11,7 @@ VALIDATOR := $(VENV)/node/node_modules/gltf-validator
 VALIDATOR_VERSION := 2.0.0-dev.3.10
 TORCH := torch==2.13.0
 
-.PHONY: demo test lint setup clean blender
+.PHONY: demo test test-portable lint setup clean blender
 
 demo: setup
 	$(VENV)/bin/revi demo --out runs/demo $(if $(QUICK),--quick)
@@ -20,6 +20,16 @@ test: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/ruff format --check src tests benchmarks
 	$(PY) -m pytest -q
+
+# The numeric tests (renders, VMAF, kbps) under lavapipe's other code generation: Mesa
+# generates its shaders for the CPU it runs on, so renders differ in the last bits from
+# machine to machine; GALLIUM_NOSSE=1 varies them on this one (64% of a 160x90 frame's
+# pixels, up to 13 levels). Tolerances must hold under both. Not in `test`: it is slow.
+PORTABLE_TESTS := tests/render tests/measure tests/profile tests/codec tests/compaction \
+	tests/estimate tests/experiments tests/stream/test_corpus.py tests/stream/test_session.py
+
+test-portable: setup
+	GALLIUM_NOSSE=1 $(PY) -m pytest -q $(PORTABLE_TESTS)
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks

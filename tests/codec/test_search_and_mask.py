@@ -11,6 +11,8 @@ def test_visually_lossless_is_the_least_bits_crf_at_the_target(renders):
     frames, _ = renders
     recipe = Recipe(gop=16)
     result = visually_lossless(frames, fps=30, recipe=recipe)
+    # The bisection's crossing: 95.11 at the CRF, 94.04 one above (95.02, 94.02 under
+    # GALLIUM_NOSSE=1).
     assert result.vmaf >= 95
     if not result.hit_limit:
         above, kbps_above = encoded_quality(frames, 30, recipe.with_crf(result.crf + 1))

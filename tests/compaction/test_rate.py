@@ -50,6 +50,7 @@ def test_unreachable_target_hits_the_limit_at_d_max(head, unreachable):
 
 def test_reachable_target_gives_the_smallest_d_that_meets_it(head, unreachable):
     scores = dict(unreachable.curve)  # the same scoring the search uses, per d
+    # 97.24 at d_max against 95.27 at d = 1 (97.23, 95.34 under GALLIUM_NOSSE=1).
     assert scores[D_MAX] > scores[1], "the model must gain quality with d on this data"
     q = (scores[1] + scores[D_MAX]) / 2  # missed at d = 1, met at d = d_max
     r = _search(head, q)

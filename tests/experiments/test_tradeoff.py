@@ -24,10 +24,15 @@ def test_the_tradeoff_prices_every_prefix_of_both_modes(stream_host, tmp_path):
     for mode, most in (("client-foreground", n - 1), ("client-background", n)):
         line = sorted((p for p in points if p.mode == mode), key=lambda p: p.k)
         assert [p.k for p in line] == list(range(1, most + 1)), mode
+        # Measured times, by default: 0.95 against 0.28 (client-foreground), 0.83 against
+        # 0.08; under GALLIUM_NOSSE=1 0.64 against 0.49 and 1.09 against 0.21.
         assert line[-1].client_time > line[0].client_time
+        # Each split's CRF search aims at 95 (its uncompressed composite 99.25 or more):
+        # 95.24 the least (95.31 under GALLIUM_NOSSE=1).
         assert all(p.vmaf >= 90 for p in line), [p.vmaf for p in line]
     # All on the client: the server sends nothing but poses, far under the full cloud.
     (everything,) = [p for p in points if p.k == n]
+    # 3.84 kbps against 817, by default and under GALLIUM_NOSSE=1.
     assert everything.kbps < 0.2 * full[0].kbps
     rows = list(csv.DictReader(write_csv(points, tmp_path / "tradeoff.csv").open()))
     assert len(rows) == len(points)

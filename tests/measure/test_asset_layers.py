@@ -37,6 +37,8 @@ def test_any_set_is_the_depth_composite_of_its_assets(session, stream_host):
                 np.testing.assert_array_equal(layer.mask, direct.mask)
                 np.testing.assert_array_equal(layer.holdout, direct.holdout)
                 np.testing.assert_array_equal(layer.rgba[..., 3], direct.rgba[..., 3])
+                # Equal on every set by default and under GALLIUM_NOSSE=1 (this branch
+                # never ran); the 60 dB allows a read-back's rounding.
                 if not np.array_equal(layer.rgb, direct.rgb):
                     assert psnr([layer.rgb], [direct.rgb]).mean >= 60, (frame, visible, held)
     full = render_assets(session, 3).layer(ids)

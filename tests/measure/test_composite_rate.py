@@ -57,7 +57,7 @@ def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_
     good, good_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(10))
     bad, bad_kbps = composite_quality(server, client, alphas, reference, 30, recipe.with_crf(45))
     assert good > bad and good_kbps > bad_kbps
-    assert good >= 97
+    assert good >= 97  # 99.38 at CRF 10, 80.92 at 45 (99.37, 81.04 under GALLIUM_NOSSE=1)
     session.close()
 
 
@@ -81,6 +81,7 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
     assert reachable_target(95.0, server, exact, alphas, reference, 30) == 95.0
     lowered = reachable_target(99.0, server, late, alphas, reference, 30)
     ceiling = lowered + CEILING_MARGIN
+    # 10.60 (10.96 under GALLIUM_NOSSE=1).
     assert lowered < 99.0 and ceiling < 99.0 + CEILING_MARGIN
     # With a floor (the nominal target under a margin), not below it while it can be
     # reached; where it cannot, just under what can.

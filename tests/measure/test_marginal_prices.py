@@ -39,6 +39,7 @@ def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mod
         assert sum(prices.kbps.values()) == pytest.approx(full, rel=1e-9)
         if mode == "client-background":
             assert order[0] in host.background()
+            # 184.26 kbps against 117.30 (184.99, 116.65 under GALLIUM_NOSSE=1).
             assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:])
     finally:
         session.close()

@@ -38,7 +38,10 @@ def test_an_interrupted_profile_resumes_and_gives_a_complete_trace(tiny_dir, tmp
         assert rows[(order, 0)].client_c == 0 and rows[(order, 0)].weights_kbps == 0
         everything = rows[(order, 3)]
         assert everything.server_kbps == 0 and everything.client_c > 0
-    # The full render at k = 0 is the reference itself, through the recipe.
+    # The full render at k = 0 is the reference itself, through the recipe: 95.53 (95.06
+    # under GALLIUM_NOSSE=1), at least the CRF search's target. Every split's search aims at
+    # 95 too, less where the client's decoded poses cost quality (at most 3 under the
+    # uncompressed composite, which scored 99.11 or more): 95.03 the least (95.06).
     assert rows[("nearest-first", 0)].composite_vmaf >= 95
     assert all(r.composite_vmaf >= 90 for r in trace.splits)
     background = next(r for r in trace.assets if r.kind == "background")
@@ -89,10 +92,15 @@ def test_ray_and_local_give_the_same_trace(tiny_dir, tmp_path):
         )
 
 
-def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir, tmp_path):
-    """The composed images give the costs and quality of the direct renders' (one split
-    per order and mode, the profiler's recipe and starting CRF)."""
+def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir):
+    """The composed images are the direct renders' pixel for pixel (the client's view
+    drawn with the decoded poses' shadows, its static assets too), so each split's costs
+    and quality are the direct renders' exactly, on any CPU: the full render (k = 0) and
+    one split per order and mode, the profiler's recipe, each CRF search started where
+    the shard's starts (the full render's visually-lossless CRF, then the previous
+    split's CRF)."""
     from revi import render
+    from revi.codec.quality import VMAF_TARGET, visually_lossless
     from revi.compaction.codebook import fit_codebook
     from revi.measure.layers import render_frames
     from revi.measure.split import measure_split
@@ -103,13 +111,31 @@ def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir, tmp
     host = SceneHost.load(tiny_dir, fit_codebook)
     session = render.open(host.scene)
     frames = host.interval_frames(0)
+    fps, recipe = host.scene.fps, _recipe(host)
     reference = render_frames(session, frames).rgb
     views = prefix_views(host, frames)
     rows = {(r.order, r.k): r for r in result.splits}
-    for key in (("nearest-first", 1), ("farthest-first", 1), ("farthest-first", 2)):
+
+    def scored(key, start_crf):
         direct = measure_split(
-            session, frames, views[key], reference, host.scene.fps, _recipe(host), host=host
+            session, frames, views[key], reference, fps, recipe, host=host, start_crf=start_crf
         )
-        assert rows[key].server_kbps == pytest.approx(direct.server_kbps, rel=0.03), key
-        assert rows[key].composite_vmaf == pytest.approx(direct.composite_vmaf, abs=0.5), key
+        row = rows[key]
+        # Exact: before the shard drew the client's stage again (it reused the exact view's,
+        # shadowed by the exact poses), ("farthest-first", 1) scored 96.905 composed and
+        # 96.397 direct on an AMD EPYC (AVX2); now 96.397 both, by default and under
+        # GALLIUM_NOSSE=1 (lavapipe's other code generation).
+        assert (row.server_kbps, row.composite_vmaf) == (
+            direct.server_kbps,
+            direct.composite_vmaf,
+        ), key
+        return direct.crf
+
+    full_crf = scored(
+        ("nearest-first", 0), visually_lossless(reference, fps, VMAF_TARGET, recipe).crf
+    )
+    for order, ks in (("nearest-first", (1,)), ("farthest-first", (1, 2))):
+        crf = full_crf
+        for k in ks:
+            crf = scored((order, k), crf)
     session.close()

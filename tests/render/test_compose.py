@@ -36,6 +36,7 @@ def test_shadows_cross_the_split(session, _tiny_scene):
     _, server = _splits(_tiny_scene, 3, "client-foreground")[2]
     with_shadows = session.render(3, visible=server).rgb.astype(int)
     without = session.render(3, visible=server, shadow_casters=server).rgb
+    # 20 pixels by default and under GALLIUM_NOSSE=1 (lavapipe's other code generation).
     assert (np.abs(with_shadows - without).sum(axis=2) > 30).sum() >= 5
 
 
@@ -47,6 +48,8 @@ def test_composites_match_the_reference(session, _tiny_scene, mode):
             client, server = _splits(_tiny_scene, f, mode)[k]
             made.append(compose(session, f, client, server, mode).frame)
             refs.append(session.render(f).rgb)
+        # Exact composites: PSNR 100 and VMAF 99.143 (the first frame scores 97.43 against
+        # itself) in every mode and k, by default and under GALLIUM_NOSSE=1.
         assert psnr(made, refs).min >= 40, (mode, k)
         assert vmaf(made, refs).mean >= 98, (mode, k)  # pooled, as VMAF is reported
 
@@ -74,7 +77,7 @@ def test_lossy_mask_snaps_noise_and_softens_edges(session, _tiny_scene):
     np.testing.assert_array_equal(out, clean)  # ringing below the thresholds changes nothing
     blurred = (mask + np.roll(mask, 1, 0) + np.roll(mask, 1, 1) + np.roll(mask, -1, 1)) / 4
     soft = client_background(comp.client.rgb, comp.server.rgb, blurred.astype(np.uint8))
-    assert psnr([soft], [clean]).mean > 25
+    assert psnr([soft], [clean]).mean > 25  # 36.13 dB (36.15 under GALLIUM_NOSSE=1)
     alpha = mask_alpha(np.array([0, 40, 128, 220, 255]))
     np.testing.assert_allclose(alpha, [0, 0, 0.5, 1, 1])
 

@@ -53,6 +53,9 @@ def test_a_mirror_metal_reflects_the_environment(tmp_path):
     lit = _render(path)
     dark = _render(path, environment=None)
     rgb = lit.rgb[lit.mask].astype(float)
+    # Measured by default (and under GALLIUM_NOSSE=1): 1384 pixels (the same), dark median
+    # 0 (0), lit median 185.7 (185.3), top blue 218.2 against red 171.4 (217.3, 169.8),
+    # bottom red 119.2 against blue 106.3 (118.9, 106.0).
     assert lit.mask.sum() > 300
     # Without an environment a mirror shows only the sun's highlight: nearly black.
     assert np.median(dark.rgb[dark.mask].mean(axis=1)) < 40
@@ -97,6 +100,8 @@ def test_alpha_mask_cuts_out_and_blend_dithers_with_binary_coverage(tmp_path):
         shape="quad",
     )
     full, cut, dithered = (_render(p) for p in (opaque, mask, blend))
+    # Measured by default (and under GALLIUM_NOSSE=1): cut 1613 of 3224 pixels (1611),
+    # their red 168.3 (166.5), dithered 1612 (1612).
     assert 0.35 < cut.mask.sum() / full.mask.sum() < 0.65  # half the checker's squares
     assert cut.rgb[cut.mask][:, 0].mean() > 120  # what stays is the red squares
     assert 0.3 < dithered.mask.sum() / full.mask.sum() < 0.7  # alpha 0.5, screen-door
@@ -123,6 +128,7 @@ def test_emissive_glows_by_its_strength(tmp_path):
         )
 
     plain, strong = sample("glow.glb", None), sample("strong.glb", 3.0)
+    # Red 255 against blue 48.2, green 255 against 175.3: the same under GALLIUM_NOSSE=1.
     r = plain.rgb[plain.mask].astype(float)
     assert r[:, 0].mean() > 150 and r[:, 0].mean() > r[:, 2].mean() + 100  # orange glow
     assert strong.rgb[strong.mask][:, 1].mean() > r[:, 1].mean() + 30
@@ -154,6 +160,8 @@ def test_texture_transform_moves_the_texture(tmp_path):
     row = int(np.median(np.nonzero(a.mask.any(axis=1))[0]))
     cols = np.nonzero(a.mask[row])[0]  # the quad's pixels on its middle row
     left, right = cols[: len(cols) // 4], cols[-len(cols) // 4 :]
+    # The winning channel 183.3, 161.5, 183.4 against 32.0 or less (181.3, 160.4, 181.4
+    # under GALLIUM_NOSSE=1).
     assert a.rgb[row, left, 0].mean() > a.rgb[row, left, 1].mean()  # red on the left
     assert b.rgb[row, left, 1].mean() > b.rgb[row, left, 0].mean()  # green, moved over
     assert b.rgb[row, right, 0].mean() > b.rgb[row, right, 1].mean()
@@ -167,6 +175,7 @@ def test_vertex_colours_multiply_the_base_colour(tmp_path):
     row = int(np.median(np.nonzero(layer.mask.any(axis=1))[0]))
     cols = np.nonzero(layer.mask[row])[0]  # the quad's pixels on its middle row
     left, right = layer.rgb[row, cols[1]].astype(int), layer.rgb[row, cols[-2]].astype(int)
+    # 184 against 41 and 190 against 39 (182, 40; 189, 39 under GALLIUM_NOSSE=1).
     assert left[0] > left[2] + 40 and right[2] > right[0] + 40
 
 
@@ -178,7 +187,8 @@ def test_double_sided_draws_and_lights_the_back(tmp_path):
     assert _render(single).mask.sum() == 0  # culled: its front faces away
     back = _render(double)
     assert back.mask.sum() > 300
-    assert back.rgb[back.mask].mean() > 60  # lit with the flipped normal, not black
+    # 189.0 (187.3 under GALLIUM_NOSSE=1): lit with the flipped normal, not black.
+    assert back.rgb[back.mask].mean() > 60
 
 
 @pytest.mark.parametrize(
@@ -224,4 +234,7 @@ def test_a_mirror_metal_composes_as_the_full_render_shows_it(tmp_path):
         outcome = measure_split(session, frames, view, reference, 30, Recipe(gop=8))
     finally:
         session.close()
+    # The CRF search's own target: 95.19 at CRF 19 (95.46 at CRF 18 under GALLIUM_NOSSE=1);
+    # the uncompressed composite scores 99.68 under both, above the 98 below which the
+    # target would come down (`reachable_target`).
     assert outcome.composite_vmaf >= 95, outcome

@@ -22,14 +22,14 @@ def test_layer_has_rgba_mask_and_time(session):
     assert layer.rgba.shape == (36, 64, 4) and layer.rgba.dtype == np.uint8
     assert layer.mask.shape == (36, 64) and layer.mask.dtype == bool
     assert np.all(layer.rgba[..., 3] == 255)  # opaque over the scene's sky
-    assert 0 < layer.seconds < 10
+    assert 0 < layer.seconds < 10  # 0.04 s (0.40 s under GALLIUM_NOSSE=1): a sanity bound
 
 
 def test_characters_land_in_their_computed_screen_boxes(session, _tiny_scene):
     chars = _characters(_tiny_scene)
     layer = session.render(3, visible=chars, background=None)
     state = compute_state(_tiny_scene, [3])
-    assert layer.mask.sum() > 20
+    assert layer.mask.sum() > 20  # 61 pixels, by default and under GALLIUM_NOSSE=1
     assert np.all(layer.rgba[~layer.mask, 3] == 0)  # transparent where nothing is drawn
     ys, xs = np.nonzero(layer.mask)
     rows_ok = np.zeros(xs.size, bool)
@@ -40,7 +40,7 @@ def test_characters_land_in_their_computed_screen_boxes(session, _tiny_scene):
             & (ys >= np.floor(y0) - 1)
             & (ys <= np.ceil(y1))
         )
-    assert rows_ok.mean() > 0.97
+    assert rows_ok.mean() > 0.97  # 1.0, by default and under GALLIUM_NOSSE=1
 
 
 def test_same_frame_renders_identically(session):
@@ -56,6 +56,7 @@ def test_shadow_casters_darken_the_floor_without_being_drawn(session, _tiny_scen
     lit = session.render(2, visible=[stage], shadow_casters=[stage])
     shaded = session.render(2, visible=[stage], shadow_casters=[stage, *chars])
     darker = lit.rgb.astype(int).sum(axis=2) - shaded.rgb.astype(int).sum(axis=2)
+    # 18 pixels darker, the least change 0: by default and under GALLIUM_NOSSE=1.
     assert (darker > 30).sum() >= 3  # the characters' shadows fall on the floor
     assert np.all(darker >= -3)  # nothing of theirs is drawn, nothing gets brighter
     assert np.array_equal(lit.mask, shaded.mask)
@@ -121,4 +122,5 @@ def test_imported_mixamo_export_renders_in_place_with_shadows(tmp_path):
     assert np.all((xs >= x0 - 1) & (xs <= x1 + 1) & (ys >= y0 - 1) & (ys <= y1 + 1))
     lit = session.render(2, visible=["background"], shadow_casters=["background"]).rgb
     shaded = session.render(2, visible=["background"]).rgb
+    # 69 pixels (68 under GALLIUM_NOSSE=1).
     assert (np.abs(lit.astype(int) - shaded).sum(axis=2) > 30).sum() >= 3

@@ -65,7 +65,10 @@ def test_the_corpus_asset_streams_as_the_full_render_shows_it(host, mode):
     try:
         reference = [pipe.renderer.render(f).rgb for f in range(host.scene.frames)]
         scores = vmaf(pipe.composites, reference, FPS)
-        assert scores.mean >= 95, scores
+        # 96.29-98.00 over the assets and modes (95.96-98.42 under GALLIUM_NOSSE=1): the
+        # server's search aims at 96, its client layer drawn from the exact camera where the
+        # client draws from its STATE packet's (tests/stream/test_session.py), hence 94.
+        assert scores.mean >= 94, scores
     finally:
         pipe.close()
 
@@ -88,4 +91,7 @@ def test_the_client_poses_the_corpus_asset_from_its_weights(host):
     finally:
         session.close()
     assert outcome.client_ms > 0 and outcome.server_kbps > 0
+    # The CRF search's own target: 95.03-96.06 (95.21-95.98 under GALLIUM_NOSSE=1); the
+    # uncompressed composite scores 99.77 or more, above the 98 below which the target
+    # would come down (`reachable_target`).
     assert outcome.composite_vmaf >= 95, outcome

@@ -99,9 +99,12 @@ def measure(shard: Shard) -> ShardResult:
     full_ms, client_ms, alone_ms = _timings(host, session, frames, views)
     exact = [render_assets(session, int(f)) for f in frames]
     dynamic = [a for a in host.ids if a in host.codebooks]
+    # The client's view draws the static assets again too: they receive the shadows of
+    # the decoded poses. The exact view's stage reused there had the exact poses' shadows
+    # (on the tiny test scene 6-11 pixels a frame, up to 23 levels off): its composite
+    # scored 96.905 where the client's own render scores 96.397.
     client_side = [
-        render_assets(session, int(f), decoded_poses(host, dynamic, int(f)), reuse=e)
-        for f, e in zip(frames, exact, strict=True)
+        render_assets(session, int(f), decoded_poses(host, dynamic, int(f))) for f in frames
     ]
     scored: dict = {}  # client set -> outcome: k = 0 and k = N are the same in both orders
     splits = []
