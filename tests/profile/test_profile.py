@@ -123,8 +123,8 @@ def test_a_shard_scores_its_splits_as_rendering_them_directly_does(tiny_dir):
         row = rows[key]
         # Exact: before the shard drew the client's stage again (it reused the exact view's,
         # shadowed by the exact poses), ("farthest-first", 1) scored 96.905 composed and
-        # 96.397 direct on an AMD EPYC (AVX2); now 96.397 both, by default and under
-        # GALLIUM_NOSSE=1 (lavapipe's other code generation).
+        # 96.397 direct on an AMD EPYC (AVX2), 96.999 and 96.483 under GALLIUM_NOSSE=1
+        # (lavapipe's other code generation); now 96.397 both, and 96.483 both.
         assert (row.server_kbps, row.composite_vmaf) == (
             direct.server_kbps,
             direct.composite_vmaf,
