@@ -58,7 +58,7 @@ def test_composite_quality_falls_with_crf_and_the_exact_layer_is_lossless(_tiny_
     good, good_kbps = frames.quality(recipe.with_crf(10))
     bad, bad_kbps = frames.quality(recipe.with_crf(45))
     assert good > bad and good_kbps > bad_kbps
-    assert good >= 97
+    assert good >= 97  # 99.38 at CRF 10, 80.92 at 45 (99.37, 81.04 under GALLIUM_NOSSE=1)
 
 
 def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny_scene):
@@ -86,7 +86,7 @@ def test_the_target_comes_down_only_where_the_clients_part_cannot_reach_it(_tiny
     shown = [composite(s, c, a) for s, c, a in zip(server, late, alphas, strict=True)]
     best = vmaf(shown, reference, 30).mean
     assert best < 99.0  # the client's part alone keeps the composite from the target
-    lowered = reachable_target(99.0, late_frames)
+    lowered = reachable_target(99.0, late_frames)  # 10.60 (10.96 under GALLIUM_NOSSE=1)
     assert lowered == pytest.approx(best - CEILING_MARGIN)
     # With a floor (the nominal target under a margin), not below it while it can be
     # reached; where it cannot, just under what can.

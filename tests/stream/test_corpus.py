@@ -65,6 +65,10 @@ def test_the_corpus_asset_streams_as_the_full_render_shows_it(host, mode):
     try:
         reference = [pipe.renderer.render(f).rgb for f in range(host.scene.frames)]
         scores = vmaf(pipe.composites, reference, FPS)
+        # The server's search aims at 96 on what the client shows (tests/stream/
+        # test_session.py); before it drew the client's layer from the decoded STATE,
+        # 96.29-98.00 over the assets and modes (95.96-98.42 under GALLIUM_NOSSE=1).
+        print(f"\n{mode}: composite VMAF {scores.mean:.2f}")
         assert scores.mean >= 95, scores
     finally:
         pipe.close()
@@ -87,4 +91,7 @@ def test_the_client_poses_the_corpus_asset_from_its_weights(host):
             session, frames, view, reference, FPS, profile_recipe(host), host=host
         )
     assert outcome.client_ms > 0 and outcome.server_kbps > 0
+    # The CRF search's own target: 95.03-96.06 (95.21-95.98 under GALLIUM_NOSSE=1); the
+    # uncompressed composite scores 99.77 or more, above the 98 below which the target
+    # would come down (`reachable_target`).
     assert outcome.composite_vmaf >= 95, outcome

@@ -129,6 +129,12 @@ def test_in_process_session_composes_what_the_full_render_shows(stream_host, mod
     assert len(pipe.composites) == frames and not any(f.late for f in pipe.frames)
     reference = [pipe.renderer.render(f).rgb for f in range(frames)]
     score = vmaf(pipe.composites, reference, 30).mean
+    # The server's CRF search aims at 96 on the composite the client shows (its layer drawn
+    # from the decoded poses and STATE, tests/stream/test_view_protocol.py). Drawn from the
+    # exact camera instead, the search saw 0.9-1.8 points more than was shown (94.78 under
+    # GALLIUM_NOSSE=1). A composite a frame late scores 26.7, the server's video without
+    # the client's layer 9.0.
+    print(f"\n{mode}: composite VMAF {score:.2f}")
     assert score >= 95, score
     # Theta = 0.5 buys client assets (how many, per interval, rests on measured times)
     assert all(rec.measured_c > 0 for rec in pipe.intervals if rec.client)

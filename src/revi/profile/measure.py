@@ -101,6 +101,10 @@ def measure(shard: Shard) -> ShardResult:
     full_ms, client_ms, alone_ms = _timings(host, session, frames, views)
     exact = [render_assets(session, int(f)) for f in frames]
     dynamic = [a for a in host.ids if a in host.codebooks]
+    # The client's view draws the static assets again too: they receive the shadows of
+    # the decoded poses. The exact view's stage reused there had the exact poses' shadows
+    # (on the tiny test scene 6-11 pixels a frame, up to 23 levels off): its composite
+    # scored 96.905 where the client's own render scores 96.397.
     client_side = [
         render_assets(
             session, int(f), decoded_poses(host, dynamic, int(f)), received_state(host, int(f))
