@@ -72,3 +72,15 @@ def test_a_scene_of_another_size_is_refused(stream_host):
     server.close()
     with pytest.raises(ProtocolError, match="local scene"):
         ClientPipeline(welcome, stream_host.scene, PlayOptions())
+
+
+def test_a_frame_without_the_poses_it_draws_is_refused(pair):
+    """A client never poses an asset from its own copy of the scene: a frame whose pose
+    packet is missing is a clear error, not a silently exact render."""
+    server, pipe = pair
+    _start(server, pipe)
+    assert pipe.view.client
+    with pytest.raises(ProtocolError, match="no poses for"):
+        for chunk in server.frame_chunks(0):
+            if chunk.type != ChunkType.WEIGHTS:
+                pipe.on_chunk(chunk)
