@@ -31,10 +31,7 @@ from revi.render.view import SplitView, split_view
 from revi.scene.scene import Scene
 from revi.stream.link import LinkMeter
 from revi.stream.manifest import Accepted, Manifest, Request, Welcome
-from revi.stream.wire import Chunk, ChunkType, ProtocolError
-
-MEDIA = (ChunkType.STATE, ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS, ChunkType.SHADOW)
-POSES = (ChunkType.WEIGHTS, ChunkType.SHADOW)
+from revi.stream.wire import MEDIA, POSES, Chunk, ChunkType, ProtocolError
 
 
 @dataclass
@@ -158,10 +155,14 @@ class ClientPipeline:
             ChunkType.VIDEO: VideoDecoder(),
             ChunkType.MASK: VideoDecoder(gray=True) if coded else ExactMapDecoder(shape),
         }
-        if self.codebooks:
-            steps = {self.ids.index(a): cb.step for a, cb in self.codebooks.items()}
-            table |= {kind: PoseDecoder(steps) for kind in POSES}
-        return table
+        return table | self._pose_decoders()
+
+    def _pose_decoders(self) -> dict[ChunkType, Decoder]:
+        """The pose streams' decoders, over the models received so far (none before)."""
+        if not self.codebooks:
+            return {}
+        steps = {self.ids.index(a): cb.step for a, cb in self.codebooks.items()}
+        return {kind: PoseDecoder(steps) for kind in POSES}
 
     # ---- offline part: decoders ----
     def add_model(self, chunk: Chunk) -> None:
@@ -171,7 +172,7 @@ class ClientPipeline:
             self.codebooks[self.ids[chunk.stream]] = Codebook.from_bytes(chunk.payload)
         except ValueError as err:
             raise ProtocolError(f"model of {self.ids[chunk.stream]}: {err}") from None
-        self.decoders = self._decoders()
+        self.decoders |= self._pose_decoders()  # the video and map decoders stay
 
     # ---- per interval: the decision ----
     @staticmethod

@@ -20,16 +20,7 @@ from revi.measure.split import latents
 from revi.render.layer import RenderSession
 from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
-from revi.stream.wire import Chunk, ChunkType
-
-# The order a frame's chunks go out in; END follows them.
-STREAM_ORDER = (
-    ChunkType.STATE,
-    ChunkType.VIDEO,
-    ChunkType.MASK,
-    ChunkType.WEIGHTS,
-    ChunkType.SHADOW,
-)
+from revi.stream.wire import MEDIA, Chunk, ChunkType
 
 
 class FrameProducer:
@@ -76,7 +67,7 @@ class FrameProducer:
         values = self._values(frame)
         chunks = [
             Chunk(kind, 0, frame, self.encoders[kind].encode(values[kind], frame))
-            for kind in STREAM_ORDER
+            for kind in MEDIA
             if kind in values
         ]
         return [*chunks, Chunk(ChunkType.END, 0, frame, b"")]

@@ -44,6 +44,11 @@ class ChunkType(IntEnum):
     MODEL = 7  # an asset's weight decoder (npz, sent once after the welcome)
 
 
+# The media streams, in the order a frame's chunks go out (END follows them).
+MEDIA = (ChunkType.STATE, ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS, ChunkType.SHADOW)
+POSES = (ChunkType.WEIGHTS, ChunkType.SHADOW)  # the pose packets' streams
+
+
 @dataclass(frozen=True)
 class Chunk:
     type: ChunkType
