@@ -1,7 +1,8 @@
 """The material features real glTF files use, each in a file pygltflib writes, rendered
 by pygfx: environment lighting on metals, alpha MASK and BLEND, emissive (with its
-strength), KHR_texture_transform, vertex colours, double-sided lighting, and a clear
-error or a named note for extensions REVI does not read."""
+strength), KHR_texture_transform, texture filtering (mipmaps, the glTF sampler), vertex
+colours, double-sided lighting, and a clear error or a named note for extensions REVI
+does not read."""
 
 import numpy as np
 import pytest
@@ -163,6 +164,50 @@ def test_texture_transform_moves_the_texture(tmp_path):
     assert b.rgb[row, left, 1].mean() > b.rgb[row, left, 0].mean()  # green, moved over
     assert b.rgb[row, right, 0].mean() > b.rgb[row, right, 1].mean()
     assert load_asset(shifted).document.materials[0].base_color_texture.transform is not None
+
+
+def _tilted_plane(tmp_path, name, texture, filters):
+    """A matte quad leaning back 60 degrees, its texture `texture` minified about 4.5x."""
+    material = {
+        "pbrMetallicRoughness": {
+            "baseColorTexture": {"index": 0},
+            "metallicFactor": 0.0,
+            "roughnessFactor": 1.0,
+        }
+    }
+    path = gb.build_material_sample(
+        tmp_path / f"{name}.glb",
+        material,
+        shape="quad",
+        texture=texture,
+        filters=filters,
+        tilt_degrees=60,
+    )
+    layer = _render(path, environment=None)
+    grey = layer.rgb[layer.mask].astype(float).mean(axis=1)
+    return grey.mean(), grey.std()
+
+
+def test_textures_are_mipmapped_and_filtered_in_linear_light(tmp_path):
+    """A one-texel checker on a far, tilted plane averages to its mean colour, as an
+    engine's trilinear filter draws it, unless the file's sampler asks for no mipmaps;
+    the mean is the linear-light one (a flat sRGB 188), not sRGB 128's."""
+    size = 256
+    on = np.add.outer(np.arange(size), np.arange(size)) % 2 == 0
+    checker = np.full((size, size, 4), 255, np.uint8)
+    checker[~on, :3] = 0
+    flat = np.full((size, size, 4), 255, np.uint8)
+    flat[..., :3] = 188  # sRGB of linear 0.5, the checker's mean light
+
+    engine_mean, engine_std = _tilted_plane(tmp_path, "engine", checker, filters=None)
+    point_mean, point_std = _tilted_plane(tmp_path, "point", checker, (gb.gl.NEAREST,) * 2)
+    flat_mean, _ = _tilted_plane(tmp_path, "flat", flat, filters=None)
+    # Measured: mipmapped mean 168.0, std 0.0; the flat plane 169.0; point-sampled (as
+    # every texture was drawn before mipmaps) mean 124.9, std 104.1; bilinear without
+    # mipmaps (LINEAR, LINEAR) std 28.4. The same under GALLIUM_NOSSE=1.
+    assert engine_std < 3, f"aliased: std {engine_std:.1f} over the plane"
+    assert abs(engine_mean - flat_mean) < 4, (engine_mean, flat_mean)
+    assert point_std > 50, "a NEAREST sampler is honoured"
 
 
 def test_vertex_colours_multiply_the_base_colour(tmp_path):

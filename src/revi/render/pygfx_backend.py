@@ -26,7 +26,7 @@ from PIL import Image as PILImage
 from revi.render.environment import cube_faces
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene.asset import Asset
-from revi.scene.model import Material, Primitive, TextureRef
+from revi.scene.model import Material, Primitive, TextureRef, TextureSampler
 from revi.scene.proxy import ShadowProxy, shadow_proxy
 from revi.scene.scene import Scene, placement_matrix
 
@@ -42,27 +42,71 @@ def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
     return float(np.degrees(2 * np.arctan(half)))
 
 
-def _texture(asset: Asset, texture_index: int, cache: dict, colorspace: str = "srgb"):
-    """A pygfx texture of the asset's texture `texture_index`; colour maps are sRGB, data
-    maps (normals, metallic-roughness) are linear ("physical")."""
+# glTF's sampler constants (WebGL's), as pygfx names them.
+NEAREST, LINEAR = 9728, 9729
+MIN_FILTERS = {  # minFilter -> (min filter, mipmap filter or None: no mip chain)
+    NEAREST: ("nearest", None),
+    LINEAR: ("linear", None),
+    9984: ("nearest", "nearest"),  # NEAREST_MIPMAP_NEAREST
+    9985: ("linear", "nearest"),  # LINEAR_MIPMAP_NEAREST
+    9986: ("nearest", "linear"),  # NEAREST_MIPMAP_LINEAR
+    9987: ("linear", "linear"),  # LINEAR_MIPMAP_LINEAR
+}
+WRAPS = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
+
+
+def sampler_filters(sampler: TextureSampler) -> tuple[str, str, str | None]:
+    """(mag, min, mipmap) filters of a glTF sampler, as an engine draws it.
+
+    glTF leaves an undefined filter to the renderer; like three.js, Babylon and the
+    engines, REVI then filters trilinearly (linear texels, linear between mip levels), so a
+    texture seen smaller than its size averages its texels instead of point-sampling them
+    (grain that flickers as the camera moves, the costliest content for a video coder).
+    pygfx 0.17 sets no anisotropy on its samplers (wgpu's `max_anisotropy` is left at 1),
+    so textures seen at grazing angles are filtered isotropically, a little blurrier than
+    an engine's 4-16x anisotropic filter."""
+    mag = "nearest" if sampler.mag_filter == NEAREST else "linear"
+    minify, mipmap = MIN_FILTERS.get(sampler.min_filter, ("linear", "linear"))
+    return mag, minify, mipmap
+
+
+def _texture(asset: Asset, texture_index: int, cache: dict, colorspace: str, mipmaps: bool):
+    """A pygfx texture of the asset's texture `texture_index`. Colour maps are sRGB,
+    stored in an sRGB texture format ("tex-srgb") so that the sampler filters, and the
+    device builds the mip chain, in linear light as glTF asks (pygfx's plain "srgb"
+    converts after filtering: a black-and-white checker then averages to sRGB 128 rather
+    than 188). Data maps (normals, metallic-roughness) are linear ("physical").
+    `mipmaps`: with its mip chain."""
     import pygfx as gfx
 
-    key = (asset.id, texture_index, colorspace)
+    key = (asset.id, texture_index, colorspace, mipmaps)
     if key not in cache:
         doc = asset.document
         image = doc.images[doc.textures[texture_index].image]
         rgba = np.asarray(PILImage.open(io.BytesIO(image.data)).convert("RGBA"))
-        cache[key] = gfx.Texture(np.ascontiguousarray(rgba), dim=2, colorspace=colorspace)
+        cache[key] = gfx.Texture(
+            np.ascontiguousarray(rgba), dim=2, colorspace=colorspace, generate_mipmaps=mipmaps
+        )
     return cache[key]
 
 
-def _texture_map(asset: Asset, ref: TextureRef, cache: dict, colorspace: str = "srgb"):
-    """A pygfx texture map of `ref`, with its KHR_texture_transform: the matrix the
-    extension defines (translation x rotation x scale), set directly, since pygfx's own
-    scales the matrix's rows where the extension scales its columns."""
+def _texture_map(asset: Asset, ref: TextureRef, cache: dict, colorspace: str = "tex-srgb"):
+    """A pygfx texture map of `ref`, filtered and wrapped as its glTF sampler says, with
+    its KHR_texture_transform: the matrix the extension defines (translation x rotation x
+    scale), set directly, since pygfx's own scales the matrix's rows where the extension
+    scales its columns."""
     import pygfx as gfx
 
-    tmap = gfx.TextureMap(_texture(asset, ref.texture, cache, colorspace))
+    sampler = asset.document.textures[ref.texture].sampler
+    mag, minify, mipmap = sampler_filters(sampler)
+    tmap = gfx.TextureMap(
+        _texture(asset, ref.texture, cache, colorspace, mipmaps=mipmap is not None),
+        mag_filter=mag,
+        min_filter=minify,
+        mipmap_filter=mipmap or "nearest",  # without a mip chain there is one level
+        wrap_s=WRAPS.get(sampler.wrap_s, "repeat"),
+        wrap_t=WRAPS.get(sampler.wrap_t, "repeat"),
+    )
     t = ref.transform
     if t is not None:
         c, s = np.cos(t.rotation), np.sin(t.rotation)
