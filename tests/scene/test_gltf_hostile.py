@@ -41,6 +41,7 @@ EXPECTED = {
     "cyclic_nodes": "cycle",
     "cyclic_nodes_off_scene": "cycle",
     "node_two_parents": "more than one parent",
+    "sampler_bad_filter": "samplers[0].minFilter: [9987] is not one of",
     "uri_escapes_directory": "outside the file's folder",
     "uri_escapes_to_real_file": "outside the file's folder",
     "missing_external_buffer": "cannot read",

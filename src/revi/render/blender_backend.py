@@ -22,6 +22,7 @@ from PIL import Image as PILImage
 
 from revi.render.environment import equirect
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
+from revi.scene.model import CLAMP_TO_EDGE, MIRRORED_REPEAT, NEAREST, TextureSampler
 from revi.scene.scene import Scene, placement_matrix
 
 WORKER = Path(__file__).with_name("blender_worker.py")
@@ -33,6 +34,20 @@ def blender_python() -> Path | None:
     env = os.environ.get("REVI_BLENDER_PYTHON")
     candidates = [Path(env)] if env else [Path(".venv-blender/bin/python").absolute()]
     return next((p for p in candidates if p.exists()), None)
+
+
+def blender_sampling(sampler: TextureSampler) -> tuple[str, str]:
+    """(interpolation, extension) of Blender's Image Texture node for a glTF sampler.
+
+    Blender filters by itself what pygfx's mip chain filters: EEVEE samples its GPU
+    textures through mipmaps (with the anisotropy of the user's preferences), and Cycles,
+    which has no mipmaps, averages the texels a pixel covers through its samples and its
+    pixel filter. The node's own setting is only the texel interpolation: Closest where
+    the file asks for NEAREST magnification, else Linear (Blender's default). Blender has
+    one extension for both axes; it follows wrapS."""
+    interpolation = "Closest" if sampler.mag_filter == NEAREST else "Linear"
+    extension = {CLAMP_TO_EDGE: "EXTEND", MIRRORED_REPEAT: "MIRROR"}.get(sampler.wrap_s, "REPEAT")
+    return interpolation, extension
 
 
 class BlenderSession(RenderSession):
@@ -121,10 +136,11 @@ class BlenderSession(RenderSession):
             metallic=m.metallic_factor,
         )
         if m.base_color_texture is not None:
-            image = doc.images[doc.textures[m.base_color_texture.texture].image]
+            texture = doc.textures[m.base_color_texture.texture]
             path = self.folder / f"{name}_base.png"
-            PILImage.open(io.BytesIO(image.data)).convert("RGBA").save(path)
+            PILImage.open(io.BytesIO(doc.images[texture.image].data)).convert("RGBA").save(path)
             out["texture"] = str(path)
+            out["interpolation"], out["extension"] = blender_sampling(texture.sampler)
         return out
 
     def _call(self, command: dict) -> dict:

@@ -100,6 +100,7 @@ class Worker:
         if spec.get("texture"):
             tex = mat.node_tree.nodes.new("ShaderNodeTexImage")
             tex.image = bpy.data.images.load(spec["texture"])
+            tex.interpolation, tex.extension = spec["interpolation"], spec["extension"]
             mat.node_tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
         return mat
 

@@ -25,6 +25,7 @@ from PIL import Image as PILImage
 
 from revi.render.environment import cube_faces
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
+from revi.scene import model
 from revi.scene.asset import Asset
 from revi.scene.model import Material, Primitive, TextureRef, TextureSampler
 from revi.scene.proxy import ShadowProxy, shadow_proxy
@@ -42,17 +43,16 @@ def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
     return float(np.degrees(2 * np.arctan(half)))
 
 
-# glTF's sampler constants (WebGL's), as pygfx names them.
-NEAREST, LINEAR = 9728, 9729
-MIN_FILTERS = {  # minFilter -> (min filter, mipmap filter or None: no mip chain)
-    NEAREST: ("nearest", None),
-    LINEAR: ("linear", None),
-    9984: ("nearest", "nearest"),  # NEAREST_MIPMAP_NEAREST
-    9985: ("linear", "nearest"),  # LINEAR_MIPMAP_NEAREST
-    9986: ("nearest", "linear"),  # NEAREST_MIPMAP_LINEAR
-    9987: ("linear", "linear"),  # LINEAR_MIPMAP_LINEAR
+# glTF's minFilter -> pygfx's (min filter, mipmap filter or None: no mip chain).
+MIN_FILTERS = {
+    model.NEAREST: ("nearest", None),
+    model.LINEAR: ("linear", None),
+    model.NEAREST_MIPMAP_NEAREST: ("nearest", "nearest"),
+    model.LINEAR_MIPMAP_NEAREST: ("linear", "nearest"),
+    model.NEAREST_MIPMAP_LINEAR: ("nearest", "linear"),
+    model.LINEAR_MIPMAP_LINEAR: ("linear", "linear"),
 }
-WRAPS = {10497: "repeat", 33071: "clamp", 33648: "mirror"}
+WRAPS = {model.REPEAT: "repeat", model.CLAMP_TO_EDGE: "clamp", model.MIRRORED_REPEAT: "mirror"}
 
 
 def sampler_filters(sampler: TextureSampler) -> tuple[str, str, str | None]:
@@ -65,7 +65,7 @@ def sampler_filters(sampler: TextureSampler) -> tuple[str, str, str | None]:
     pygfx 0.17 sets no anisotropy on its samplers (wgpu's `max_anisotropy` is left at 1),
     so textures seen at grazing angles are filtered isotropically, a little blurrier than
     an engine's 4-16x anisotropic filter."""
-    mag = "nearest" if sampler.mag_filter == NEAREST else "linear"
+    mag = "nearest" if sampler.mag_filter == model.NEAREST else "linear"
     minify, mipmap = MIN_FILTERS.get(sampler.min_filter, ("linear", "linear"))
     return mag, minify, mipmap
 

@@ -22,7 +22,12 @@ import numpy as np
 from revi.scene.errors import GltfError
 from revi.scene.model import (
     CHANNEL_PATHS,
+    CLAMP_TO_EDGE,
     INTERPOLATIONS,
+    LINEAR,
+    MIRRORED_REPEAT,
+    NEAREST,
+    REPEAT,
     Animation,
     AnimationSampler,
     Channel,
@@ -41,6 +46,9 @@ from revi.scene.model import (
 )
 
 GLB_MAGIC = 0x46546C67  # b"glTF"
+SAMPLER_MAG_FILTERS = frozenset({NEAREST, LINEAR})
+SAMPLER_MIN_FILTERS = frozenset({NEAREST, LINEAR, *range(9984, 9988)})  # the mipmap ones
+SAMPLER_WRAPS = frozenset({REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT})
 CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 MAX_ACCESSOR_BYTES = 1 << 30  # one accessor may not allocate more than 1 GiB
@@ -541,11 +549,30 @@ class _Reader:
             raise self.fail(f"{where}: no source image (texture extensions are unsupported)")
         texture = Texture(self.index(source, "images", f"{where}.source"))
         if "sampler" in spec:
-            s = self.items("samplers")[self.index(spec["sampler"], "samplers", where)]
-            texture.sampler = TextureSampler(
-                s.get("magFilter"), s.get("minFilter"), s.get("wrapS", 10497), s.get("wrapT", 10497)
-            )
+            index = self.index(spec["sampler"], "samplers", where)
+            texture.sampler = self.sampler(self.items("samplers")[index], f"samplers[{index}]")
         return texture
+
+    def sampler(self, spec: Any, where: str) -> TextureSampler:
+        """A sampler whose every field is one glTF allows (or absent)."""
+        if not isinstance(spec, dict):
+            raise self.fail(f"{where}: must be an object")
+        allowed = {
+            "magFilter": SAMPLER_MAG_FILTERS,
+            "minFilter": SAMPLER_MIN_FILTERS,
+            "wrapS": SAMPLER_WRAPS,
+            "wrapT": SAMPLER_WRAPS,
+        }
+        for key, values in allowed.items():
+            value = spec.get(key)
+            if value is not None and (type(value) is not int or value not in values):
+                raise self.fail(f"{where}.{key}: {value!r} is not one of {sorted(values)}")
+        return TextureSampler(
+            spec.get("magFilter"),
+            spec.get("minFilter"),
+            spec.get("wrapS", REPEAT),
+            spec.get("wrapT", REPEAT),
+        )
 
     def texture_ref(self, spec: Any, where: str, scale_key: str = "scale") -> TextureRef | None:
         if spec is None:

@@ -84,12 +84,21 @@ class Image:
     mime_type: str
 
 
+# glTF's sampler constants (WebGL's).
+NEAREST, LINEAR = 9728, 9729
+NEAREST_MIPMAP_NEAREST, LINEAR_MIPMAP_NEAREST = 9984, 9985
+NEAREST_MIPMAP_LINEAR, LINEAR_MIPMAP_LINEAR = 9986, 9987
+REPEAT, CLAMP_TO_EDGE, MIRRORED_REPEAT = 10497, 33071, 33648
+
+
 @dataclass
 class TextureSampler:
+    """A glTF sampler; an undefined filter is the renderer's to choose."""
+
     mag_filter: int | None = None
     min_filter: int | None = None
-    wrap_s: int = 10497  # REPEAT
-    wrap_t: int = 10497
+    wrap_s: int = REPEAT
+    wrap_t: int = REPEAT
 
 
 @dataclass
