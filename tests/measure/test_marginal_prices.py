@@ -13,8 +13,9 @@ def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mod
     """Along the mode's order, the first k assets' kbps add up to what the server's layer
     saves when they move (the whole scene against the rest, each encoded directly);
     every asset gets a price, none negative; client-background's chain starts with the
-    background, which saves the most. (A step that saves less than nothing, from codec
-    noise, prices its asset at zero: the sums then follow the least so far.)"""
+    background, which saves more than the characters after it. (A step that saves less
+    than nothing, from codec noise, prices its asset at zero: the sums then follow the
+    least so far.)"""
     host = stream_host
     frames = list(range(4))
     recipe = Recipe(gop=host.scene.spec.interval).with_crf(24)
@@ -38,8 +39,11 @@ def test_marginal_prices_add_up_to_what_the_servers_layer_saves(stream_host, mod
         assert sum(prices.kbps.values()) == pytest.approx(full, rel=1e-9)
         if mode == "client-background":
             assert order[0] in host.background()
-            # 184.26 kbps against 117.30 (184.99, 116.65 under GALLIUM_NOSSE=1).
-            assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:])
+            # 69.4 kbps, then 7.5, 17.4 and 119.2 (67.3; 8.7, 16.8, 119.6 under
+            # GALLIUM_NOSSE=1). The last asset's price is all that is left of the server's
+            # layer, the stream's own cost included, so it is not compared. (Before
+            # mipmapped textures the grainy stage saved more than even that: 184 kbps.)
+            assert prices.kbps[order[0]] > max(prices.kbps[a] for a in order[1:-1])
 
 
 def test_chain_costs_price_by_the_fitted_model_not_by_noisy_steps():

@@ -1,6 +1,6 @@
 """Network faults between a real `revi serve` and a real `revi play --realtime
 --follow-link`, each in its own network namespace (tests/fixtures/netns.py): the link's
-bandwidth halved mid-session with tbf, 5% loss (iptables) and 100 ms +- 50 ms jitter
+bandwidth cut mid-session with tbf, 5% loss (iptables) and 100 ms +- 50 ms jitter
 (NFQUEUE). The clips run at the frame rate this machine was just measured to sustain
 (tests/fixtures/calibrate.py), and each fault is judged against the same run before it:
 its late frames, the VMAF of the frames shown and the recovery time are printed (`pytest
@@ -25,10 +25,11 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
 # (intervals of the clip, the interval the fault begins with): the bandwidth fault needs
 # room for the client to find the narrower link and settle (the first link is set after
 # interval 0); loss and jitter are judged on the intervals they touch.
-RUNS = {"bandwidth-halved": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
+RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # The bandwidth fault's recovery: the link meter measures the narrower link over the
-# interval it bites, and the next manifest moves the split: that next interval is back.
-RECOVERY_INTERVALS = 1
+# interval it bites, and the next manifest moves the split; the queue the bite left
+# drains over that next interval (measured: 2 late frames in it, then none).
+RECOVERY_INTERVALS, EXCURSION_INTERVALS = 2, 2
 
 
 @pytest.fixture(scope="module")
@@ -66,15 +67,19 @@ def test_a_network_fault_is_measured_and_survived(pair, scenes, calibration, tmp
     late = report["late_by_interval"]
     base = max(late[1:at])
     assert base <= 1, f"the calibrated rate was not kept before the fault: {report}"
-    if fault == "bandwidth-halved":
+    if fault == "bandwidth-cut":
         # The narrower link bit (at the first interval whose stream it could not carry:
         # the split the client had may fit it), the link meter measured it over that
-        # interval and the next manifest moved the split: from then on no more late
-        # frames than before the fault, and the stream under the link, with more of the
-        # work on the client.
+        # interval and the next manifest moved the split: within RECOVERY_INTERVALS the
+        # stream is under the link on schedule, with more of the work on the client. Off
+        # again later at most once, for at most EXCURSION_INTERVALS: the budget probing
+        # back up (5% an interval) or a set priced under what it streams; the split of
+        # the interval after is chosen before the meter has seen the one before it.
         bitten, back = report["bitten_at_interval"], report["recovered_at_interval"]
         assert bitten is not None and back is not None, report
         assert back - bitten <= RECOVERY_INTERVALS, report
+        excursions = report["excursions"]
+        assert len(excursions) <= 1 and max(excursions, default=0) <= EXCURSION_INTERVALS
         kbps, full = report["kbps"], report["full_cloud_kbps"]
         assert statistics.median(kbps[1:at]) > netns.LINK_AFTER * full, report
         sizes = [len(c) for c in report["client"]]

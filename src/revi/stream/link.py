@@ -18,8 +18,11 @@ from dataclasses import dataclass, field
 
 SHARE = 0.8  # of the measured rate: the budget leaves the queue room to drain
 GROWTH = 1.05  # per interval on schedule: back up to a link that widened, slowly (at 1.25 the
-# budget overshot a halved link again four intervals after it had found it)
-BEHIND_FRAMES = 2.0  # frames lost to the schedule over an interval: the link is full
+# budget overshot a narrower link again four intervals after it had found it)
+# Frames lost to the schedule over an interval that say the link is full: 2, or 15% of
+# the interval's span where that is fewer (8-frame intervals at 2 fps: a stream 28% over
+# a tbf link fell 2.2 frames behind in 7, and 2 alone missed it for four intervals).
+BEHIND_FRAMES, BEHIND_SHARE = 2.0, 0.15
 
 
 @dataclass
@@ -41,7 +44,7 @@ class LinkMeter:
         span = max(arrivals[-1] - arrivals[0] + 1.0 / fps, 1e-3)  # + the first's own
         rate = 8 * sum(sizes) / 1000 / span
         behind = (arrivals[-1] - arrivals[0]) * fps - (frames[-1] - frames[0])  # frames
-        if behind > BEHIND_FRAMES:
+        if behind > min(BEHIND_FRAMES, BEHIND_SHARE * (frames[-1] - frames[0])):
             self.measured.append(rate)
             self.budget = min(SHARE * rate, self.ceiling)
         elif math.isfinite(self.budget):
