@@ -67,6 +67,11 @@ def test_an_unknown_tracker_is_an_error_in_the_simulator_too():
         simulate(synthetic_trace(0, clips=1, intervals=2), "revi-norf", 0.5, tracker="median")
 
 
+VIDEO = VideoRepresentation(
+    codec="libx265", width=64, height=36, fps=30, preset="ultrafast", crf=20, gop=1, target_vmaf=95
+)
+
+
 @pytest.mark.parametrize("ceiling", [False, True])
 def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling):
     """The same manifests (a trace's previous-interval measurements) and the same
@@ -87,22 +92,14 @@ def test_the_live_client_decides_what_the_simulator_replays(tiny_scene, ceiling)
         width=tiny_scene.spec.width,
         height=tiny_scene.spec.height,
         interval=1,
+        video=VIDEO,
         assets=[AssetInfo(id=a, kind="character", dims=0) for a in ids],
         lights=[],
         mode="client-foreground",
         mask="video",
     )
     options = PlayOptions("client-foreground", 0.4, ceiling=ceiling)
-    video = VideoRepresentation(
-        codec="libx265",
-        width=64,
-        height=36,
-        fps=30,
-        preset="ultrafast",
-        crf=20,
-        gop=1,
-        target_vmaf=95,
-    )
+    video = VIDEO
     previous = None
     with render.open(tiny_scene) as renderer:
         pipe = ClientPipeline(welcome, tiny_scene, options, renderer)

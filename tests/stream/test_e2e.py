@@ -159,18 +159,17 @@ def test_real_time_paces_and_counts_late_frames(calibration, tmp_path):
     assert summary.frames == 16 and summary.late_frames == sum(late)
     assert late[0] == 0 and late[1] <= 1, late
     arrivals = [f["arrival_s"] for f in frames]
-    assert arrivals[0] == 0 and [f["late"] for f in frames] == _late_by_the_clock(arrivals, fps)
     # Paced: interval 0 starts on the setup's probe, within a frame of the clock, so its
     # frames keep the clip's rate (unpaced, they came at the machine's, twice as fast).
     assert arrivals[7] - arrivals[0] >= 6 / fps, arrivals
-
-
-def _late_by_the_clock(arrivals: list[float], fps: int) -> list[bool]:
-    """Which frames come more than a frame behind the playout clock, which each late
-    frame moves to itself (`revi play --realtime`'s rule)."""
-    clock, late = 0.0, []
-    for frame, arrival in enumerate(arrivals):
-        lag = arrival - (clock + frame / fps)
-        late.append(lag > 1 / fps)
-        clock += lag if late[-1] else 0.0
-    return late
+    # Every frame timed end to end, on the due clock: the first one arrives when the
+    # server sent it after its due time, and a frame is never shown before it was sent.
+    first = frames[0]["server_times"]
+    assert abs(arrivals[0] - first["send_ms"] / 1000) < 1e-6
+    for f in frames:
+        t = f["server_times"]
+        assert t["render_start_ms"] <= t["render_end_ms"] <= t["encode_end_ms"] <= t["send_ms"]
+        if not f["late"]:
+            assert f["latency_ms"] >= t["send_ms"] and f["display_s"] >= f["arrival_s"]
+    assert summary.latency_ms["p50"] <= summary.latency_ms["p95"] <= summary.latency_ms["p99"]
+    assert summary.stall_max_ms >= 1000 / fps * 0.9 and summary.server_cpu_s > 0

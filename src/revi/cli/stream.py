@@ -128,6 +128,12 @@ def play(
     token: str | None = None,
     token_file: TokenFile = None,
     realtime: Annotated[bool, typer.Option(help="Pace at fps; late frames skipped.")] = False,
+    pace: Annotated[
+        float | None,
+        typer.Option(
+            min=0.1, help="Realtime: stream at this many frames a second, not the scene's."
+        ),
+    ] = None,
     tracker: str = "moving-average",
     dither: Annotated[
         bool, typer.Option(help="Alternate neighbouring splits to meet Theta on average.")
@@ -143,6 +149,13 @@ def play(
         typer.Option(
             help="Realtime: a kbps budget that follows the link's measured throughput "
             "(capped by --target-kbps): a narrower link moves work to the client."
+        ),
+    ] = False,
+    full_cloud: Annotated[
+        bool,
+        typer.Option(
+            help="The baseline: a plain full-cloud stream (everything rendered and encoded "
+            "at the visually-lossless CRF; no manifest, probe, map or weights)."
         ),
     ] = False,
     reference_cache: Annotated[
@@ -168,8 +181,22 @@ def play(
         raise typer.BadParameter("--follow-link measures the link: it needs --realtime")
     if target_time is None and target_kbps is None and not follow_link:
         target_time = 0.5
+    if pace is not None and not realtime:
+        raise typer.BadParameter("--pace sets the realtime rate: it needs --realtime")
+    if full_cloud and (target_kbps is not None or follow_link):
+        raise typer.BadParameter("--full-cloud decides nothing: no --target-kbps, --follow-link")
     options = PlayOptions(
-        mode, target_time, target_kbps, realtime, tracker, dither, ceiling, deadline, follow_link
+        mode,
+        target_time,
+        target_kbps,
+        realtime,
+        tracker,
+        dither,
+        ceiling,
+        deadline,
+        follow_link,
+        full_cloud,
+        pace,
     )
     token = session_token(token, token_file)
     summary = run(url, scene, out, options, token, reference_cache, cafile)

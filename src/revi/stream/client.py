@@ -30,8 +30,8 @@ from revi.control.split import MODE_ORDER, AssetEstimate, set_time
 from revi.render.view import SplitView, split_view
 from revi.scene.scene import Scene
 from revi.stream.link import LinkMeter
-from revi.stream.manifest import Accepted, Manifest, Request, Welcome
-from revi.stream.wire import MEDIA, POSES, Chunk, ChunkType, ProtocolError
+from revi.stream.manifest import Accepted, Bye, Manifest, Request, Welcome
+from revi.stream.wire import MEDIA, POSES, Chunk, ChunkType, ProtocolError, ServerTimes
 
 
 @dataclass
@@ -47,6 +47,8 @@ class PlayOptions:
     # Realtime: the kbps budget follows the link's measured throughput (`LinkMeter`),
     # capped by target_kbps if given; when the link narrows, work moves to the client.
     follow_link: bool = False
+    full_cloud: bool = False  # the baseline: ask for a plain full-cloud stream
+    pace: float | None = None  # realtime: frames per second (default: the scene's fps)
 
 
 @dataclass
@@ -57,8 +59,15 @@ class FrameRecord:
     client_ms: float
     theta: float
     client: tuple[str, ...]
-    late: bool = False
-    arrival_s: float | None = None  # real time only: seconds after the first frame
+    late: bool = False  # not drawn: it came too late, or never (dropped)
+    arrival_s: float | None = None  # real time only: its END's arrival on the due clock
+    dropped: bool = False  # the server dropped it: it could not be made in time
+    server_times: ServerTimes | None = None  # when the server made it (its END's)
+    decode_ms: float = 0.0  # every stream of the frame decoded
+    compose_ms: float = 0.0  # the client's layer composed with the video
+    due_s: float | None = None  # real time: when it was due, on the due clock
+    display_s: float | None = None  # real time: when it was on screen (drawn frames)
+    latency_ms: float | None = None  # real time: display - due
 
 
 @dataclass
@@ -127,6 +136,7 @@ class ClientPipeline:
         self.intervals: list[IntervalRecord] = []
         self.composites: list[np.ndarray] = []
         self.errors: list = []  # the server's non-fatal error messages, in order
+        self.bye: Bye | None = None  # the server's last word: its CPU, its drops
         self._pending: list[Chunk] = []
         self._last: dict[ChunkType, object] = {}  # the video and map last received
 
@@ -227,7 +237,7 @@ class ClientPipeline:
         )
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
-            m = self.manifest
+            m = self.manifest  # None: a full-cloud stream, which has no manifests
             rec = IntervalRecord(
                 accepted.interval,
                 self.control.theta,
@@ -235,8 +245,8 @@ class ClientPipeline:
                 (),
                 0.0,
                 0.0,
-                m.full_cloud_kbps,
-                m.full_render_ms,
+                m.full_cloud_kbps if m else 0.0,
+                m.full_render_ms if m else 0.0,
             )
             self.intervals.append(rec)
         rec.layer_crf, rec.rate_encodes, rec.rate_ms = (
@@ -246,6 +256,8 @@ class ClientPipeline:
         )
         if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
             rec.client, rec.server = tuple(accepted.client), tuple(accepted.server)
+            if self.manifest is None:  # the full cloud: nothing was predicted
+                return
             rec.predicted_c = set_time(
                 self._estimates(self.manifest),
                 rec.client,
@@ -253,15 +265,22 @@ class ClientPipeline:
                 self.manifest.c_fixed,
             )
 
-    def on_interval_end(self) -> None:
-        """Feed the interval's measurements back to the controller."""
+    def on_interval_end(self, interval: int | None = None) -> None:
+        """Feed interval `interval`'s measurements (default: the last one's) back to the
+        controller. A live client may have decided the next interval already."""
         rec = self.intervals[-1]
+        if interval is not None:
+            rec = next((r for r in self.intervals if r.interval == interval), None)
+            if rec is None:
+                return
         frames = [f for f in self.frames if f.interval == rec.interval]
         if not frames:
             return
         n, fps = len(frames), self.welcome.fps
-        rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
         rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
+        if self.welcome.full_cloud:  # nothing to decide: the client draws nothing
+            return
+        rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
         rec.weights_kbps = kbps(sum(f.bytes.get(ChunkType.WEIGHTS, 0) for f in frames), n, fps)
         if self.link is not None:
             timed = [f for f in frames if f.arrival_s is not None]
@@ -269,7 +288,7 @@ class ClientPipeline:
                 [f.frame for f in timed],
                 [sum(f.bytes.values()) for f in timed],
                 [f.arrival_s for f in timed],
-                fps,
+                self.options.pace or fps,
             )
             if not math.isfinite(budget):  # no bound yet: the full cloud, least client time
                 return
@@ -295,6 +314,7 @@ class ClientPipeline:
             chunks, self._pending = self._pending, []
             record = self._frame(chunk.frame, chunks, late)
             record.arrival_s = arrival_s
+            record.server_times = ServerTimes.unpack(chunk.payload)
             return record
         if chunk.type not in MEDIA:
             raise ProtocolError(f"unexpected {chunk.type.name} chunk during frame {chunk.frame}")
@@ -306,12 +326,15 @@ class ClientPipeline:
         return None
 
     def _frame(self, frame: int, chunks: list[Chunk], late: bool) -> FrameRecord:
-        if self.active is None or self.manifest is None:
+        if self.active is None or (self.manifest is None and not self.welcome.full_cloud):
             raise ProtocolError(f"frame {frame} before any manifest and split")
         if frame // self.welcome.interval != self.active.interval:
             raise ProtocolError(f"frame {frame} outside interval {self.active.interval}")
+        self._fill_dropped(frame)
         sizes = {c.type: len(c.payload) for c in chunks}
+        started = time.perf_counter()
         got = {c.type: self._decode(c) for c in chunks}
+        decode_ms = 1000 * (time.perf_counter() - started)
         if ChunkType.STATE not in got:
             raise ProtocolError(f"frame {frame} has no state chunk")
         self._last |= {k: v for k, v in got.items() if k in (ChunkType.VIDEO, ChunkType.MASK)}
@@ -319,18 +342,38 @@ class ClientPipeline:
         for kind in POSES:
             poses |= got.get(kind, {})
         client = tuple(self.active.client)
-        ms = 0.0
+        ms = compose_ms = 0.0
         late = late and bool(self.composites)  # the first frame is always shown
         if late:  # skipped, never queued: the last frame stays on screen
             self.composites.append(self.composites[-1])
         else:
+            started = time.perf_counter()
             out, ms = self._show(frame, got[ChunkType.STATE], poses)
+            compose_ms = 1000 * (time.perf_counter() - started) - ms
             self.composites.append(out)
         record = FrameRecord(
             frame, self.active.interval, sizes, ms, self.control.theta, client, late
         )
+        record.decode_ms, record.compose_ms = decode_ms, max(compose_ms, 0.0)
         self.frames.append(record)
         return record
+
+    def on_bye(self, bye: Bye) -> None:
+        """The session's end: the frames the server dropped at its very end filled in."""
+        self.bye = bye
+        self._fill_dropped(bye.frames)
+
+    def _fill_dropped(self, frame: int) -> None:
+        """The frames the server dropped before `frame` (it could not make them in time):
+        never received, recorded as late; the last frame stays on screen."""
+        if not self.frames:
+            return
+        for missing in range(self.frames[-1].frame + 1, frame):
+            self.composites.append(self.composites[-1])
+            interval = missing // self.welcome.interval
+            self.frames.append(
+                FrameRecord(missing, interval, {}, 0.0, self.control.theta, (), True, dropped=True)
+            )
 
     def _decode(self, chunk: Chunk):
         """A media chunk through its stream's decoder; the state as (camera, lights) and

@@ -20,6 +20,7 @@ from revi.codec.frames import write_mp4
 from revi.codec.quality import vmaf
 from revi.codec.video import HevcEncoder, Recipe
 from revi.stream.client import ClientPipeline
+from revi.stream.playout import latency_percentiles, longest_stall_ms
 from revi.stream.wire import ChunkType
 
 
@@ -52,6 +53,18 @@ class RunSummary:
     crf: int | None
     wall_seconds: float
     errors: tuple[dict, ...]  # the server's non-fatal error messages
+    # Live runs (--realtime), each frame timed (revi.stream.playout); None in virtual time.
+    realtime: bool = False
+    full_cloud: bool = False  # the plain full-cloud stream (--full-cloud), the baseline
+    late_fraction: float = 0.0  # frames not drawn in time (late or dropped) / frames
+    dropped_frames: int = 0  # of those, dropped by the server (never sent)
+    stall_max_ms: float | None = None  # the longest gap between two displayed frames
+    latency_ms: dict[str, float] | None = None  # due to display: p50, p95, p99
+    stage_ms: dict[str, float] | None = None  # median ms per stage of the pipeline
+    server_cpu_s: float | None = None  # the server process's CPU, hello to bye
+    server_setup_cpu_s: float | None = None  # of it, before the first frame
+    pricing_cpu_s: float | None = None  # of it, the pricer's (live pricing beside the stream)
+    prices_missed: int = 0  # intervals whose split or CRF was not ready in time
 
     def to_json(self) -> dict:
         """The JSON object of summary.json and `--json` (plain dicts and lists)."""
@@ -72,10 +85,10 @@ def evaluate(
     frames = [f.frame for f in pipe.frames]
     if not frames:
         raise ValueError("the session delivered no frames")
-    m = pipe.manifest
+    video = pipe.welcome.video
     fps = pipe.welcome.fps
     ref_rgb, ref_ms = _reference(pipe, frames, reference_cache)
-    recipe = Recipe(preset=m.video.preset, crf=m.video.crf, gop=m.video.gop)
+    recipe = Recipe(preset=video.preset, crf=video.crf, gop=video.gop)
     units = HevcEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(ref_rgb)
     full_bytes = sum(u.size for u in units)
     revi_bytes = sum(sum(f.bytes.values()) for f in pipe.frames)
@@ -94,7 +107,7 @@ def evaluate(
         f.client_ms / i.full_render_ms
         for f in shown
         for i in pipe.intervals
-        if i.interval == f.interval
+        if i.interval == f.interval and i.full_render_ms > 0
     ]
     worst = int(np.argmin(scores.per_frame))
     return RunSummary(
@@ -119,10 +132,64 @@ def evaluate(
         vmaf_min=scores.min,
         vmaf_worst_frame=frames[worst],
         k=tuple(len(i.client) for i in pipe.intervals),
-        crf=m.video.crf,
+        crf=video.crf,
         wall_seconds=seconds,
         errors=tuple(e.model_dump() for e in pipe.errors),
+        **_live_figures(pipe),
     ), ref_rgb
+
+
+def _live_figures(pipe: ClientPipeline) -> dict:
+    """The summary's per-frame timing figures (`RunSummary`'s live fields)."""
+    frames, bye = pipe.frames, pipe.bye
+    out = {
+        "realtime": pipe.options.realtime,
+        "full_cloud": pipe.welcome.full_cloud,
+        "late_fraction": sum(f.late for f in frames) / len(frames),
+        "dropped_frames": sum(f.dropped for f in frames),
+        "server_cpu_s": bye.server_cpu_s if bye else None,
+        "server_setup_cpu_s": bye.server_setup_cpu_s if bye else None,
+        "pricing_cpu_s": bye.pricing_cpu_s if bye else None,
+        "prices_missed": bye.prices_missed if bye else 0,
+    }
+    if not pipe.options.realtime:
+        return out
+    shown = [f for f in frames if f.display_s is not None]
+    return out | {
+        "stall_max_ms": longest_stall_ms([f.display_s for f in shown]),
+        "latency_ms": latency_percentiles([f.latency_ms for f in shown]),
+        "stage_ms": stage_medians(frames),
+    }
+
+
+def stage_medians(frames) -> dict[str, float]:
+    """Median ms of each stage a frame goes through, server to screen: the server's
+    draw (its set, map and poses) and encode, its wait to send, the way to the client
+    (network and the client's queue, from the server's send to the END's arrival, with
+    the first frame's taken as nought), and the client's decode, render and compose."""
+    timed = [f for f in frames if f.server_times is not None and f.arrival_s is not None]
+    stages: dict[str, list[float]] = {
+        "server_wait": [],  # due to the start of the frame's render
+        "server_draw": [],
+        "server_encode": [],
+        "server_send": [],
+        "transit": [],
+        "decode": [],
+        "client_render": [],
+        "compose": [],
+    }
+    for f in timed:
+        t = f.server_times
+        stages["server_wait"].append(t.render_start_ms)
+        stages["server_draw"].append(t.render_end_ms - t.render_start_ms)
+        stages["server_encode"].append(t.encode_end_ms - t.render_end_ms)
+        stages["server_send"].append(t.send_ms - t.encode_end_ms)
+        stages["transit"].append(1000 * f.arrival_s - (1000 * f.due_s + t.send_ms))
+        stages["decode"].append(f.decode_ms)
+        if not f.late:
+            stages["client_render"].append(f.client_ms)
+            stages["compose"].append(f.compose_ms)
+    return {k: float(np.median(v)) for k, v in stages.items() if v}
 
 
 def _reference(
@@ -199,8 +266,13 @@ class MetricsLog:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.file = path.open("w")
 
-    def interval(self, pipe: ClientPipeline) -> None:
+    def interval(self, pipe: ClientPipeline, interval: int | None = None) -> None:
+        """Interval `interval`'s frames and record (default: the last interval's)."""
         record = pipe.intervals[-1]
+        if interval is not None:
+            record = next((r for r in pipe.intervals if r.interval == interval), None)
+            if record is None:
+                return
         frames = [f for f in pipe.frames if f.interval == record.interval]
         self.file.write(metrics_lines(frames, [record]))
         self.file.flush()

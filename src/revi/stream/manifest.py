@@ -90,6 +90,19 @@ class Hello(_Message):
     version: int = PROTOCOL_VERSION
     mode: Mode
     realtime: bool = Field(False, description="pace frames at fps (else virtual time)")
+    pace: float | None = Field(
+        None,
+        gt=0,
+        le=1000,
+        description="realtime: frames per second to stream at, instead of the scene's fps "
+        "(a machine too slow for the clip's rate streams it slower, each frame on time)",
+    )
+    full_cloud: bool = Field(
+        False,
+        description="a plain full-cloud stream (the baseline): everything rendered and "
+        "encoded at the session's visually-lossless CRF, with no manifest, probe, map or "
+        "weights",
+    )
     resume: str | None = Field(
         None, max_length=64, description="a dropped session's resume token: go on with it"
     )
@@ -117,6 +130,8 @@ class Welcome(_Message):
     width: int = Field(gt=0)
     height: int = Field(gt=0)
     interval: int = Field(gt=0)
+    video: VideoRepresentation = Field(description="the session's recipe, as manifests repeat it")
+    full_cloud: bool = Field(False, description="the hello's: no manifests, no client set")
     assets: list[AssetInfo] = Field(description="stream id i is assets[i]")
     lights: list[str]
     mode: Mode
@@ -179,6 +194,27 @@ class Bye(_Message):
     type: Literal["bye"] = "bye"
     frames: int
     reason: str = "end of clip"
+    server_cpu_s: float = Field(
+        0.0,
+        ge=0,
+        description="the server's CPU seconds for the session, from the hello to the bye: "
+        "its process's, and its pricer's for the session's jobs",
+    )
+    pricing_cpu_s: float = Field(
+        0.0, ge=0, description="of those, the pricer's (live: pricing beside the stream)"
+    )
+    server_setup_cpu_s: float = Field(
+        0.0, ge=0, description="of those, the session's setup (before its first frame)"
+    )
+    dropped_frames: int = Field(
+        0, ge=0, description="realtime: frames the server dropped (they could not be on time)"
+    )
+    prices_missed: int = Field(
+        0,
+        ge=0,
+        description="realtime: intervals whose manifest or CRF was not ready in time (the "
+        "last split and CRF went on)",
+    )
 
 
 ControlMessage = Annotated[

@@ -5,6 +5,7 @@ from __future__ import annotations
 import asyncio
 import ssl
 import time
+from concurrent.futures import Executor, ThreadPoolExecutor
 from pathlib import Path
 
 import aiohttp
@@ -24,7 +25,8 @@ from revi.stream.manifest import (
     Welcome,
     parse_control,
 )
-from revi.stream.wire import ChunkType, ProtocolError, StreamError, unpack
+from revi.stream.playout import Playout
+from revi.stream.wire import ChunkType, ProtocolError, ServerTimes, StreamError, unpack
 
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
 
@@ -57,48 +59,79 @@ async def play_async(
     from revi import render
 
     scene = Scene.load(scene_dir)
-    # Opened before connecting (pipelines compile here, not live), closed however the
+    loop = asyncio.get_running_loop()
+    # The client's renderer lives on the render thread, where every frame is drawn;
+    # opened before connecting (pipelines compile here, not live), closed however the
     # session ends, a refused connection included.
-    with render.open(scene) as renderer:
-        local_hash = scene_hash(scene_dir)
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
+    frames = _render_thread()
+    renderer = await loop.run_in_executor(frames, render.open, scene)
+    try:
         started = time.perf_counter()
-        async with aiohttp.ClientSession() as http:
-
-            def connect():
-                return _connect(http, url, headers, cafile)
-
-            ws = await connect()
-            try:
-                await ws.send_str(
-                    Hello(mode=options.mode, realtime=options.realtime).model_dump_json()
-                )
-                welcome = await _expect_welcome(ws)
-                if welcome.scene_hash != local_hash:
-                    raise StreamError(
-                        f"{scene_dir} is not the server's scene {welcome.scene!r} "
-                        "(content hash differs)"
-                    )
-                pipe = ClientPipeline(welcome, scene, options, renderer)
-                log = MetricsLog(Path(out) / "metrics.jsonl")
-                try:
-                    while True:
-                        try:
-                            await _session(ws, pipe, log)
-                            break
-                        except (_Dropped, ConnectionError, aiohttp.ClientConnectionError):
-                            await ws.close()
-                            ws = await _resume(connect, pipe)
-                finally:
-                    log.close()
-            finally:
-                await ws.close()
-        try:
-            summary, reference = evaluate(pipe, time.perf_counter() - started, reference_cache)
-            write_outputs(pipe, summary, reference, Path(out))
-        finally:
-            pipe.close()
+        pipe = await _stream(url, scene_dir, scene, out, options, token, cafile, renderer, frames)
+        seconds = time.perf_counter() - started
+        summary, reference = await loop.run_in_executor(
+            frames, evaluate, pipe, seconds, reference_cache
+        )
+        write_outputs(pipe, summary, reference, Path(out))
         return summary
+    finally:
+        await loop.run_in_executor(frames, renderer.close)
+
+
+_RENDER_THREAD: list[Executor] = []
+
+
+def _render_thread() -> Executor:
+    """The process's one thread for the clients' drawing: pygfx shares one wgpu device
+    per process, and two threads drawing on it at once corrupt each other's frames (two
+    clients in one process: a composite's VMAF fell from 99 to 79)."""
+    if not _RENDER_THREAD:
+        _RENDER_THREAD.append(ThreadPoolExecutor(max_workers=1, thread_name_prefix="revi-draw"))
+    return _RENDER_THREAD[0]
+
+
+async def _stream(url, scene_dir, scene, out, options, token, cafile, renderer, frames):
+    """The session from the handshake to the bye (and any resumes): its pipeline."""
+    local_hash = scene_hash(scene_dir)
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    async with aiohttp.ClientSession() as http:
+
+        def connect():
+            return _connect(http, url, headers, cafile)
+
+        ws = await connect()
+        try:
+            await ws.send_str(_hello(options).model_dump_json())
+            welcome = await _expect_welcome(ws)
+            if welcome.scene_hash != local_hash:
+                raise StreamError(
+                    f"{scene_dir} is not the server's scene {welcome.scene!r} "
+                    "(content hash differs)"
+                )
+            pipe = ClientPipeline(welcome, scene, options, renderer)
+            log = MetricsLog(Path(out) / "metrics.jsonl")
+            try:
+                while True:
+                    try:
+                        await _session(ws, pipe, log, frames)
+                        return pipe
+                    except (_Dropped, ConnectionError, aiohttp.ClientConnectionError):
+                        await ws.close()
+                        ws = await _resume(connect, pipe)
+            finally:
+                log.close()
+        finally:
+            await ws.close()
+
+
+def _hello(options: PlayOptions, resume: str | None = None) -> Hello:
+    return Hello(
+        mode=options.mode,
+        realtime=options.realtime,
+        pace=options.pace,
+        full_cloud=options.full_cloud,
+        resume=resume,
+    )
 
 
 class _Dropped(Exception):
@@ -150,9 +183,7 @@ async def _resume(connect, pipe: ClientPipeline):
             await asyncio.sleep(pause)
             pause = min(2 * pause, 2.0)
             continue
-        options = pipe.options
-        hello = Hello(mode=options.mode, realtime=options.realtime, resume=token)
-        await ws.send_str(hello.model_dump_json())
+        await ws.send_str(_hello(pipe.options, token).model_dump_json())
         try:
             pipe.resume(await _expect_welcome(ws))
             return ws
@@ -196,29 +227,49 @@ async def _expect_welcome(ws) -> Welcome:
     return message
 
 
-async def _session(ws, pipe: ClientPipeline, log: MetricsLog) -> None:
-    t0 = first = None
-    fps = pipe.welcome.fps
+async def _session(ws, pipe: ClientPipeline, log: MetricsLog, frames: Executor) -> None:
+    """The session's messages, read as they come (a live client stamps each frame's
+    arrival then) and handled in order, each frame's decoding, drawing and composing on
+    the `frames` thread (the renderer's), so that receiving overlaps them."""
+    inbox: asyncio.Queue = asyncio.Queue()
+    reader = asyncio.create_task(_read_all(ws, inbox))
+    try:
+        await _handle_all(ws, pipe, log, inbox, frames)
+    finally:
+        reader.cancel()
+
+
+async def _read_all(ws, inbox: asyncio.Queue) -> None:
+    """Every message with its arrival time, then what ended the reading."""
+    try:
+        while True:
+            msg = await _receive(ws)
+            await inbox.put((msg, clock()))
+    except Exception as err:  # _Dropped, a lost connection: raised where it is taken
+        await inbox.put(err)
+
+
+async def _handle_all(ws, pipe: ClientPipeline, log: MetricsLog, inbox, frames) -> None:
+    loop = asyncio.get_running_loop()
+    options = pipe.options
+    playout = Playout(options.pace or pipe.welcome.fps) if options.realtime else None
     while True:
-        msg = await _receive(ws)
+        item = await inbox.get()
+        if isinstance(item, BaseException):
+            raise item
+        msg, arrived = item
         if msg.type == aiohttp.WSMsgType.BINARY:
             chunk = unpack(msg.data)
             if chunk.type == ChunkType.MODEL:
                 pipe.add_model(chunk)
-                continue
-            late, arrival = False, None
-            if pipe.options.realtime and chunk.type == ChunkType.END:
-                now = clock()
-                if t0 is None:  # the playout clock starts with the first frame
-                    t0 = first = now - chunk.frame / fps
-                arrival = now - first  # raw, for the link meter
-                lag = now - (t0 + chunk.frame / fps)
-                late = lag > 1 / fps  # a frame of slack
-                if late:  # a stall: skip this frame, play on from it, later by the lag
-                    t0 += lag
-            record = pipe.on_chunk(chunk, late, arrival)
-            if record is not None and not pipe.options.realtime:
-                await ws.send_str(Ack(frame=record.frame).model_dump_json())
+            elif chunk.type != ChunkType.END:
+                pipe.on_chunk(chunk)
+            else:
+                record = await loop.run_in_executor(
+                    frames, _show_frame, pipe, chunk, playout, arrived
+                )
+                if playout is None:
+                    await ws.send_str(Ack(frame=record.frame).model_dump_json())
             continue
         message = parse_control(msg.data)
         if isinstance(message, Manifest):
@@ -226,13 +277,29 @@ async def _session(ws, pipe: ClientPipeline, log: MetricsLog) -> None:
         elif isinstance(message, Accepted):
             pipe.on_accepted(message)
         elif isinstance(message, IntervalEnd):
-            pipe.on_interval_end()
-            log.interval(pipe)
+            pipe.on_interval_end(message.interval)
+            log.interval(pipe, message.interval)
         elif isinstance(message, ErrorMessage):
             if message.fatal:
                 raise StreamError(f"server error ({message.code}): {message.message}")
             pipe.errors.append(message)
         elif isinstance(message, Bye):
+            pipe.on_bye(message)
             return
         else:
             raise ProtocolError(f"unexpected {message.type} message")
+
+
+def _show_frame(pipe: ClientPipeline, chunk, playout: Playout | None, arrived: float):
+    """A frame's END: the frame decoded and, unless it is late, drawn and composed; live,
+    timed on the playout's clocks."""
+    if playout is None:
+        return pipe.on_chunk(chunk)
+    arrival = playout.arrive(chunk.frame, arrived, ServerTimes.unpack(chunk.payload))
+    late = playout.late(chunk.frame, clock())  # as it comes to be drawn
+    record = pipe.on_chunk(chunk, late, arrival)
+    record.due_s = playout.due(chunk.frame)
+    if not record.late:
+        record.display_s = playout.seconds(clock())
+        record.latency_ms = 1000 * (record.display_s - record.due_s)
+    return record

@@ -6,6 +6,9 @@ the poses of the server assets whose shadows the client casts."""
 
 from __future__ import annotations
 
+import time
+from dataclasses import dataclass
+
 from revi.codec.state import state_vector
 from revi.codec.streams import (
     CodedMaskEncoder,
@@ -20,7 +23,26 @@ from revi.measure.split import latents
 from revi.render.layer import RenderSession
 from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
-from revi.stream.wire import MEDIA, Chunk, ChunkType
+from revi.stream.wire import MEDIA, Chunk, ChunkType, ServerTimes
+
+
+@dataclass(frozen=True)
+class ProducedFrame:
+    """A frame's media chunks and when they were made (`time.monotonic()`)."""
+
+    frame: int
+    media: list[Chunk]
+    started: float
+    drawn: float  # the server set drawn, its map and poses taken
+    encoded: float
+
+    def chunks(self, due: float, sent: float) -> list[Chunk]:
+        """The frame's chunks in order, END last carrying the times after `due`, the
+        frame's due time, and `sent`, when it goes out (both on the same clock)."""
+        times = ServerTimes(
+            *(1000 * (t - due) for t in (self.started, self.drawn, self.encoded, sent))
+        )
+        return [*self.media, Chunk(ChunkType.END, 0, self.frame, times.pack())]
 
 
 class FrameProducer:
@@ -62,15 +84,17 @@ class FrameProducer:
             else ExactMapEncoder()
         )
 
-    def chunks(self, frame: int) -> list[Chunk]:
-        """Everything the client needs to show `frame`, in order, END last."""
+    def produce(self, frame: int) -> ProducedFrame:
+        """Everything the client needs to show `frame`, with when it was made."""
+        started = time.monotonic()
         values = self._values(frame)
-        chunks = [
+        drawn = time.monotonic()
+        media = [
             Chunk(kind, 0, frame, self.encoders[kind].encode(values[kind], frame))
             for kind in MEDIA
             if kind in values
         ]
-        return [*chunks, Chunk(ChunkType.END, 0, frame, b"")]
+        return ProducedFrame(frame, media, started, drawn, time.monotonic())
 
     def _values(self, frame: int) -> dict[ChunkType, object]:
         """What each stream carries at `frame` (a stream with nothing is absent)."""

@@ -30,9 +30,11 @@ from aiohttp import WSMsgType, web
 from revi.compaction.codebook import fit_codebook
 from revi.render.pool import RendererPool
 from revi.scene.host import SceneHost
+from revi.stream.live import Cpu, LiveStream
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
+from revi.stream.pricer import Pricer
 from revi.stream.session import RequestError, ServerSession, StreamOptions
-from revi.stream.wire import ProtocolError
+from revi.stream.wire import Chunk, ProtocolError
 
 REQUEST_TIMEOUT = 30.0
 SILENCE_TIMEOUT = 120.0  # a client silent this long after a frame is gone
@@ -123,6 +125,7 @@ class Server:
         self.kept: dict[str, _Kept] = {}  # dropped sessions in their grace, by token
         self.worker = _Worker()
         self.renderers = RendererPool(self.host.scene)  # at most max_sessions ever open
+        self.pricer: Pricer | None = None  # live sessions' pricing, started with the first
 
     def app(self) -> web.Application:
         app = web.Application()
@@ -146,6 +149,7 @@ class Server:
             return web.Response(status=401, text="missing or wrong session token\n")
         ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE)
         await ws.prepare(request)
+        cpu = Cpu()
         session, token, start = None, None, 0
         admitted = kept = False
         reason = "end of clip"
@@ -176,6 +180,9 @@ class Server:
                     return ws
                 self.admitted += 1
                 admitted = True
+                if hello.realtime and not hello.full_cloud and self.pricer is None:
+                    # Once per server, for its live sessions: it loads while this sets up.
+                    self.pricer = Pricer(self.host)
                 session_id = f"s{next(self._ids)}"
                 log.info("session %s began: %s", session_id, hello.mode)
                 session = await self.worker.run(
@@ -185,11 +192,12 @@ class Server:
                     hello.mode,
                     self.config.options,
                     self.renderers,
+                    hello.full_cloud,
                 )
                 self.sessions[session_id] = session
                 token = secrets.token_urlsafe(16)
             progress = [start]
-            await self._run(ws, session, hello, token, progress)
+            await self._run(ws, session, hello, token, progress, cpu)
         except _Closed:
             reason = "client closed the connection"
         except _Lost:
@@ -235,7 +243,9 @@ class Server:
         self.sessions.pop(session.id, None)
         await self.worker.run(session.close)
 
-    async def _run(self, ws, session: ServerSession, hello: Hello, token, progress) -> None:
+    async def _run(
+        self, ws, session: ServerSession, hello: Hello, token, progress, cpu: Cpu
+    ) -> None:
         """Stream the session from interval `progress[0]` (0, or where a resumed one goes
         on: the welcome again, no models, every encoder restarted on a keyframe);
         `progress[0]` follows the interval being sent."""
@@ -250,37 +260,63 @@ class Server:
         if not first_interval:
             for chunk in session.model_chunks():
                 await self._send_bytes(ws, chunk.pack())
-        loop = asyncio.get_running_loop()
-        intervals = self.host.intervals()
-        start = (
-            loop.time()
-            - (intervals[first_interval][0] if first_interval < len(intervals) else 0) / session.fps
+        stream = LiveStream(self, ws, session, hello.pace) if hello.realtime else None
+        try:
+            await self._intervals(ws, session, first_interval, progress, cpu, stream)
+        finally:
+            if stream is not None:
+                stream.close()
+        dropped, missed = (stream.dropped, stream.missed) if stream else (0, 0)
+        pricing = stream.pricing_cpu_s() if stream else 0.0
+        await self._send(
+            ws,
+            Bye(
+                frames=self.host.scene.frames,
+                server_cpu_s=cpu.total() + pricing,
+                pricing_cpu_s=pricing,
+                server_setup_cpu_s=cpu.setup,
+                dropped_frames=dropped,
+                prices_missed=missed,
+            ),
         )
-        for index, (first, end) in enumerate(intervals):
+
+    async def _intervals(self, ws, session, first_interval, progress, cpu, stream) -> None:
+        """Every interval from `first_interval`: its split, its frames, its end; live
+        (`stream`) or in virtual time (each frame waits for the last one's ack)."""
+        for index, (first, end) in enumerate(self.host.intervals()):
             if index < first_interval:
                 continue
             progress[0] = index
-            if index % session.options.refresh == 0 or index == first_interval:
-                await self._send(ws, await self.worker.run(session.make_manifest, index))
-                await self._take_request(ws, session)
-            await self._send(ws, await self.worker.run(session.begin_interval, index))
+            if stream is not None and index > first_interval:
+                accepted = await stream.begin(index)
+            else:  # virtual time, and a live session's first interval: the frames wait
+                if not session.full_cloud and (
+                    index % session.options.refresh == 0 or index == first_interval
+                ):
+                    await self._send(ws, await self.worker.run(session.make_manifest, index))
+                    await self._take_request(ws, session)
+                accepted = await self.worker.run(session.begin_interval, index)
+                cpu.setup_done()
+            await self._send(ws, accepted)
             sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
             session.render_seconds.clear()
-            for frame in range(first, end):
-                if hello.realtime:  # pace at fps; a slow frame is never made up for
-                    await asyncio.sleep(max(0.0, start + frame / session.fps - loop.time()))
-                for chunk in await self.worker.run(session.frame_chunks, frame):
-                    name = chunk.type.name.lower()
-                    if name in sent:
-                        sent[name] += len(chunk.payload)
-                    await self._send_bytes(ws, chunk.pack())
-                if not hello.realtime:
+            if stream is not None:
+                await stream.frames(index, first, end, sent)
+            else:
+                for frame in range(first, end):
+                    for chunk in await self.worker.run(session.frame_chunks, frame):
+                        await self._send_chunk(ws, chunk, sent)
                     await self._await_ack(ws, frame)
-                await asyncio.sleep(0)  # let other sessions run
+                    await asyncio.sleep(0)  # let other sessions run
             seconds = session.render_seconds
             ms = 1000 * sum(seconds) / len(seconds) if seconds else 0.0
             await self._send(ws, IntervalEnd(interval=index, server_render_ms=ms, bytes=sent))
-        await self._send(ws, Bye(frames=self.host.scene.frames))
+
+    async def _send_chunk(self, ws, chunk: Chunk, sent: dict[str, int]) -> None:
+        name = chunk.type.name.lower()
+        if name in sent:
+            sent[name] += len(chunk.payload)
+        await self._send_bytes(ws, chunk.pack())
 
     async def _await_ack(self, ws, frame: int) -> None:
         """Virtual time: wait until the client has shown `frame`. A request that comes
@@ -409,6 +445,8 @@ def serve(config: ServerConfig) -> None:
         finally:
             await runner.cleanup()
             server.worker.close()
+            if server.pricer is not None:
+                server.pricer.close()
 
     try:
         asyncio.run(main())

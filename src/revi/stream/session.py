@@ -10,17 +10,17 @@ the rendering and encoding of frames is `revi.stream.producer`.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from revi import render
 from revi.codec.mask import MASK_CRF
 from revi.codec.video import Recipe
-from revi.measure.rate import RateChoice, layer_crf, visually_lossless
-from revi.measure.split import composite_frames, host_view, render_client, static_shadows_reach
+from revi.measure.rate import RateChoice, visually_lossless
+from revi.measure.split import host_view, static_shadows_reach
 from revi.render.pool import RendererPool
-from revi.render.view import SplitView, draw_server
+from revi.render.view import SplitView
 from revi.scene.host import SceneHost
 from revi.stream.manifest import (
     MASK_METHODS,
@@ -38,8 +38,9 @@ from revi.stream.negotiation import (
     build_manifest,
     validate_request,
 )
+from revi.stream.pricing import ProbeJob, RateJob, run_job
 from revi.stream.probe import PRICES, Probe, probe, probe_frames
-from revi.stream.producer import FrameProducer
+from revi.stream.producer import FrameProducer, ProducedFrame
 from revi.stream.wire import Chunk, ChunkType
 
 __all__ = ["RequestError", "ServerSession", "StreamOptions"]
@@ -72,10 +73,13 @@ class ServerSession:
         mode: str,
         options: StreamOptions,
         renderers: RendererPool | None = None,
+        full_cloud: bool = False,
     ):
         """The session's setup: seconds of rendering and encoding (run it off the event
         loop: revi.stream.server does). `renderers`: a pool to borrow the renderer from
-        (a server's), else the session opens its own."""
+        (a server's), else the session opens its own. `full_cloud`: the plain full-cloud
+        stream, the baseline (everything at the visually-lossless CRF; no probe, no
+        manifests)."""
         for name, value, allowed in (
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
@@ -84,6 +88,7 @@ class ServerSession:
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
+        self.full_cloud = full_cloud
         self.fps = host.scene.fps
         self._renderers = renderers
         self.renderer = renderers.acquire() if renderers else render.open(host.scene)
@@ -95,7 +100,8 @@ class ServerSession:
 
     def _set_up(self, host: SceneHost, mode: str, options: StreamOptions) -> None:
         self.width, self.height = self.renderer.size
-        self.static_shadows = static_shadows_reach(host, self.renderer)
+        # The full cloud draws no split: no shadows to check, no prices to probe.
+        self.static_shadows = not self.full_cloud and static_shadows_reach(host, self.renderer)
         first = probe_frames(*host.intervals()[0])
         recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
         crf = options.crf
@@ -111,12 +117,12 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
-        self._probe = self.measure(first)
+        self._probe = None if self.full_cloud else self.measure(first)
         self.producer = self._producer()
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
         self.split = RequestedSplit((), tuple(host.ids), {})
-        full_cloud = self._view(self.split)
+        full_cloud = self.view_of(self.split)
         self.producer.start_interval(full_cloud, {}, self.layer_crf)
         self._requested = -1
         self.manifest: Manifest | None = None
@@ -132,7 +138,8 @@ class ServerSession:
         coded = self.options.mask == "video"
         return FrameProducer(self.host, self.renderer, self.recipe, self.options.mask_crf, coded)
 
-    def _view(self, split: RequestedSplit) -> SplitView:
+    def view_of(self, split: RequestedSplit) -> SplitView:
+        """What `split` looks like on this session's scene and mask."""
         coded = self.options.mask == "video"
         return host_view(self.host, split.client, split.server, coded, self.static_shadows)
 
@@ -159,6 +166,8 @@ class ServerSession:
             width=self.width,
             height=self.height,
             interval=spec.interval,
+            video=self.video(),
+            full_cloud=self.full_cloud,
             mode=self.mode,
             mask=self.options.mask,
             static_shadows=self.static_shadows,
@@ -179,11 +188,9 @@ class ServerSession:
             for a, cb in self.host.codebooks.items()
         ]
 
-    def make_manifest(self, index: int) -> Manifest:
-        """The manifest of interval `index`, from the previous interval's probe."""
-        if index > 0:
-            self._probe = self.measure(probe_frames(*self.host.intervals()[index - 1]))
-        video = VideoRepresentation(
+    def video(self) -> VideoRepresentation:
+        """The session's recipe, as the welcome and every manifest state it."""
+        return VideoRepresentation(
             codec=self.producer.video_recipe.codec,
             width=self.width,
             height=self.height,
@@ -193,11 +200,34 @@ class ServerSession:
             gop=self.recipe.gop,
             target_vmaf=self.options.target_vmaf,
         )
+
+    def make_manifest(self, index: int, measured: Probe | None = None) -> Manifest:
+        """The manifest of interval `index`, from the previous interval's probe: the one
+        `measured` (a live server measures it beside the stream: `probe_job`), else
+        measured here and now."""
+        if index > 0:
+            self._probe = measured or self.run(self.probe_job(index - 1))
         estimates = self._estimates(index, self._probe)
         self.manifest = build_manifest(
-            self.id, index, self.host, estimates, video, self.options.refresh
+            self.id, index, self.host, estimates, self.video(), self.options.refresh
         )
         return self.manifest
+
+    def probe_job(self, interval: int) -> ProbeJob:
+        """The probe of interval `interval`'s first frames, as a job."""
+        prices = None if self.estimator is not None else self.options.prices
+        return ProbeJob(
+            tuple(probe_frames(*self.host.intervals()[interval])),
+            self.recipe,
+            prices,
+            self.mode,
+            self.layer_crf,
+            self.static_shadows,
+        )
+
+    def run(self, job: ProbeJob | RateJob):
+        """A job on the session's own renderer (the frames wait for it)."""
+        return run_job(self.renderer, self.host, job)
 
     @property
     def probe(self) -> Probe:
@@ -205,19 +235,13 @@ class ServerSession:
         return self._probe
 
     def measure(self, frames: list[int]) -> Probe:
-        """The probe: the whole scene always, each asset's price unless an estimator
-        predicts them."""
+        """The probe of `frames`: the whole scene always, each asset's price unless an
+        estimator predicts them."""
         prices = None if self.estimator is not None else self.options.prices
-        return probe(
-            self.renderer,
-            self.host,
-            frames,
-            self.recipe,
-            prices,
-            self.mode,
-            self.layer_crf,
-            self.static_shadows,
+        job = ProbeJob(
+            tuple(frames), self.recipe, prices, self.mode, self.layer_crf, self.static_shadows
         )
+        return self.run(job)
 
     def _estimates(self, index: int, p: Probe) -> Estimates:
         """The probe's prices, or the estimator's from the features of the frames before
@@ -243,17 +267,26 @@ class ServerSession:
     def apply(self, request: Request) -> None:
         """Take the client's split; RequestError (and the split unchanged) if it does not
         fit the current manifest."""
-        self.split = validate_request(self.manifest, request)
-        self._requested = request.interval
+        self.adopt(self.check(request), request.interval)
 
-    def begin_interval(self, index: int) -> Accepted:
+    def check(self, request: Request) -> RequestedSplit:
+        """The client's split if it fits the current manifest, else RequestError."""
+        return validate_request(self.manifest, request)
+
+    def adopt(self, split: RequestedSplit, interval: int) -> None:
+        """A checked split, for interval `interval` on."""
+        self.split, self._requested = split, interval
+
+    def begin_interval(self, index: int, choice: RateChoice | None = None) -> Accepted:
         """Start interval `index` on the current split: the client's view of it, the
-        server layer's CRF (searched on the interval's first frames so that the composite
-        meets the target), and the message saying what the frames follow."""
-        frames = self.host.interval_frames(index)
+        server layer's CRF (`choice`, searched beside a live stream by `rate_job`; else
+        searched here on the interval's own first frames so that the composite meets the
+        target), and the message saying what the frames follow."""
         split = self.split
-        view = self._view(split)
-        choice = self._layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
+        view = self.view_of(split)
+        if choice is None:
+            frames = self.host.interval_frames(index)
+            choice = self.layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
         self.layer_crf = choice.crf
         self.rate_log.append(choice)
         self.producer.start_interval(view, split.d, choice.crf)
@@ -268,27 +301,44 @@ class ServerSession:
             rate_ms=choice.ms,
         )
 
-    def _layer_rate(self, view: SplitView, frames: list[int]) -> RateChoice:
-        """The server layer's CRF: searched on the composite from the last one, or (a
-        fixed CRF, the "scene" rule, nothing on the server, or nothing on the client: the
-        layer is then the full cloud) the full scene's."""
-        crf = int(self.recipe.crf)
+    def layer_rate(self, view: SplitView, frames: list[int]) -> RateChoice:
+        """The server layer's CRF for `view`, searched on `frames` here and now."""
+        job = self.rate_job(view, frames)
+        return self.run(job) if isinstance(job, RateJob) else job
+
+    def rate_job(
+        self, view: SplitView, frames: list[int], d: dict[str, int] | None = None
+    ) -> RateJob | RateChoice:
+        """The search for the server layer's CRF on the composite, from the last one, as
+        a job; or the choice itself where there is nothing to search (a fixed CRF, the
+        "scene" rule, nothing on the server, or nothing on the client: the layer is then
+        the full cloud): the full scene's."""
         fixed = self.options.crf is not None or self.options.rate == "scene"
         if fixed or not view.server or not view.client:
-            return RateChoice(crf, 0.0, 0.0, 0, False)
-        started = time.perf_counter()
-        reference = [self.renderer.render(f).rgb for f in frames]
-        # The client's part as the client will draw it: posed from the decoded weights.
-        client = [render_client(self.renderer, f, view, self.host, self.split.d) for f in frames]
-        parts = [draw_server(self.renderer, f, view) for f in frames]
-        scored, _ = composite_frames(parts, client, view, reference, self.fps, self.recipe)
+            return RateChoice(int(self.recipe.crf), 0.0, 0.0, 0, False)
         target = self.options.target_vmaf + self.options.vmaf_margin
-        floor = self.options.target_vmaf
-        choice = layer_crf(scored, self.recipe, target, self.layer_crf, floor)
-        return replace(choice, ms=1000 * (time.perf_counter() - started))
+        return RateJob(
+            view,
+            tuple(frames),
+            dict(self.split.d if d is None else d),
+            self.recipe,
+            target,
+            self.options.target_vmaf,
+            self.layer_crf,
+        )
+
+    def kept_rate(self) -> RateChoice:
+        """The last interval's CRF, for an interval whose search did not finish in time."""
+        return RateChoice(self.layer_crf, 0.0, 0.0, 0, False)
+
+    def produce(self, frame: int) -> ProducedFrame:
+        return self.producer.produce(frame)
 
     def frame_chunks(self, frame: int) -> list[Chunk]:
-        return self.producer.chunks(frame)
+        """`frame`'s chunks, END last, its times counted from when it began (virtual
+        time: a frame is due when the last one has been shown)."""
+        made = self.produce(frame)
+        return made.chunks(due=made.started, sent=time.monotonic())
 
     def close(self) -> None:
         """Give the renderer back to the pool it came from, or close the session's own."""

@@ -40,13 +40,43 @@ class ChunkType(IntEnum):
     WEIGHTS = 3  # a control-weight packet of a client-rendered asset
     SHADOW = 4  # a control-weight packet of a server-rendered asset (its shadows only)
     STATE = 5  # camera-to-world (16 float32) then x, y, z, intensity per light (float32)
-    END = 6  # the frame is complete (no payload)
+    END = 6  # the frame is complete; its payload: the server's times (`ServerTimes`)
     MODEL = 7  # an asset's weight decoder (npz, sent once after the welcome)
 
 
 # The media streams, in the order a frame's chunks go out (END follows them).
 MEDIA = (ChunkType.STATE, ChunkType.VIDEO, ChunkType.MASK, ChunkType.WEIGHTS, ChunkType.SHADOW)
 POSES = (ChunkType.WEIGHTS, ChunkType.SHADOW)  # the pose packets' streams
+
+
+@dataclass(frozen=True)
+class ServerTimes:
+    """When the server made a frame, in ms after the frame was due on the server's clock
+    (its stream's start + frame / fps): the END chunk's payload, so the client measures
+    each frame's lateness and latency instead of inferring them."""
+
+    render_start_ms: float
+    render_end_ms: float  # the server set drawn (and its map, its poses)
+    encode_end_ms: float  # every stream encoded
+    send_ms: float  # the frame's first chunk handed to the socket
+
+    FORMAT = struct.Struct(">4f")
+
+    def pack(self) -> bytes:
+        return self.FORMAT.pack(
+            self.render_start_ms, self.render_end_ms, self.encode_end_ms, self.send_ms
+        )
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> ServerTimes | None:
+        """The times an END chunk carries (None: it carries none, an empty payload)."""
+        if not payload:
+            return None
+        if len(payload) != cls.FORMAT.size:
+            raise ProtocolError(
+                f"END chunk of {len(payload)} bytes: the server's times take {cls.FORMAT.size}"
+            )
+        return cls(*cls.FORMAT.unpack(payload))
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,182 @@
+"""A realtime session's streaming, on the server: frames paced at fps, and the next
+interval priced beside them, so that nothing but the frame is on its critical path.
+
+Each frame goes out at its due time (the stream's start + frame / fps); one that cannot
+start within a frame period of it is dropped and counted, never queued. While interval i
+plays, its first frames are probed in the pricer process (`revi.stream.pricer`), the
+manifest of i+1 goes out, the client's request comes back (read as it comes, beside the
+frames) and the server layer's CRF for that split is searched, again in the pricer. At
+i+1's first frame the split and CRF it brought are taken if they are ready; if not, the
+interval goes on with the last ones and the miss is counted. The client therefore
+decides i+1 before it has seen all of i: its feedback is one interval older than in
+virtual time.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import time
+from dataclasses import dataclass
+
+from revi.measure.rate import RateChoice
+from revi.stream.manifest import Accepted, Request
+from revi.stream.negotiation import RequestedSplit, RequestError
+from revi.stream.session import ServerSession
+from revi.stream.wire import ProtocolError
+
+log = logging.getLogger("revi.stream.server")
+
+
+@dataclass(frozen=True)
+class _Prepared:
+    """What the next interval will follow: the client's checked split and its CRF."""
+
+    split: RequestedSplit
+    interval: int
+    rate: RateChoice
+
+
+class Cpu:
+    """The server process's CPU seconds for a session: from its hello, and its setup
+    (to the first frame). The process's, so concurrent sessions count in each other's."""
+
+    def __init__(self) -> None:
+        self.started = time.process_time()
+        self.setup = 0.0
+        self._setting_up = True
+
+    def setup_done(self) -> None:
+        if self._setting_up:
+            self.setup, self._setting_up = self.total(), False
+
+    def total(self) -> float:
+        return time.process_time() - self.started
+
+
+class LiveStream:
+    def __init__(self, server, ws, session: ServerSession, pace: float | None = None):
+        """`server`: the `revi.stream.server.Server` whose render thread, pricer and
+        sends the stream uses; `pace`: frames per second (default: the scene's fps)."""
+        self.server, self.ws, self.session = server, ws, session
+        self.loop = asyncio.get_running_loop()
+        self.period = 1.0 / (pace or session.fps)
+        self.start: float | None = None  # frame f is due at start + f * period
+        self.dropped = 0  # frames that could not start within a period of their due time
+        self.missed = 0  # intervals whose split or CRF was not ready at their first frame
+        self.requests: asyncio.Queue = asyncio.Queue()
+        self.reader: asyncio.Task | None = None
+        self.prepared: asyncio.Task | None = None
+
+    async def begin(self, index: int) -> Accepted:
+        """Interval `index` on what was prepared for it, or on the last split and CRF."""
+        task, self.prepared = self.prepared, None
+        ready = None
+        if task is not None:
+            if task.done() and not task.cancelled() and task.exception() is None:
+                ready = task.result()
+            else:
+                if task.done() and not task.cancelled():
+                    log.warning("session %s: pricing failed: %s", self.session.id, task.exception())
+                task.cancel()
+                with contextlib.suppress(asyncio.CancelledError, Exception):
+                    await task
+                self.missed += 1
+        rate = self.session.kept_rate()
+        if ready is not None:
+            self.session.adopt(ready.split, ready.interval)
+            rate = ready.rate
+        return await self.server.worker.run(self.session.begin_interval, index, rate)
+
+    async def frames(self, index: int, first: int, end: int, sent: dict[str, int]) -> None:
+        """Interval `index`'s frames at their due times, the next interval priced beside."""
+        if self.reader is None:  # from here on the client's messages are read as they come
+            self.reader = asyncio.create_task(self._read())
+        if self.start is None:
+            self.start = self.loop.time() - first * self.period
+        session = self.session
+        intervals = len(session.host.intervals())
+        upcoming = index + 1
+        offered = upcoming < intervals and upcoming % session.options.refresh == 0
+        if offered and not session.full_cloud:
+            self.prepared = asyncio.create_task(self._prepare(index))
+        for frame in range(first, end):
+            due = self.start + frame * self.period
+            await asyncio.sleep(max(0.0, due - self.loop.time()))
+            self._check_reader()
+            if self.loop.time() > due + self.period:  # it cannot be on time
+                self.dropped += 1
+                continue
+            made = await self.server.worker.run(session.produce, frame)
+            for chunk in made.chunks(due, self.loop.time()):
+                await self.server._send_chunk(self.ws, chunk, sent)
+
+    async def _prepare(self, index: int) -> _Prepared | None:
+        """Price interval index + 1 from interval `index`'s first frames (once they have
+        played: a live game has no later state), offer it, take the client's request
+        and search its CRF. None: no valid request (the last split goes on)."""
+        session, server = self.session, self.server
+        job = session.probe_job(index)
+        await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
+        measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
+        manifest = await self.loop.run_in_executor(None, session.make_manifest, index + 1, measured)
+        await server._send(self.ws, manifest)
+        request = await self._request(index + 1)
+        if request is None:
+            return None
+        try:
+            split = session.check(request)
+        except RequestError as err:
+            await server._send_error(self.ws, err.code, str(err))
+            return None
+        job = session.rate_job(session.view_of(split), list(job.frames), split.d)
+        rate = job if isinstance(job, RateChoice) else None
+        if rate is None:
+            rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))
+        return _Prepared(split, request.interval, rate)
+
+    def _due(self, frame: int) -> float:
+        return self.start + frame * self.period
+
+    async def _request(self, interval: int) -> Request | None:
+        """The client's request for `interval`; None for one that does not parse."""
+        while True:
+            message = await self.requests.get()
+            if isinstance(message, ProtocolError):
+                await self.server._send_error(self.ws, "bad-request", str(message))
+                return None
+            if message.interval == interval:
+                return message
+            await self.server._send_error(
+                self.ws,
+                "late-request",
+                f"the request for interval {message.interval} came after its frames began",
+            )
+
+    async def _read(self) -> None:
+        """The client's messages as they come: requests (or what failed to parse as one)
+        to the queue; a close or a lost connection ends the reader and, at the next
+        frame, the stream."""
+        while True:
+            try:
+                message = await self.server._receive(self.ws, Request, timeout=None)
+            except ProtocolError as err:
+                message = err
+            await self.requests.put(message)
+
+    def _check_reader(self) -> None:
+        if self.reader is not None and self.reader.done() and not self.reader.cancelled():
+            error = self.reader.exception()
+            if error is not None:
+                raise error
+
+    def pricing_cpu_s(self) -> float:
+        """The CPU the pricer spent on this session's jobs."""
+        pricer = self.server.pricer
+        return pricer.cpu_s.get(self.session.id, 0.0) if pricer is not None else 0.0
+
+    def close(self) -> None:
+        for task in (self.reader, self.prepared):
+            if task is not None:
+                task.cancel()
