@@ -6,8 +6,11 @@ import asyncio
 import json
 
 import aiohttp
+import numpy as np
 import pytest
+from PIL import Image
 
+from revi.experiments.stream_report import plot_timing
 from revi.scene.scenarios import write_scene
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import (
@@ -173,3 +176,7 @@ def test_real_time_paces_and_counts_late_frames(calibration, tmp_path):
             assert f["latency_ms"] >= t["send_ms"] and f["display_s"] >= f["arrival_s"]
     assert summary.latency_ms["p50"] <= summary.latency_ms["p95"] <= summary.latency_ms["p99"]
     assert summary.stall_max_ms >= 1000 / fps * 0.9 and summary.server_cpu_s > 0
+    # The report draws each frame's due and display times, and no plot for virtual time.
+    picture = plot_timing(tmp_path / "rt", "realtime")
+    assert picture.stat().st_size > 10_000
+    assert np.asarray(Image.open(picture)).std() > 10  # not a blank canvas

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from revi.experiments.stream_report import plot_timing
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.play import play
 from revi.stream.pricer import Pricer, PricerError
@@ -30,6 +31,7 @@ def test_the_full_cloud_streams_everything_as_one_video(stream_scene, tmp_path):
     assert abs(summary.bitrate_saving) < 0.05, summary.bitrate_saving
     assert summary.vmaf >= 93 and summary.mean_client_ms == 0
     assert summary.server_cpu_s > summary.server_setup_cpu_s > 0
+    assert plot_timing(tmp_path / "fc", "virtual time") is None
 
 
 def test_the_pricer_prices_as_the_session_does_and_skips_what_is_cancelled(stream_host):

@@ -175,7 +175,7 @@ def start_server(scene_dir: Path, paper: bool = False) -> tuple[subprocess.Popen
 
 def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> dict:
     """The demo (`plan` overrides the embedded default, e.g. for a tiny test run)."""
-    from revi.experiments.stream_report import headline, plot_run, write_html
+    from revi.experiments.stream_report import headline, plot_run, plot_timing, write_html
 
     plan = plan or (QUICK if quick else DEMO)
     started = time.perf_counter()
@@ -197,7 +197,9 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         summaries[run.name] = _play(scenes[run.camera], out / run.name, run, out / "reference")
         folders[run.name] = out / run.name
         server = "the paper's configuration" if run.paper else "ours"
-        plot_run(folders[run.name], f"{run.name}: {run.mode}, target {run.theta}, {server}")
+        title = f"{run.name}: {run.mode}, target {run.theta}, {server}"
+        plot_run(folders[run.name], title)
+        plot_timing(folders[run.name], title)
         took = time.perf_counter() - t0
         print(f"{run.name} ({took:.0f} s): {headline(summaries[run.name])}", flush=True)
     figures = {}

@@ -35,6 +35,43 @@ def plot_run(folder: Path, title: str) -> Path:
     return path
 
 
+def plot_timing(folder: Path, title: str) -> Path | None:
+    """folder/timing.png for a live run (None otherwise): each frame's due and display
+    times (late frames marked where they were due), and each frame's latency against
+    the frame period."""
+    summary, frames, _ = load_run(folder)
+    if not summary.realtime:
+        return None
+    path = folder / "timing.png"
+    # Dropped frames never came, so they carry no due time: the clock's line gives it.
+    timed = [f for f in frames if f["due_s"] is not None]
+    numbers, due = [f["frame"] for f in timed], [f["due_s"] for f in timed]
+    period_ms = 1000 * (due[-1] - due[0]) / max(numbers[-1] - numbers[0], 1)
+    shown = [f for f in frames if f["display_s"] is not None]
+    late = [f["frame"] for f in frames if f["late"]]
+    with figure(path, ncols=2, figsize=(12, 3.8)) as (fig, axes):
+        ax = axes[0]
+        ax.plot(numbers, due, "k-", label="due")
+        shown_at = [f["display_s"] for f in shown]
+        ax.plot([f["frame"] for f in shown], shown_at, "C0.", ms=3, label="displayed")
+        if late:
+            ax.plot(late, np.interp(late, numbers, due), "rx", label=f"late ({len(late)})")
+        ax.set(xlabel="frame", ylabel="s on the due clock", title="due and display times")
+        ax.legend(fontsize=8)
+        ax = axes[1]
+        ax.plot([f["frame"] for f in shown], [f["latency_ms"] for f in shown], "C0.-", ms=3)
+        for n in (1, 2, 3):
+            ax.axhline(n * period_ms, color="0.6", ls=":", lw=1)
+        ax.set(
+            xlabel="frame",
+            ylabel="ms",
+            title=f"latency, due to display (dotted: 1-3 frame periods of {period_ms:.0f} ms)",
+            ylim=(0, None),
+        )
+        fig.suptitle(title)
+    return path
+
+
 def _plot_intervals(axes, summary: RunSummary, intervals: list[dict]) -> None:
     t = np.array([i["interval"] for i in intervals])
     ax = axes[0]
@@ -80,6 +117,21 @@ def headline(s: RunSummary) -> str:
         f"{s.mean_client_time:.2f} of the full render, VMAF {s.vmaf:.1f} "
         f"(min {s.vmaf_min:.1f}), k per interval {list(s.k)}"
     )
+
+
+def _timing_section(s: RunSummary, rel: Path, name: str) -> str:
+    """A live run's timing: its figures and timing.png."""
+    if not s.realtime:
+        return ""
+    latency = s.latency_ms or {}
+    figures = (
+        f"Live: {100 * s.late_fraction:.1f}% of frames late ({s.dropped_frames} dropped by "
+        f"the server), longest stall {s.stall_max_ms or 0:.0f} ms, latency p50 "
+        f"{latency.get('p50', 0):.0f} / p95 {latency.get('p95', 0):.0f} / p99 "
+        f"{latency.get('p99', 0):.0f} ms, server CPU {s.server_cpu_s or 0:.1f} s."
+    )
+    return f"""<p>{html.escape(figures)}</p>
+<img src="{rel}/timing.png" alt="frame timing of {html.escape(name)}" width="100%">"""
 
 
 def _comparison(pairs, summaries: dict[str, RunSummary]) -> str:
@@ -162,6 +214,7 @@ as stars (whole clip). The numbers: <a href="{csv_rel}">{csv_rel.name}</a>.</p>
 <h2>{html.escape(name)}: {html.escape(s.mode)}, target {s.target_time}</h2>
 <p>{html.escape(headline(s))}. Streams (kbps): {html.escape(kbps)}.</p>
 <img src="{rel}/report.png" alt="per-interval plots of {html.escape(name)}" width="100%">
+{_timing_section(s, rel, name)}
 <p>The composite the client showed:</p>
 <video src="{rel}/composite.mp4" controls loop muted width="640"></video>
 <p>Its worst frame (VMAF {s.vmaf_min:.1f}): composite | full render | difference x4</p>

@@ -27,6 +27,7 @@ from revi.stream.session import ServerSession
 from revi.stream.wire import ProtocolError
 
 log = logging.getLogger("revi.stream.server")
+SETTLE = 60.0  # seconds the bye waits for the session's last pricing job, to count its CPU
 
 
 @dataclass(frozen=True)
@@ -110,7 +111,7 @@ class LiveStream:
                 continue
             made = await self.server.worker.run(session.produce, frame)
             for chunk in made.chunks(due, self.loop.time()):
-                await self.server._send_chunk(self.ws, chunk, sent)
+                await self.server.send_chunk(self.ws, chunk, sent)
 
     async def _prepare(self, index: int) -> _Prepared | None:
         """Price interval index + 1 from interval `index`'s first frames (once they have
@@ -121,14 +122,14 @@ class LiveStream:
         await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
         measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
         manifest = await self.loop.run_in_executor(None, session.make_manifest, index + 1, measured)
-        await server._send(self.ws, manifest)
+        await server.send(self.ws, manifest)
         request = await self._request(index + 1)
         if request is None:
             return None
         try:
             split = session.check(request)
         except RequestError as err:
-            await server._send_error(self.ws, err.code, str(err))
+            await server.send_error(self.ws, err.code, str(err))
             return None
         job = session.rate_job(session.view_of(split), list(job.frames), split.d)
         rate = job if isinstance(job, RateChoice) else None
@@ -144,11 +145,11 @@ class LiveStream:
         while True:
             message = await self.requests.get()
             if isinstance(message, ProtocolError):
-                await self.server._send_error(self.ws, "bad-request", str(message))
+                await self.server.send_error(self.ws, "bad-request", str(message))
                 return None
             if message.interval == interval:
                 return message
-            await self.server._send_error(
+            await self.server.send_error(
                 self.ws,
                 "late-request",
                 f"the request for interval {message.interval} came after its frames began",
@@ -160,7 +161,7 @@ class LiveStream:
         frame, the stream."""
         while True:
             try:
-                message = await self.server._receive(self.ws, Request, timeout=None)
+                message = await self.server.receive(self.ws, Request, timeout=None)
             except ProtocolError as err:
                 message = err
             await self.requests.put(message)
@@ -171,10 +172,14 @@ class LiveStream:
             if error is not None:
                 raise error
 
-    def pricing_cpu_s(self) -> float:
-        """The CPU the pricer spent on this session's jobs."""
+    async def finish(self) -> float:
+        """The stream's end: its pricing stopped, and the CPU the pricer spent on this
+        session's jobs, the one still running when it ended included (waited for)."""
+        self.close()
         pricer = self.server.pricer
-        return pricer.cpu_s.get(self.session.id, 0.0) if pricer is not None else 0.0
+        if pricer is None:
+            return 0.0
+        return await self.loop.run_in_executor(None, pricer.settle, self.session.id, SETTLE)
 
     def close(self) -> None:
         for task in (self.reader, self.prepared):

@@ -44,9 +44,9 @@ class Pricer:
         child.close()
         self._ids = itertools.count()
         self._futures: dict[int, Future] = {}
-        self._owners: dict[int, str] = {}
+        self._owners: dict[int, str] = {}  # every job sent and not yet answered
         self.cpu_s: dict[str, float] = {}  # CPU seconds of the jobs run, by owner
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()
         self._reader = threading.Thread(target=self._read, name="revi-pricer", daemon=True)
         self._reader.start()
 
@@ -76,6 +76,7 @@ class Pricer:
                     future = self._futures.pop(number, None)
                     owner = self._owners.pop(number, "")
                     self.cpu_s[owner] = self.cpu_s.get(owner, 0.0) + cpu
+                    self._lock.notify_all()
                 if future is None or not future.set_running_or_notify_cancel():
                     continue
                 if ok:
@@ -84,10 +85,18 @@ class Pricer:
                     future.set_exception(PricerError(value))
         except (EOFError, OSError):
             with self._lock:
-                pending, self._futures = self._futures, {}
+                pending, self._futures, self._owners = self._futures, {}, {}
+                self._lock.notify_all()
             for future in pending.values():
                 if future.set_running_or_notify_cancel():
                     future.set_exception(PricerError("the pricer process ended"))
+
+    def settle(self, owner: str, timeout: float) -> float:
+        """Wait (up to `timeout` s) until every job of `owner` has been answered, run or
+        skipped, so that its CPU is all counted; the owner's CPU seconds."""
+        with self._lock:
+            self._lock.wait_for(lambda: owner not in self._owners.values(), timeout)
+            return self.cpu_s.get(owner, 0.0)
 
     def close(self) -> None:
         with contextlib.suppress(OSError):
@@ -120,7 +129,10 @@ def _serve(conn, folder: str, codebooks: dict[str, bytes]) -> None:
                 if kind == "stop":
                     return
                 if kind == "cancel":
+                    skipped = [n for n, _ in queue if n == number]
                     queue = [(n, j) for n, j in queue if n != number]
+                    for n in skipped:  # answered, so its owner knows it never ran
+                        conn.send((n, False, "cancelled before it ran", 0.0))
                 else:
                     queue.append((number, job))
             number, job = queue.pop(0)

@@ -154,12 +154,12 @@ class Server:
         admitted = kept = False
         reason = "end of clip"
         try:
-            hello = await self._receive(ws, Hello, timeout=self.config.hello_timeout)
+            hello = await self.receive(ws, Hello, timeout=self.config.hello_timeout)
             if hello.resume is not None:
                 held = self.kept.pop(hello.resume, None)
                 if held is None:
                     reason = "unknown resume token"
-                    await self._send_error(
+                    await self.send_error(
                         ws, "unknown-session", "no session to resume (its grace ran out?)", True
                     )
                     return ws
@@ -174,7 +174,7 @@ class Server:
             else:
                 if self.admitted >= self.config.max_sessions:
                     reason = "busy"
-                    await self._send_error(
+                    await self.send_error(
                         ws, "busy", f"{self.admitted} sessions already: try again later", fatal=True
                     )
                     return ws
@@ -210,7 +210,7 @@ class Server:
             reason = "client went silent"
         except ProtocolError as err:
             reason = f"protocol error: {err}"
-            await self._send_error(ws, "protocol", str(err), fatal=True)
+            await self.send_error(ws, "protocol", str(err), fatal=True)
         finally:
             if kept and session is not None and token and self.config.grace > 0:
                 self._keep(session, token, progress[0] + 1, reason)
@@ -256,10 +256,10 @@ class Server:
         if first_interval:
             welcome = welcome.model_copy(update={"resumed_at": first_interval})
             await self.worker.run(session.restart_streams)
-        await self._send(ws, welcome)
+        await self.send(ws, welcome)
         if not first_interval:
             for chunk in session.model_chunks():
-                await self._send_bytes(ws, chunk.pack())
+                await self.send_bytes(ws, chunk.pack())
         stream = LiveStream(self, ws, session, hello.pace) if hello.realtime else None
         try:
             await self._intervals(ws, session, first_interval, progress, cpu, stream)
@@ -267,8 +267,8 @@ class Server:
             if stream is not None:
                 stream.close()
         dropped, missed = (stream.dropped, stream.missed) if stream else (0, 0)
-        pricing = stream.pricing_cpu_s() if stream else 0.0
-        await self._send(
+        pricing = await stream.finish() if stream else 0.0
+        await self.send(
             ws,
             Bye(
                 frames=self.host.scene.frames,
@@ -293,11 +293,11 @@ class Server:
                 if not session.full_cloud and (
                     index % session.options.refresh == 0 or index == first_interval
                 ):
-                    await self._send(ws, await self.worker.run(session.make_manifest, index))
+                    await self.send(ws, await self.worker.run(session.make_manifest, index))
                     await self._take_request(ws, session)
                 accepted = await self.worker.run(session.begin_interval, index)
                 cpu.setup_done()
-            await self._send(ws, accepted)
+            await self.send(ws, accepted)
             sent = {"video": 0, "mask": 0, "weights": 0, "shadow": 0, "state": 0}
             session.render_seconds.clear()
             if stream is not None:
@@ -305,26 +305,26 @@ class Server:
             else:
                 for frame in range(first, end):
                     for chunk in await self.worker.run(session.frame_chunks, frame):
-                        await self._send_chunk(ws, chunk, sent)
+                        await self.send_chunk(ws, chunk, sent)
                     await self._await_ack(ws, frame)
                     await asyncio.sleep(0)  # let other sessions run
             seconds = session.render_seconds
             ms = 1000 * sum(seconds) / len(seconds) if seconds else 0.0
-            await self._send(ws, IntervalEnd(interval=index, server_render_ms=ms, bytes=sent))
+            await self.send(ws, IntervalEnd(interval=index, server_render_ms=ms, bytes=sent))
 
-    async def _send_chunk(self, ws, chunk: Chunk, sent: dict[str, int]) -> None:
+    async def send_chunk(self, ws, chunk: Chunk, sent: dict[str, int]) -> None:
         name = chunk.type.name.lower()
         if name in sent:
             sent[name] += len(chunk.payload)
-        await self._send_bytes(ws, chunk.pack())
+        await self.send_bytes(ws, chunk.pack())
 
     async def _await_ack(self, ws, frame: int) -> None:
         """Virtual time: wait until the client has shown `frame`. A request that comes
         after its interval started is refused (the split was kept) and not fatal."""
         while True:
-            message = await self._receive(ws, (Ack, Request), timeout=self.config.silence_timeout)
+            message = await self.receive(ws, (Ack, Request), timeout=self.config.silence_timeout)
             if isinstance(message, Request):
-                await self._send_error(
+                await self.send_error(
                     ws,
                     "late-request",
                     f"the request for interval {message.interval} came after its frames began",
@@ -338,18 +338,18 @@ class Server:
         """Wait for the interval's request; on a timeout or a bad request, keep the last
         split (and say why, for a bad one)."""
         try:
-            request = await self._receive(ws, Request, timeout=self.config.request_timeout)
+            request = await self.receive(ws, Request, timeout=self.config.request_timeout)
         except TimeoutError:
             return
         except ProtocolError as err:
-            await self._send_error(ws, "bad-request", str(err))
+            await self.send_error(ws, "bad-request", str(err))
             return
         try:
             session.apply(request)
         except RequestError as err:
-            await self._send_error(ws, err.code, str(err))
+            await self.send_error(ws, err.code, str(err))
 
-    async def _receive(self, ws, kind, timeout: float):
+    async def receive(self, ws, kind, timeout: float | None):
         """The next message, within `timeout` seconds of the call: a deadline, which the
         pings that aiohttp answers inside `receive` do not push back (its own timeout
         restarted at each ping: a client pinging every 10 s held its session forever)."""
@@ -368,11 +368,11 @@ class Server:
             raise ProtocolError(f"expected a {names}, got {message.type}")
         return message
 
-    async def _send(self, ws, message) -> None:
+    async def send(self, ws, message) -> None:
         _check_open(ws)
         await self._bounded(ws.send_str(message.model_dump_json()))
 
-    async def _send_bytes(self, ws, data: bytes) -> None:
+    async def send_bytes(self, ws, data: bytes) -> None:
         _check_open(ws)
         await self._bounded(ws.send_bytes(data))
 
@@ -385,7 +385,7 @@ class Server:
         except TimeoutError:
             raise _Stalled() from None
 
-    async def _send_error(self, ws, code: str, text: str, fatal: bool = False) -> None:
+    async def send_error(self, ws, code: str, text: str, fatal: bool = False) -> None:
         if not ws.closed:
             error = ErrorMessage(code=code, message=text, fatal=fatal).model_dump_json()
             with contextlib.suppress(_Stalled, ConnectionError):
