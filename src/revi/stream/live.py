@@ -3,13 +3,15 @@ interval priced beside them, so that nothing but the frame is on its critical pa
 
 Each frame goes out at its due time (the stream's start + frame / fps); one that cannot
 start within a frame period of it is dropped and counted, never queued. While interval i
-plays, its first frames are probed in the pricer process (`revi.stream.pricer`), the
+plays, its first frames (8, or its first half if shorter) are probed, once they have
+played, in the pricer process (`revi.stream.pricer`), the
 manifest of i+1 goes out, the client's request comes back (read as it comes, beside the
 frames) and the server layer's CRF for that split is searched, again in the pricer. At
 i+1's first frame the split and CRF it brought are taken if they are ready; if not, the
-interval goes on with the last ones and the miss is counted. The client therefore
-decides i+1 before it has seen all of i: its feedback is one interval older than in
-virtual time.
+interval goes on with the last ones and the miss is counted. With a manifest every r
+intervals (`revi serve --refresh r`) the pricing of interval i+r starts at i's frames and
+has r intervals to finish. The client therefore decides an interval before it has seen
+all of the one before: its feedback is an interval older than in virtual time.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from dataclasses import dataclass
 from revi.measure.rate import RateChoice
 from revi.stream.manifest import Accepted, Request
 from revi.stream.negotiation import RequestedSplit, RequestError
+from revi.stream.probe import PROBE_FRAMES
 from revi.stream.session import ServerSession
 from revi.stream.wire import ProtocolError
 
@@ -68,13 +71,13 @@ class LiveStream:
         self.missed = 0  # intervals whose split or CRF was not ready at their first frame
         self.requests: asyncio.Queue = asyncio.Queue()
         self.reader: asyncio.Task | None = None
-        self.prepared: asyncio.Task | None = None
+        self.prepared: tuple[int, asyncio.Task] | None = None  # (its interval, its pricing)
 
     async def begin(self, index: int) -> Accepted:
         """Interval `index` on what was prepared for it, or on the last split and CRF."""
-        task, self.prepared = self.prepared, None
         ready = None
-        if task is not None:
+        if self.prepared is not None and self.prepared[0] == index:
+            (_, task), self.prepared = self.prepared, None
             if task.done() and not task.cancelled() and task.exception() is None:
                 ready = task.result()
             else:
@@ -91,17 +94,20 @@ class LiveStream:
         return await self.server.worker.run(self.session.begin_interval, index, rate)
 
     async def frames(self, index: int, first: int, end: int, sent: dict[str, int]) -> None:
-        """Interval `index`'s frames at their due times, the next interval priced beside."""
+        """Interval `index`'s frames at their due times, the next manifest's interval
+        priced beside them (from this one's frames; with `refresh` r, a manifest every r
+        intervals, the pricing has r intervals to finish in)."""
         if self.reader is None:  # from here on the client's messages are read as they come
             self.reader = asyncio.create_task(self._read())
         if self.start is None:
             self.start = self.loop.time() - first * self.period
         session = self.session
-        intervals = len(session.host.intervals())
-        upcoming = index + 1
-        offered = upcoming < intervals and upcoming % session.options.refresh == 0
-        if offered and not session.full_cloud:
-            self.prepared = asyncio.create_task(self._prepare(index))
+        refresh = session.options.refresh
+        upcoming = (index // refresh + 1) * refresh  # the next interval with a manifest
+        offered = upcoming < len(session.host.intervals()) and not session.full_cloud
+        if offered and self.prepared is None:
+            task = asyncio.create_task(self._prepare(index, upcoming))
+            self.prepared = (upcoming, task)
         for frame in range(first, end):
             due = self.start + frame * self.period
             await asyncio.sleep(max(0.0, due - self.loop.time()))
@@ -113,17 +119,19 @@ class LiveStream:
             for chunk in made.chunks(due, self.loop.time()):
                 await self.server.send_chunk(self.ws, chunk, sent)
 
-    async def _prepare(self, index: int) -> _Prepared | None:
-        """Price interval index + 1 from interval `index`'s first frames (once they have
+    async def _prepare(self, index: int, upcoming: int) -> _Prepared | None:
+        """Price interval `upcoming` from interval `index`'s first frames (once they have
         played: a live game has no later state), offer it, take the client's request
         and search its CRF. None: no valid request (the last split goes on)."""
         session, server = self.session, self.server
-        job = session.probe_job(index)
+        # At most the interval's first half, so that the other half is left to price in.
+        first, end = session.host.intervals()[index]
+        job = session.probe_job(index, min(PROBE_FRAMES, max(1, (end - first) // 2)))
         await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
         measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
-        manifest = await self.loop.run_in_executor(None, session.make_manifest, index + 1, measured)
+        manifest = await self.loop.run_in_executor(None, session.make_manifest, upcoming, measured)
         await server.send(self.ws, manifest)
-        request = await self._request(index + 1)
+        request = await self._request(upcoming)
         if request is None:
             return None
         try:
@@ -182,6 +190,6 @@ class LiveStream:
         return await self.loop.run_in_executor(None, pricer.settle, self.session.id, SETTLE)
 
     def close(self) -> None:
-        for task in (self.reader, self.prepared):
+        for task in (self.reader, self.prepared[1] if self.prepared else None):
             if task is not None:
                 task.cancel()

@@ -26,6 +26,7 @@ from revi.scene.host import SceneHost
 
 log = logging.getLogger("revi.stream.pricer")
 NICENESS = 19  # Linux's lowest priority: under contention it gets ~1.5% of a core
+READY = -1  # the message number that says the process is ready for jobs
 
 
 class PricerError(Exception):
@@ -47,6 +48,7 @@ class Pricer:
         self._owners: dict[int, str] = {}  # every job sent and not yet answered
         self.cpu_s: dict[str, float] = {}  # CPU seconds of the jobs run, by owner
         self._lock = threading.Condition()
+        self.ready = threading.Event()  # set once the process has its scene and renderer
         self._reader = threading.Thread(target=self._read, name="revi-pricer", daemon=True)
         self._reader.start()
 
@@ -72,6 +74,9 @@ class Pricer:
         try:
             while True:
                 number, ok, value, cpu = self._conn.recv()
+                if number < 0:  # the process is ready
+                    self.ready.set()
+                    continue
                 with self._lock:
                     future = self._futures.pop(number, None)
                     owner = self._owners.pop(number, "")
@@ -119,6 +124,8 @@ def _serve(conn, folder: str, codebooks: dict[str, bytes]) -> None:
     host.codebooks = {a: Codebook.from_bytes(b) for a, b in codebooks.items()}
     queue: list[tuple[int, object]] = []
     with render.open(host.scene) as renderer:
+        renderer.render(0)  # its pipelines compiled before the first job
+        conn.send((READY, True, None, 0.0))
         while True:
             # Everything sent so far, so that a cancel overtakes the job it names.
             while not queue or conn.poll():

@@ -52,6 +52,7 @@ MAX_CLIENT_MESSAGE = 1 << 20
 # A session whose connection drops is kept this long for its client to resume it (at
 # the next interval), with its renderer and its place among max_sessions.
 GRACE = 10.0
+PRICER_START = 120.0  # seconds a live session waits for the pricer to load, at most
 log = logging.getLogger("revi.stream.server")
 
 
@@ -261,6 +262,10 @@ class Server:
             for chunk in session.model_chunks():
                 await self.send_bytes(ws, chunk.pack())
         stream = LiveStream(self, ws, session, hello.pace) if hello.realtime else None
+        if stream is not None and self.pricer is not None:  # part of the setup, not live
+            await asyncio.get_running_loop().run_in_executor(
+                None, self.pricer.ready.wait, PRICER_START
+            )
         try:
             await self._intervals(ws, session, first_interval, progress, cpu, stream)
         finally:

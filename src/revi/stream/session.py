@@ -39,7 +39,7 @@ from revi.stream.negotiation import (
     validate_request,
 )
 from revi.stream.pricing import ProbeJob, RateJob, run_job
-from revi.stream.probe import PRICES, Probe, probe, probe_frames
+from revi.stream.probe import PRICES, PROBE_FRAMES, Probe, probe, probe_frames
 from revi.stream.producer import FrameProducer, ProducedFrame
 from revi.stream.wire import Chunk, ChunkType
 
@@ -213,11 +213,11 @@ class ServerSession:
         )
         return self.manifest
 
-    def probe_job(self, interval: int) -> ProbeJob:
-        """The probe of interval `interval`'s first frames, as a job."""
+    def probe_job(self, interval: int, count: int = PROBE_FRAMES) -> ProbeJob:
+        """The probe of interval `interval`'s first `count` frames, as a job."""
         prices = None if self.estimator is not None else self.options.prices
         return ProbeJob(
-            tuple(probe_frames(*self.host.intervals()[interval])),
+            tuple(probe_frames(*self.host.intervals()[interval], count)),
             self.recipe,
             prices,
             self.mode,
