@@ -197,9 +197,12 @@ class ClientPipeline:
         estimates = self._estimates(m)
         split = self.control.decide(estimates, m.full_cloud_kbps, m.c_fixed)
         raw_c = set_time(estimates, split.client_ids, self.control.order, m.c_fixed)
+        # A live server takes a manifest's split at the first interval start after it is
+        # ready: one that comes once its interval has begun decides the next one.
+        begun = self.active.interval + 1 if self.active is not None else 0
         self.intervals.append(
             IntervalRecord(
-                m.interval,
+                max(m.interval, begun),
                 self.control.theta,
                 split.client_ids,
                 split.server_ids,
@@ -359,9 +362,12 @@ class ClientPipeline:
         return record
 
     def on_bye(self, bye: Bye) -> None:
-        """The session's end: the frames the server dropped at its very end filled in."""
+        """The session's end: the frames the server dropped at its very end filled in,
+        and a decision for an interval that never came (a late manifest's) let go."""
         self.bye = bye
         self._fill_dropped(bye.frames)
+        streamed = {f.interval for f in self.frames}
+        self.intervals = [r for r in self.intervals if r.interval in streamed]
 
     def _fill_dropped(self, frame: int) -> None:
         """The frames the server dropped before `frame` (it could not make them in time):

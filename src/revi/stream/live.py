@@ -8,7 +8,8 @@ played, in the pricer process (`revi.stream.pricer`), the
 manifest of i+1 goes out, the client's request comes back (read as it comes, beside the
 frames) and the server layer's CRF for that split is searched, again in the pricer. At
 i+1's first frame the split and CRF it brought are taken if they are ready; if not, the
-interval goes on with the last ones and the miss is counted. With a manifest every r
+interval goes on with the last ones, the miss is counted, and they are taken at the first
+interval start after they are ready. With a manifest every r
 intervals (`revi serve --refresh r`) the pricing of interval i+r starts at i's frames and
 has r intervals to finish. The client therefore decides an interval before it has seen
 all of the one before: its feedback is an interval older than in virtual time.
@@ -17,7 +18,6 @@ all of the one before: its feedback is an interval older than in virtual time.
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 import time
 from dataclasses import dataclass
@@ -38,7 +38,6 @@ class _Prepared:
     """What the next interval will follow: the client's checked split and its CRF."""
 
     split: RequestedSplit
-    interval: int
     rate: RateChoice
 
 
@@ -74,22 +73,25 @@ class LiveStream:
         self.prepared: tuple[int, asyncio.Task] | None = None  # (its interval, its pricing)
 
     async def begin(self, index: int) -> Accepted:
-        """Interval `index` on what was prepared for it, or on the last split and CRF."""
+        """Interval `index` on what was prepared for it, or on the last split and CRF. A
+        pricing not ready in time is counted and goes on: what it brings is taken at the
+        first interval start after it is ready (the manifests then come as often as the
+        pricer can make them, and no interval waits)."""
         ready = None
-        if self.prepared is not None and self.prepared[0] == index:
-            (_, task), self.prepared = self.prepared, None
-            if task.done() and not task.cancelled() and task.exception() is None:
-                ready = task.result()
-            else:
-                if task.done() and not task.cancelled():
-                    log.warning("session %s: pricing failed: %s", self.session.id, task.exception())
-                task.cancel()
-                with contextlib.suppress(asyncio.CancelledError, Exception):
-                    await task
+        if self.prepared is not None and self.prepared[0] <= index:
+            _, task = self.prepared
+            if not task.done():
                 self.missed += 1
+                self.prepared = (index + 1, task)
+            else:
+                self.prepared = None
+                if task.cancelled() or task.exception() is not None:
+                    log.warning("session %s: pricing failed: %r", self.session.id, task)
+                else:
+                    ready = task.result()
         rate = self.session.kept_rate()
         if ready is not None:
-            self.session.adopt(ready.split, ready.interval)
+            self.session.adopt(ready.split, index)
             rate = ready.rate
         return await self.server.worker.run(self.session.begin_interval, index, rate)
 
@@ -143,7 +145,7 @@ class LiveStream:
         rate = job if isinstance(job, RateChoice) else None
         if rate is None:
             rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))
-        return _Prepared(split, request.interval, rate)
+        return _Prepared(split, rate)
 
     def _due(self, frame: int) -> float:
         return self.start + frame * self.period
