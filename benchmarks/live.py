@@ -63,7 +63,7 @@ def run(scene: Path, out: Path, pace: float, full_cloud: bool) -> dict:
     """One live session, server and client each in its own process: its summary."""
     revi = [sys.executable, "-m", "revi.cli"]
     server = subprocess.Popen(
-        [*revi, "serve", str(scene), "--port", "0"],
+        [*revi, "serve", str(scene), "--port", "0", "--live-pricing"],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,

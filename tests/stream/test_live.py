@@ -82,3 +82,25 @@ def test_frames_the_server_dropped_are_late_and_keep_the_last_picture(stream_hos
     finally:
         server.close()
         pipe.close()
+
+
+def test_live_pricing_runs_beside_the_frames(calibration, tmp_path):
+    """`--live-pricing`: the next intervals are priced in the pricer process while the
+    frames go out; its CPU is counted in the session's, and the session plays whole
+    whether or not each pricing lands in time (a late one is counted, not waited for)."""
+    from revi.scene.scenarios import write_scene
+    from tests.conftest import STREAM_CLIP
+
+    scene = tmp_path / "scene"
+    write_scene(calibration.clip(STREAM_CLIP, 32, "live"), scene, glb=False)
+    proc, url = start_server(scene, "--rate", "scene", "--live-pricing")
+    try:
+        options = PlayOptions("client-background", 0.5, realtime=True)
+        summary = play(url, scene, tmp_path / "live", options)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+    print(f"\nlive pricing at {calibration.fps} fps: {summary.to_json()}")
+    assert summary.frames == 32 and summary.intervals == 4 and summary.errors == ()
+    assert summary.pricing_cpu_s > 0 and summary.server_cpu_s > summary.pricing_cpu_s
+    assert 0 <= summary.prices_missed <= 3 and summary.latency_ms["p50"] > 0

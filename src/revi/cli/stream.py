@@ -58,6 +58,13 @@ def serve(
     paper: Annotated[
         bool, typer.Option(help="The paper's setup: --mask video --rate scene --prices alone")
     ] = False,
+    live_pricing: Annotated[
+        bool,
+        typer.Option(
+            help="Realtime: price the next interval beside the frames (a pricer process), "
+            "not at the interval's start."
+        ),
+    ] = False,
     max_sessions: Annotated[
         int, typer.Option(min=1, help="Sessions at once; more are told busy.")
     ] = 8,
@@ -91,6 +98,7 @@ def serve(
         mask=mask,
         rate=rate,
         prices=prices,
+        live_pricing=live_pricing,
     )
     token = session_token(token, token_file)
     if (cert is None) != (key is None):

@@ -59,10 +59,15 @@ class Cpu:
 
 
 class LiveStream:
-    def __init__(self, server, ws, session: ServerSession, pace: float | None = None):
+    def __init__(
+        self, server, ws, session: ServerSession, pace: float | None = None, beside: bool = True
+    ):
         """`server`: the `revi.stream.server.Server` whose render thread, pricer and
-        sends the stream uses; `pace`: frames per second (default: the scene's fps)."""
+        sends the stream uses; `pace`: frames per second (default: the scene's fps);
+        `beside`: the next interval priced beside the frames (else the server prices it
+        at the interval's start, on the frames' path, and reads nothing during frames)."""
         self.server, self.ws, self.session = server, ws, session
+        self.beside = beside
         self.loop = asyncio.get_running_loop()
         self.period = 1.0 / (pace or session.fps)
         self.start: float | None = None  # frame f is due at start + f * period
@@ -99,7 +104,7 @@ class LiveStream:
         """Interval `index`'s frames at their due times, the next manifest's interval
         priced beside them (from this one's frames; with `refresh` r, a manifest every r
         intervals, the pricing has r intervals to finish in)."""
-        if self.reader is None:  # from here on the client's messages are read as they come
+        if self.beside and self.reader is None:  # the client's messages read as they come
             self.reader = asyncio.create_task(self._read())
         if self.start is None:
             self.start = self.loop.time() - first * self.period
@@ -107,7 +112,7 @@ class LiveStream:
         refresh = session.options.refresh
         upcoming = (index // refresh + 1) * refresh  # the next interval with a manifest
         offered = upcoming < len(session.host.intervals()) and not session.full_cloud
-        if offered and self.prepared is None:
+        if offered and self.beside and self.prepared is None:
             task = asyncio.create_task(self._prepare(index, upcoming))
             self.prepared = (upcoming, task)
         for frame in range(first, end):

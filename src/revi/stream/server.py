@@ -7,7 +7,9 @@ split. The sessions' blocking work (setup: renderer, CRF search, probe; manifest
 frames) runs on one render thread, so the event loop stays free: a client that connects
 while another session is being set up is answered at once. One thread, not one per
 session: pygfx shares one wgpu device, and two sessions rendering on two threads at once
-corrupted each other's frames (a composite's VMAF fell from 99 to 86).
+corrupted each other's frames (a composite's VMAF fell from 99 to 86). A live session's
+pricing runs beside its frames in the pricer process (`revi.stream.live`,
+`revi.stream.pricer`), started with the server's first live session.
 """
 
 from __future__ import annotations
@@ -181,7 +183,8 @@ class Server:
                     return ws
                 self.admitted += 1
                 admitted = True
-                if hello.realtime and not hello.full_cloud and self.pricer is None:
+                live_pricing = self.config.options.live_pricing
+                if hello.realtime and not hello.full_cloud and live_pricing and not self.pricer:
                     # Once per server, for its live sessions: it loads while this sets up.
                     self.pricer = Pricer(self.host)
                 session_id = f"s{next(self._ids)}"
@@ -261,7 +264,10 @@ class Server:
         if not first_interval:
             for chunk in session.model_chunks():
                 await self.send_bytes(ws, chunk.pack())
-        stream = LiveStream(self, ws, session, hello.pace) if hello.realtime else None
+        stream = None
+        if hello.realtime:
+            beside = session.options.live_pricing and not session.full_cloud
+            stream = LiveStream(self, ws, session, hello.pace, beside)
         if stream is not None and self.pricer is not None:  # part of the setup, not live
             await asyncio.get_running_loop().run_in_executor(
                 None, self.pricer.ready.wait, PRICER_START
@@ -292,9 +298,10 @@ class Server:
             if index < first_interval:
                 continue
             progress[0] = index
-            if stream is not None and index > first_interval:
+            if stream is not None and stream.beside and index > first_interval:
                 accepted = await stream.begin(index)
-            else:  # virtual time, and a live session's first interval: the frames wait
+            else:  # virtual time, a live session's first interval, or live pricing
+                # on the frames' path (the default for now): the frames wait
                 if not session.full_cloud and (
                     index % session.options.refresh == 0 or index == first_interval
                 ):

@@ -63,6 +63,11 @@ class StreamOptions:
     # Without an estimator, the probe's prices: "marginal" (along the mode's order, ours)
     # or "alone" (each asset alone on grey, the paper's).
     prices: str = "marginal"
+    # Realtime: price the next interval beside the frames, in the pricer process, so that
+    # no interval starts with a pause. Off by default until pricing is cheap: it costs
+    # the pricer ~13 s of CPU an interval on the demo and lands late, and under the netns
+    # bandwidth cut the split then moved five intervals after the cut, not two.
+    live_pricing: bool = False
 
 
 class ServerSession:
