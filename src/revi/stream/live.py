@@ -106,7 +106,11 @@ class LiveStream:
         intervals, the pricing has r intervals to finish in)."""
         if self.beside and self.reader is None:  # the client's messages read as they come
             self.reader = asyncio.create_task(self._read())
-        if self.start is None:
+        late = self.start is not None and self.loop.time() > self._due(first) + self.period
+        if self.start is None or (late and not self.beside):
+            # The stream's clock starts with its first frame, and an interval start priced
+            # on the frames' path moves it on by its pause: the pause is one stall (the
+            # client's clock moves by it too), not a whole interval of dropped frames.
             self.start = self.loop.time() - first * self.period
         session = self.session
         refresh = session.options.refresh
