@@ -48,6 +48,18 @@ def start_server(scene_dir, *args: str) -> tuple[subprocess.Popen, str]:
     return proc, json.loads(line)["listening"]
 
 
+def play_served(scene_dir, out, options: PlayOptions, *server_args: str):
+    """`revi serve SCENE ARGS` in a process, one `revi play` of it: its summary."""
+    from revi.stream.play import play
+
+    proc, url = start_server(scene_dir, *server_args)
+    try:
+        return play(url, scene_dir, out, options)
+    finally:
+        proc.terminate()
+        proc.wait(timeout=10)
+
+
 @pytest.fixture(scope="module")
 def calibration(stream_host) -> Calibration:
     """This machine's frame rate for the module's realtime sessions, measured first."""

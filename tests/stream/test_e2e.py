@@ -27,7 +27,7 @@ from revi.stream.wire import StreamError
 from tests.conftest import STREAM_CLIP
 from tests.fixtures.calibrate import SERVER_ARGS
 
-from .conftest import start_server
+from .conftest import play_served, start_server
 
 TOKEN = "s3cret"
 
@@ -147,13 +147,8 @@ def test_real_time_paces_and_counts_late_frames(calibration, tmp_path):
     its probe)."""
     fps, scene = calibration.fps, tmp_path / "scene"
     write_scene(calibration.clip(STREAM_CLIP, 16, "realtime"), scene, glb=False)
-    proc, url = start_server(scene, *SERVER_ARGS)
-    try:
-        options = PlayOptions("client-background", 0.5, realtime=True)
-        summary = play(url, scene, tmp_path / "rt", options)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+    options = PlayOptions("client-background", 0.5, realtime=True)
+    summary = play_served(scene, tmp_path / "rt", options, *SERVER_ARGS)
     lines = [json.loads(x) for x in (tmp_path / "rt" / "metrics.jsonl").read_text().splitlines()]
     frames = [x for x in lines if x["kind"] == "frame"]
     late = [sum(f["late"] for f in frames if f["interval"] == i) for i in (0, 1)]

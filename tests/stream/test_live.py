@@ -7,24 +7,18 @@ import pytest
 
 from revi.experiments.stream_report import plot_timing
 from revi.stream.client import ClientPipeline, PlayOptions
-from revi.stream.play import play
 from revi.stream.pricer import Pricer, PricerError
 from revi.stream.pricing import ProbeJob
 from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import ChunkType
 
-from .conftest import start_server
+from .conftest import play_served
 
 
 def test_the_full_cloud_streams_everything_as_one_video(stream_scene, tmp_path):
     """`--full-cloud`: no manifest, no map, no weights; everything in the video at the
     session's visually-lossless CRF, which is what the evaluation's full cloud is."""
-    proc, url = start_server(stream_scene)
-    try:
-        summary = play(url, stream_scene, tmp_path / "fc", PlayOptions(full_cloud=True))
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+    summary = play_served(stream_scene, tmp_path / "fc", PlayOptions(full_cloud=True))
     assert summary.full_cloud and summary.frames == 16 and summary.k == (0, 0)
     assert set(summary.kbps_by_stream) == {"state", "video"}
     # The same renders through the same encoder: only the camera's state stream is extra.
@@ -93,13 +87,8 @@ def test_live_pricing_runs_beside_the_frames(calibration, tmp_path):
 
     scene = tmp_path / "scene"
     write_scene(calibration.clip(STREAM_CLIP, 32, "live"), scene, glb=False)
-    proc, url = start_server(scene, "--rate", "scene", "--live-pricing")
-    try:
-        options = PlayOptions("client-background", 0.5, realtime=True)
-        summary = play(url, scene, tmp_path / "live", options)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
+    options = PlayOptions("client-background", 0.5, realtime=True)
+    summary = play_served(scene, tmp_path / "live", options, "--rate", "scene", "--live-pricing")
     print(f"\nlive pricing at {calibration.fps} fps: {summary.to_json()}")
     assert summary.frames == 32 and summary.intervals == 4 and summary.errors == ()
     assert summary.pricing_cpu_s > 0 and summary.server_cpu_s > summary.pricing_cpu_s

@@ -120,7 +120,7 @@ class LiveStream:
             task = asyncio.create_task(self._prepare(index, upcoming))
             self.prepared = (upcoming, task)
         for frame in range(first, end):
-            due = self.start + frame * self.period
+            due = self._due(frame)
             await asyncio.sleep(max(0.0, due - self.loop.time()))
             self._check_reader()
             if self.loop.time() > due + self.period:  # it cannot be on time

@@ -220,14 +220,14 @@ class ServerSession:
 
     def probe_job(self, interval: int, count: int = PROBE_FRAMES) -> ProbeJob:
         """The probe of interval `interval`'s first `count` frames, as a job."""
+        return self._probe_job(probe_frames(*self.host.intervals()[interval], count))
+
+    def _probe_job(self, frames: list[int]) -> ProbeJob:
+        """The probe of `frames` as a job: the whole scene always, each asset's price
+        unless an estimator predicts them."""
         prices = None if self.estimator is not None else self.options.prices
         return ProbeJob(
-            tuple(probe_frames(*self.host.intervals()[interval], count)),
-            self.recipe,
-            prices,
-            self.mode,
-            self.layer_crf,
-            self.static_shadows,
+            tuple(frames), self.recipe, prices, self.mode, self.layer_crf, self.static_shadows
         )
 
     def run(self, job: ProbeJob | RateJob):
@@ -240,13 +240,8 @@ class ServerSession:
         return self._probe
 
     def measure(self, frames: list[int]) -> Probe:
-        """The probe of `frames`: the whole scene always, each asset's price unless an
-        estimator predicts them."""
-        prices = None if self.estimator is not None else self.options.prices
-        job = ProbeJob(
-            tuple(frames), self.recipe, prices, self.mode, self.layer_crf, self.static_shadows
-        )
-        return self.run(job)
+        """The probe of `frames`, measured here and now."""
+        return self.run(self._probe_job(frames))
 
     def _estimates(self, index: int, p: Probe) -> Estimates:
         """The probe's prices, or the estimator's from the features of the frames before
