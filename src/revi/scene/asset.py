@@ -302,10 +302,16 @@ class Asset:
         return save_document(self.document, path)
 
 
-def load_asset(path: str | Path, kind: str = "character", asset_id: str | None = None) -> Asset:
-    """Load one glTF 2.0 file (`.glb` or `.gltf`) as an asset; raises `GltfError`."""
+def load_asset(
+    path: str | Path,
+    kind: str = "character",
+    asset_id: str | None = None,
+    root: str | Path | None = None,
+) -> Asset:
+    """Load one glTF 2.0 file (`.glb` or `.gltf`) as an asset; raises `GltfError`. The
+    file must lie inside `root` (default: its own folder; a scene's: `scene_root`)."""
     path = Path(path)
-    return Asset(asset_id or path.stem, kind, load_document(path), source=path)
+    return Asset(asset_id or path.stem, kind, load_document(path, root), source=path)
 
 
 def save_asset(asset: Asset, path: str | Path) -> Path:

@@ -18,6 +18,16 @@ class SceneError(ValueError):
     """A scene folder or scene description that does not validate."""
 
 
+class FileRuleError(SceneError):
+    """A file that breaks `revi.scene.files`' rule: outside its folder, not a regular
+    file, or over its size limit."""
+
+    def __init__(self, path: str | Path, why: str):
+        self.path = Path(path)
+        self.why = why
+        super().__init__(f"{self.path}: {why}")
+
+
 def first_problem(exc, default: str) -> str:
     """`where: what` of the first error of a pydantic ValidationError, the field path
     dotted (`default` where the error is about the whole record)."""

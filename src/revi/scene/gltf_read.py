@@ -19,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from revi.scene.errors import GltfError
+from revi.scene.errors import FileRuleError, GltfError
+from revi.scene.files import read_file
 from revi.scene.model import (
     CHANNEL_PATHS,
     CLAMP_TO_EDGE,
@@ -62,6 +63,12 @@ CHUNK_JSON = 0x4E4F534A
 CHUNK_BIN = 0x004E4942
 MAX_ACCESSOR_BYTES = 1 << 30  # one accessor may not allocate more than 1 GiB
 MAX_FILE_BYTES = 4 << 30
+# What a file's accessors may decode to, all together: 4 bytes per byte of its data (a
+# normalised uint8 becomes a float32) and 16 MiB besides. An accessor needs no data (one
+# without a bufferView is zeros), so without this budget a 654-byte .gltf whose accessors
+# claimed just under 1 GiB each took 2.49 GB before its first error.
+ACCESSOR_BUDGET_BASE = 16 << 20
+ACCESSOR_BUDGET_PER_BYTE = 4
 
 COMPONENT_DTYPES = {
     5120: np.dtype(np.int8),
@@ -91,16 +98,14 @@ UNSUPPORTED_EXTENSIONS = {
 }
 
 
-def load_document(path: str | Path) -> Document:
-    """Parse one glTF 2.0 file (binary or JSON) into a `Document`."""
+def load_document(path: str | Path, root: str | Path | None = None) -> Document:
+    """Parse one glTF 2.0 file (binary or JSON) into a `Document`; the file must be a
+    regular file inside `root` (default: its own folder), as `revi.scene.files` says."""
     path = Path(path)
     try:
-        size = path.stat().st_size
-    except OSError as exc:
-        raise GltfError(path, f"cannot read file ({exc.strerror})") from None
-    if size > MAX_FILE_BYTES:
-        raise GltfError(path, f"file is {size} bytes, over the {MAX_FILE_BYTES} limit")
-    data = path.read_bytes()
+        data = read_file(path, root if root is not None else path.parent, MAX_FILE_BYTES)
+    except FileRuleError as exc:
+        raise GltfError(path, exc.why) from None
     if data[:4] == b"glTF":
         gltf, bin_chunk = _split_glb(path, data)
     elif path.suffix.lower() == ".glb":
@@ -235,17 +240,14 @@ class _Reader:
                 raise self.fail(f"{where}: invalid base64 in data URI") from None
         if "://" in uri:
             raise self.fail(f"{where}: remote URI {uri!r} is not allowed")
-        base = self.path.parent.resolve()
-        target = (base / urllib.parse.unquote(uri)).resolve()
-        if Path(urllib.parse.unquote(uri)).is_absolute() or not target.is_relative_to(base):
+        base = self.path.parent
+        name = urllib.parse.unquote(uri)
+        if Path(name).is_absolute():
             raise self.fail(f"{where}: {uri!r} points outside the file's folder")
         try:
-            size = target.stat().st_size
-            if size > MAX_FILE_BYTES:
-                raise self.fail(f"{where}: {uri!r} is {size} bytes, over the limit")
-            return target.read_bytes()
-        except OSError as exc:
-            raise self.fail(f"{where}: cannot read {uri!r} ({exc.strerror})") from None
+            return read_file(base / name, base, MAX_FILE_BYTES)
+        except FileRuleError as exc:
+            raise self.fail(f"{where}: {uri[:80]!r}: {exc.why}") from None
 
     def view(self, i: int, where: str) -> _View:
         i = self.index(i, "bufferViews", where)
@@ -353,9 +355,27 @@ class _Reader:
                 what = UNSUPPORTED_EXTENSIONS.get(str(name), "not supported")
                 self.notes.append(f"uses {str(name)[:60]} ({what}); it is ignored")
 
+    def check_budget(self) -> None:
+        """Every accessor's decoded size summed, against the file's budget, before any
+        is decoded (every buffer is read first: the budget counts the bytes it has)."""
+        data = sum(len(self.buffer(i)) for i in range(len(self.items("buffers"))))
+        budget = ACCESSOR_BUDGET_BASE + ACCESSOR_BUDGET_PER_BYTE * data
+        total = 0
+        for spec in self.items("accessors"):
+            count, dtype = spec.get("count"), COMPONENT_DTYPES.get(spec.get("componentType"))
+            if isinstance(count, int) and dtype is not None:
+                total += max(count, 0) * TYPE_SIZES.get(spec.get("type"), 1) * max(dtype.itemsize, 4)
+        if total > budget:
+            raise self.fail(
+                f"its accessors would decode to {total} bytes, over its budget of {budget} "
+                f"({ACCESSOR_BUDGET_BASE >> 20} MiB + {ACCESSOR_BUDGET_PER_BYTE}x its "
+                f"{data} bytes of data)"
+            )
+
     def document(self) -> Document:
         self.check_extensions()
         self.items("accessors")  # type-check the lists early
+        self.check_budget()
         nodes = [self.node(i, spec) for i, spec in enumerate(self.items("nodes"))]
         roots = self.scene_roots(nodes)
         _check_hierarchy(self, nodes, roots)

@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 
 from revi.scene.asset import Asset
-from revi.scene.scene import SCENE_FILE, Scene
+from revi.scene.files import read_file, scene_root
+from revi.scene.gltf_read import MAX_FILE_BYTES
+from revi.scene.scene import MAX_SPEC_BYTES, SCENE_FILE, Scene
 from revi.scene.state import SceneState, compute_state
 
 # codebook(asset, clip_weights (F, n), fps, pixel_m) -> a weight codec
@@ -36,10 +38,11 @@ def scene_hash(folder: str | Path) -> str:
     offline copy is the server's scene."""
     folder = Path(folder)
     scene = Scene.load(folder)
-    digest = hashlib.sha256((folder / SCENE_FILE).read_bytes())
+    digest = hashlib.sha256(read_file(folder / SCENE_FILE, folder, MAX_SPEC_BYTES))
+    root = scene_root(folder)
     for entry in scene.spec.assets:
         digest.update(entry.source.encode())
-        digest.update((folder / entry.source).read_bytes())
+        digest.update(read_file(folder / entry.source, root, MAX_FILE_BYTES))
     return digest.hexdigest()
 
 

@@ -11,6 +11,7 @@ from pydantic import ValidationError
 
 from revi.scene.asset import Asset, load_asset
 from revi.scene.errors import SceneError, first_problem
+from revi.scene.files import read_file, scene_root
 from revi.scene.gltf_write import save_document
 from revi.scene.merge import merge_documents, node_offsets
 from revi.scene.model import Animation, AnimationSampler, Channel
@@ -18,6 +19,7 @@ from revi.scene.spec import Placement, SceneSpec
 from revi.scene.transforms import axis_angle_quaternion, trs_matrices
 
 SCENE_FILE = "scene.json"
+MAX_SPEC_BYTES = 16 << 20  # a scene.json: a few KB for a scene of tens of assets
 
 
 def placement_matrix(p: Placement) -> np.ndarray:
@@ -65,8 +67,10 @@ class Scene:
     def load(cls, folder: str | Path) -> Scene:
         folder = Path(folder)
         spec = read_spec(folder / SCENE_FILE)
+        root = scene_root(folder)
         assets = {
-            a.id: load_asset(folder / a.source, kind=a.kind, asset_id=a.id) for a in spec.assets
+            a.id: load_asset(folder / a.source, kind=a.kind, asset_id=a.id, root=root)
+            for a in spec.assets
         }
         for a in spec.assets:  # fail now, not at the first frame, on a missing animation
             if a.animation is not None and assets[a.id].animations:
@@ -124,9 +128,7 @@ def _keys(times: np.ndarray, values: np.ndarray) -> AnimationSampler:
 
 def read_spec(path: Path) -> SceneSpec:
     try:
-        raw = json.loads(path.read_text())
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read scene ({exc.strerror})") from None
+        raw = json.loads(read_file(path, path.parent, MAX_SPEC_BYTES).decode())
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}: invalid JSON ({exc})") from None
     except UnicodeDecodeError as exc:  # found by benchmarks/fuzz.py
