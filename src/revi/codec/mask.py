@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from revi.codec.bounded import inflate
 from revi.codec.errors import CodecError
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe, kbps_per_interval
 
@@ -88,10 +89,9 @@ def decode_shown(packet: bytes, shape: tuple[int, int]) -> tuple[int, np.ndarray
         raise CodecError(f"mask packet for frame {frame} is corrupt (bad flag or length)")
     if not anything:
         return frame, np.zeros((h, w), bool)
-    try:
-        bits = np.frombuffer(zlib.decompress(packet[DEPTH_HEADER.size :]), np.uint8)
-    except zlib.error as err:
-        raise CodecError(f"mask packet for frame {frame} is corrupt ({err})") from None
+    size = (h * w + 7) // 8  # its bits: what the frame allows, inflated no further
+    body = inflate(packet[DEPTH_HEADER.size :], size, f"mask packet for frame {frame}")
+    bits = np.frombuffer(body, np.uint8)
     if bits.size != (h * w + 7) // 8:
         raise CodecError(f"mask packet for frame {frame} has {bits.size} bytes of bits")
     return frame, np.unpackbits(bits)[: h * w].reshape(h, w).astype(bool)

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from revi.codec.bitrate import kbps
+from revi.codec.bounded import load_npz
 from revi.codec.weights import (
     FRAME_OVERHEAD,
     choose_step,
@@ -31,7 +32,7 @@ from revi.codec.weights import (
     wire_step,
 )
 from revi.compaction.data import animation_weights, canonical_weights
-from revi.compaction.models import PCA
+from revi.compaction.models import PCA, model_bytes_limit
 from revi.compaction.rate import smallest_d
 from revi.scene.asset import Asset
 from revi.scene.host import SceneHost
@@ -92,15 +93,17 @@ class Codebook:
         return buf.getvalue()
 
     @classmethod
-    def from_bytes(cls, data: bytes) -> Codebook:
-        """ValueError when `data` is not a codebook."""
+    def from_bytes(cls, data: bytes, dims: int | None = None) -> Codebook:
+        """ValueError when `data` is not a codebook (of an asset of `dims` weights, if
+        given: its arrays then inflate to no more than such a model's)."""
+        limit = model_bytes_limit(dims)
+        z = load_npz(data, limit, "not a codebook")
         try:
-            with np.load(io.BytesIO(data), allow_pickle=False) as z:
-                model_bytes, step, d = z["model"].tobytes(), float(z["step"]), int(z["d"])
-                tolerance = float(z["tolerance_m"])
-        except Exception as err:
+            model_bytes, step, d = z["model"].tobytes(), float(z["step"]), int(z["d"])
+            tolerance = float(z["tolerance_m"])
+        except (KeyError, TypeError, ValueError) as err:
             raise ValueError(f"not a codebook: {err}") from None
-        model = PCA.from_bytes(model_bytes)
+        model = PCA.from_bytes(model_bytes, limit)
         if not (step > 0 and 1 <= d <= model.d_max):
             raise ValueError(f"not a codebook: step {step}, d {d}")
         return cls(model, step, d, tolerance)

@@ -21,7 +21,18 @@ from pathlib import Path
 
 import numpy as np
 
+from revi.codec.bounded import load_npz
+
 MODEL_KINDS = ("pca", "ae", "composable")
+MODEL_BYTES = 256 << 20  # what a model of unknown size may inflate to (own files)
+
+
+def model_bytes_limit(dims: int | None) -> int:
+    """What a PCA model of an asset of `dims` weights inflates to at most: its mean,
+    scale and (dims, dims) components in float64, and 64 KiB of archive headers."""
+    return MODEL_BYTES if dims is None else 8 * dims * (dims + 2) + (64 << 10)
+
+
 D_SAMPLINGS = ("uniform", "log")
 
 
@@ -113,13 +124,14 @@ class PCA(_Model):
         return buf.getvalue()
 
     @classmethod
-    def from_bytes(cls, data: bytes) -> PCA:
-        """The inverse of `to_bytes`; ValueError when the data is not such a model."""
+    def from_bytes(cls, data: bytes, limit: int = MODEL_BYTES) -> PCA:
+        """The inverse of `to_bytes`; ValueError when the data is not such a model or
+        would inflate past `limit` bytes."""
+        z = load_npz(data, limit, "not a PCA model")
         try:
-            with np.load(io.BytesIO(data), allow_pickle=False) as z:
-                mean, scale, comps = z["mean"], z["scale"], z["components"]
-        except Exception as err:  # zip, npy or key errors: all mean "not a model"
-            raise ValueError(f"not a PCA model: {err}") from None
+            mean, scale, comps = z["mean"], z["scale"], z["components"]
+        except KeyError as err:
+            raise ValueError(f"not a PCA model: no {err}") from None
         n = mean.shape[0] if mean.ndim == 1 else -1
         if n < 1 or scale.shape != (n,) or comps.ndim != 2 or comps.shape[1] != n:
             raise ValueError("not a PCA model: inconsistent shapes")

@@ -364,7 +364,9 @@ class _Reader:
         for spec in self.items("accessors"):
             count, dtype = spec.get("count"), COMPONENT_DTYPES.get(spec.get("componentType"))
             if isinstance(count, int) and dtype is not None:
-                total += max(count, 0) * TYPE_SIZES.get(spec.get("type"), 1) * max(dtype.itemsize, 4)
+                total += (
+                    max(count, 0) * TYPE_SIZES.get(spec.get("type"), 1) * max(dtype.itemsize, 4)
+                )
         if total > budget:
             raise self.fail(
                 f"its accessors would decode to {total} bytes, over its budget of {budget} "

@@ -179,7 +179,9 @@ class ClientPipeline:
         if not 0 <= chunk.stream < len(self.ids):
             raise ProtocolError(f"model for stream {chunk.stream}: no such asset")
         try:
-            self.codebooks[self.ids[chunk.stream]] = Codebook.from_bytes(chunk.payload)
+            asset = self.ids[chunk.stream]
+            dims = self.scene.assets[asset].layout.dims
+            self.codebooks[asset] = Codebook.from_bytes(chunk.payload, dims)
         except ValueError as err:
             raise ProtocolError(f"model of {self.ids[chunk.stream]}: {err}") from None
         self.decoders |= self._pose_decoders()  # the video and map decoders stay

@@ -1,0 +1,116 @@
+"""`revi play` against a hostile server (issue "Reliability 2", findings 2, 3, 7, 13, 15):
+a real `revi play` process meets a scripted fake server on 127.0.0.1, and each attack
+ends in one clear line with the client's peak memory under budget.
+
+Before the bounds, a 2 MB MODEL chunk or MASK payload that inflates to gigabytes drove
+`revi play` to 4.47 GB; a server's text reached the terminal raw (escape sequences, 5 MB
+of it); a welcome's `grace: 1e9` had the client retry for as long as it was let.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import zipfile
+import zlib
+
+import numpy as np
+import pytest
+
+from revi.codec.mask import DEPTH_HEADER, DEPTH_MAGIC, DEPTH_VERSION
+from revi.stream.manifest import Accepted
+from revi.stream.session import ServerSession, StreamOptions
+from revi.stream.wire import Chunk, ChunkType, ServerTimes
+from tests.fixtures.fake_server import FakeServer
+from tests.fixtures.peak import revi_measured
+
+BOMB_BYTES = 512 << 20  # what each bomb inflates to: twice the whole budget
+# `revi play` holds its renderer (lavapipe) and decoders before the first frame: 253 MB
+# on this project's machine before any chunk. An attack may cost it this much more than
+# the same session's garbage does, measured in the same run.
+ATTACK_MB = 64.0
+
+
+@pytest.fixture(scope="module")
+def welcome(stream_host) -> dict:
+    """A true welcome of the streaming scene (full cloud: no manifest needed)."""
+    session = ServerSession(stream_host, "fake", "client-background", StreamOptions(), None, True)
+    try:
+        return json.loads(session.welcome().model_dump_json())
+    finally:
+        session.close()
+
+
+def _npz_bomb() -> bytes:
+    """A codebook-shaped .npz whose `model` array claims BOMB_BYTES of zeros, deflated."""
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "|u1", "fortran_order": False, "shape": (BOMB_BYTES,)}
+    )
+    buf = io.BytesIO()
+    zeros = bytes(1 << 20)
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as z, z.open("model.npy", "w") as f:
+        f.write(header.getvalue())
+        for _ in range(BOMB_BYTES >> 20):
+            f.write(zeros)
+    return buf.getvalue()
+
+
+def _mask_bomb(welcome: dict) -> bytes:
+    h, w = welcome["height"], welcome["width"]
+    packer = zlib.compressobj(9)
+    zeros = bytes(1 << 20)
+    body = b"".join(packer.compress(zeros) for _ in range(BOMB_BYTES >> 20)) + packer.flush()
+    return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, 0, h, w, 1) + body
+
+
+def _accepted() -> str:
+    return Accepted(interval=0, client=[], server=[], d={}, kept=False, crf=20).model_dump_json()
+
+
+def _end(frame: int) -> bytes:
+    return Chunk(ChunkType.END, 0, frame, ServerTimes(0, 0, 0, 0).pack()).pack()
+
+
+def _mask_script(welcome: dict, payload: bytes) -> list[str | bytes]:
+    mask = Chunk(ChunkType.MASK, 0, 0, payload).pack()
+    return [json.dumps(welcome), _accepted(), mask, _end(0)]
+
+
+def _run(script: list, scene, tmp_path):
+    with FakeServer(lambda hello: script) as server:
+        return revi_measured(
+            "play", server.url, "--scene", scene, "--out", tmp_path / "run", "--full-cloud",
+            timeout=90,
+        )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def baseline_mb(welcome, stream_scene, tmp_path_factory) -> float:
+    """`revi play`'s peak when its first frame's map is 20 bytes of garbage: the
+    client at its fullest before a frame (scene, renderer, decoders), nothing inflated."""
+    header = DEPTH_HEADER.pack(
+        DEPTH_MAGIC, DEPTH_VERSION, 0, welcome["height"], welcome["width"], 1
+    )
+    script = _mask_script(welcome, header + b"not a zlib stream...")
+    run = _run(script, stream_scene, tmp_path_factory.mktemp("garbage"))
+    assert run.returncode == 2 and "mask packet for frame 0 is corrupt" in run.one_line()
+    return run.peak_mb
+
+
+def test_a_model_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
+    model = Chunk(ChunkType.MODEL, 0, 0, _npz_bomb()).pack()
+    assert len(model) < 4 << 20
+    run = _run([json.dumps(welcome), model], stream_scene, tmp_path)
+    assert run.returncode == 2
+    assert "declare" in run.one_line() and "over" in run.one_line()
+    assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
+
+
+def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
+    payload = _mask_bomb(welcome)
+    assert len(payload) < 4 << 20
+    run = _run(_mask_script(welcome, payload), stream_scene, tmp_path)
+    assert run.returncode == 2
+    assert "inflates past its" in run.one_line()
+    assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
