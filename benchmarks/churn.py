@@ -77,7 +77,8 @@ class ServerProcess:
 
 def _killed_client(url: str, scene: Path, out: Path, after: float) -> None:
     """`revi play` killed `after` seconds into its run."""
-    cmd = [sys.executable, "-m", "revi.cli", "play", url, "--scene", str(scene), "--out", str(out)]
+    cmd = [sys.executable, "-m", "revi.cli", "play", url, "--scene", str(scene), "--overwrite"]
+    cmd += ["--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         proc.wait(timeout=after)
@@ -114,7 +115,7 @@ async def _probe(url: str) -> tuple[float, str]:
 
 
 def _plays(url: str, scene: Path, out: Path, n: int) -> list[subprocess.Popen]:
-    cmd = [sys.executable, "-m", "revi.cli", "play", url, "--scene", str(scene)]
+    cmd = [sys.executable, "-m", "revi.cli", "play", url, "--scene", str(scene), "--overwrite"]
     return [
         subprocess.Popen([*cmd, "--out", str(out / f"play{i}")], stdout=subprocess.DEVNULL)
         for i in range(n)

@@ -83,7 +83,8 @@ def main() -> None:
             try:
                 for mode in MODES:
                     out = folder / mode
-                    summary = play(url, folder / "scene", out, PlayOptions(mode, args.theta))
+                    options = PlayOptions(mode, args.theta)
+                    summary = play(url, folder / "scene", out, options, overwrite=True)
                     intervals = [
                         json.loads(line)
                         for line in (out / "metrics.jsonl").read_text().splitlines()

@@ -70,7 +70,7 @@ def run(scene: Path, out: Path, pace: float, full_cloud: bool) -> dict:
     )
     try:
         url = json.loads(server.stdout.readline())["listening"]
-        args = ["--realtime", "--pace", str(pace), "--json", "--target-time", "0.5"]
+        args = ["--realtime", "--pace", str(pace), "--json", "--target-time", "0.5", "--overwrite"]
         if full_cloud:
             args.append("--full-cloud")
         played = subprocess.run(

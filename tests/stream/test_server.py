@@ -3,6 +3,7 @@
 import asyncio
 import contextlib
 import time
+from dataclasses import replace
 
 import aiohttp
 from aiohttp import web
@@ -88,7 +89,8 @@ def test_a_message_larger_than_the_protocol_needs_closes_the_connection(stream_s
 
 
 async def _reset_mid_session(scene_dir, monkeypatch) -> None:
-    async def reset(self, ws, session, *args):
+    async def reset(self, ws, session, hello, progress, cpu):
+        progress.token = "its-token"  # its welcome went out: it can be resumed
         raise ConnectionResetError("Cannot write to closing transport")
 
     monkeypatch.setattr(Server, "_run", reset)  # the fault: the peer resets under a send
@@ -257,7 +259,10 @@ async def _reader_that_stops(scene_dir) -> tuple[float, list[str]]:
     import os
     import socket
 
-    server = Server(ServerConfig(scene_dir, options=StreamOptions(crf=30), send_timeout=1.0))
+    # No heartbeat: a peer that never reads never answers a ping either, and would be
+    # dropped for that; here the send timeout is what is tested.
+    config = ServerConfig(scene_dir, options=StreamOptions(crf=30), send_timeout=1.0)
+    server = Server(replace(config, heartbeat=600.0))
     runner = server.runner()
     await runner.setup()
     listener = socket.socket()

@@ -22,6 +22,7 @@ from revi.cli import (
     weights,
 )
 from revi.cli.common import USER_ERRORS
+from revi.scene.errors import printable
 
 app = typer.Typer(
     add_completion=False,
@@ -51,5 +52,5 @@ def main() -> None:
     try:
         app()
     except USER_ERRORS as exc:
-        typer.echo(f"revi: error: {exc}", err=True)
+        typer.echo(f"revi: error: {printable(exc)}", err=True)
         sys.exit(2)

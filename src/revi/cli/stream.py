@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 
 from revi.cli.common import AsJson, print_json
+from revi.scene.errors import printable
 
 TOKEN_ENV = "REVI_TOKEN"
 TokenFile = Annotated[
@@ -173,6 +174,9 @@ def play(
     cafile: Annotated[
         Path | None, typer.Option(help="wss://: trust this certificate (PEM), e.g. self-signed.")
     ] = None,
+    overwrite: Annotated[
+        bool, typer.Option(help="Replace the run already in --out (refused otherwise).")
+    ] = False,
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
@@ -207,11 +211,11 @@ def play(
         pace,
     )
     token = session_token(token, token_file)
-    summary = run(url, scene, out, options, token, reference_cache, cafile)
+    summary = run(url, scene, out, options, token, reference_cache, cafile, overwrite)
     if as_json:
         print_json(summary.to_json())
     else:
-        typer.echo(f"{summary.scene} {headline(summary)}")
+        typer.echo(printable(f"{summary.scene} {headline(summary)}"))
 
 
 def schema(

@@ -248,6 +248,7 @@ def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> RunS
             str(run.theta),
             "--reference-cache",
             str(references),
+            "--overwrite",
             "--json",
             *(["--no-ceiling"] if run.paper else []),
         )

@@ -104,6 +104,8 @@ class ClientPipeline:
                 f"the local scene is {scene.size} x {scene.frames} frames, the server's "
                 f"{(welcome.width, welcome.height)} x {welcome.frames}"
             )
+        if sorted(a.id for a in welcome.assets) != sorted(scene.assets):
+            raise ProtocolError("the welcome's assets are not the local scene's")
         self.welcome, self.scene, self.options = welcome, scene, options
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}
@@ -195,6 +197,9 @@ class ClientPipeline:
         ]
 
     def on_manifest(self, m: Manifest) -> Request:
+        offered = [a.id for a in m.assets]
+        if len(set(offered)) != len(offered) or not set(offered) <= set(self.ids):
+            raise ProtocolError("a manifest offers assets twice or assets not in the welcome")
         self.manifest = m
         estimates = self._estimates(m)
         split = self.control.decide(estimates, m.full_cloud_kbps, m.c_fixed)

@@ -21,7 +21,7 @@ from revi.codec.quality import vmaf
 from revi.codec.video import HevcEncoder, Recipe
 from revi.stream.client import ClientPipeline
 from revi.stream.playout import latency_percentiles, longest_stall_ms
-from revi.stream.wire import ChunkType
+from revi.stream.wire import ChunkType, StreamError
 
 
 @dataclass(frozen=True)
@@ -228,6 +228,22 @@ def _kbps_by_stream(pipe: ClientPipeline, frames: int, fps: int) -> dict[str, fl
             kind = stream.name.lower()
             totals[kind] = totals.get(kind, 0) + size
     return {k: kbps(v, frames, fps) for k, v in sorted(totals.items())}
+
+
+RUN_FILES = ("summary.json", "metrics.jsonl", "composite.mp4", "worst.png", "timing.png")
+
+
+def claim_run_folder(out: Path, overwrite: bool) -> None:
+    """`out` ready for a new run, before it begins: a folder that holds a run's files is
+    refused (two runs' files once mixed there, and a rerun emptied metrics.jsonl at its
+    start) unless `overwrite`, which removes that run's files and nothing else."""
+    held = [name for name in RUN_FILES if (Path(out) / name).exists()]
+    if held and not overwrite:
+        raise StreamError(
+            f"{out} holds a run ({', '.join(held)}): give another --out, or --overwrite"
+        )
+    for name in held:
+        (Path(out) / name).unlink()
 
 
 def write_outputs(pipe: ClientPipeline, summary: RunSummary, reference: list, out: Path) -> Path:

@@ -119,6 +119,11 @@ def validate_request(m: Manifest | None, request: Request) -> RequestedSplit:
             f"the current manifest is {None if m is None else m.interval}",
         )
     offered = {a.id: a for a in m.assets}
+    count = len(request.client) + len(request.server) + len(request.d)
+    if count > 2 * len(offered):  # O(1), before any counting: a request names each once
+        raise RequestError(
+            "bad-split", f"the request names {count} assets; the manifest offers {len(offered)}"
+        )
     named = Counter(request.client) + Counter(request.server)
     unknown = sorted(set(named) - set(offered))
     if unknown:

@@ -13,7 +13,13 @@ import aiohttp
 from revi.scene.host import scene_hash
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions, clock
-from revi.stream.evaluate import MetricsLog, RunSummary, evaluate, write_outputs
+from revi.stream.evaluate import (
+    MetricsLog,
+    RunSummary,
+    claim_run_folder,
+    evaluate,
+    write_outputs,
+)
 from revi.stream.manifest import (
     Accepted,
     Ack,
@@ -26,9 +32,20 @@ from revi.stream.manifest import (
     parse_control,
 )
 from revi.stream.playout import Playout
-from revi.stream.wire import ChunkType, ProtocolError, ServerTimes, StreamError, unpack
+from revi.stream.wire import (
+    HEADER,
+    HEARTBEAT,
+    MAX_CONTROL_TEXT,
+    MAX_PAYLOAD,
+    ChunkType,
+    ProtocolError,
+    ServerTimes,
+    StreamError,
+    unpack,
+)
 
 RECEIVE_TIMEOUT = 120.0  # the server renders a whole probe between messages
+MAX_GRACE = 60.0  # the longest a client tries to resume, whatever the server's welcome says
 
 
 def play(
@@ -39,11 +56,15 @@ def play(
     token: str | None = None,
     reference_cache: Path | None = None,
     cafile: Path | None = None,
+    overwrite: bool = False,
 ) -> RunSummary:
     """Run one session to its end; write DIR/composite.mp4, metrics.jsonl, summary.json
     and return the summary (`reference_cache`: see `evaluate`; `cafile`: a certificate
-    to trust for wss://, besides the system's)."""
-    return asyncio.run(play_async(url, scene_dir, out, options, token, reference_cache, cafile))
+    to trust for wss://, besides the system's; `overwrite`: replace a run already in
+    `out`, which is refused otherwise)."""
+    return asyncio.run(
+        play_async(url, scene_dir, out, options, token, reference_cache, cafile, overwrite)
+    )
 
 
 async def play_async(
@@ -54,7 +75,9 @@ async def play_async(
     token: str | None = None,
     reference_cache: Path | None = None,
     cafile: Path | None = None,
+    overwrite: bool = False,
 ) -> RunSummary:
+    claim_run_folder(Path(out), overwrite)
     scene_dir = Path(scene_dir)
     from revi import render
 
@@ -151,7 +174,8 @@ async def _connect(http, url: str, headers: dict, cafile: Path | None):
         return await http.ws_connect(
             _session_url(url),
             headers=headers,
-            max_msg_size=64 << 20,
+            max_msg_size=HEADER.size + MAX_PAYLOAD,
+            heartbeat=HEARTBEAT,
             ssl=ssl.create_default_context(cafile=cafile) if cafile else True,
         )
     except aiohttp.WSServerHandshakeError as err:
@@ -172,7 +196,7 @@ async def _connect(http, url: str, headers: dict, cafile: Path | None):
 async def _resume(connect, pipe: ClientPipeline):
     """A new connection that resumes the dropped session at its next interval, tried for
     as long as the server said it keeps a dropped session (its welcome's grace)."""
-    token, within = pipe.welcome.resume_token, pipe.welcome.grace
+    token, within = pipe.welcome.resume_token, min(pipe.welcome.grace, MAX_GRACE)
     if not token or within <= 0:
         raise StreamError("the server closed the session before its end")
     deadline, pause = time.monotonic() + within, 0.2
@@ -208,6 +232,8 @@ async def _receive(ws):
         aiohttp.WSMsgType.ERROR,
     ):
         raise _Dropped()
+    if msg.type == aiohttp.WSMsgType.TEXT and len(msg.data) > MAX_CONTROL_TEXT:
+        raise ProtocolError(f"a {len(msg.data)}-character control message: too long")
     return msg
 
 

@@ -23,6 +23,8 @@ import logging
 import secrets
 import ssl
 import sys
+import threading
+import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,12 +33,13 @@ from aiohttp import WSMsgType, web
 
 from revi.compaction.codebook import fit_codebook
 from revi.render.pool import RendererPool
+from revi.scene.errors import printable
 from revi.scene.host import SceneHost
 from revi.stream.live import Cpu, LiveStream
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
 from revi.stream.pricer import Pricer
 from revi.stream.session import RequestError, ServerSession, StreamOptions
-from revi.stream.wire import Chunk, ProtocolError
+from revi.stream.wire import HEARTBEAT, Chunk, ProtocolError
 
 REQUEST_TIMEOUT = 30.0
 SILENCE_TIMEOUT = 120.0  # a client silent this long after a frame is gone
@@ -54,6 +57,11 @@ MAX_CLIENT_MESSAGE = 1 << 20
 # A session whose connection drops is kept this long for its client to resume it (at
 # the next interval), with its renderer and its place among max_sessions.
 GRACE = 10.0
+# Sessions waiting for the render thread to set them up, at most; a client that leaves
+# frees its place at once, so dropped hellos cannot fill the queue.
+MAX_SETUPS = 4
+REFUSAL_DELAY, REFUSAL_MAX, REFUSAL_WINDOW = 0.05, 2.0, 60.0  # seconds
+REFUSAL_PEERS = 10_000  # addresses remembered, at most
 PRICER_START = 120.0  # seconds a live session waits for the pricer to load, at most
 log = logging.getLogger("revi.stream.server")
 
@@ -72,6 +80,7 @@ class ServerConfig:
     silence_timeout: float = SILENCE_TIMEOUT
     send_timeout: float = SEND_TIMEOUT
     grace: float = GRACE
+    heartbeat: float = HEARTBEAT
     cert: Path | None = None  # TLS: the certificate chain (PEM) and its key; wss://
     key: Path | None = None
 
@@ -96,6 +105,19 @@ class _Stalled(Exception):
     """A send could not go out in time: the client stopped reading."""
 
 
+class _Gone(Exception):
+    """The client left before its welcome: its setup is skipped or undone, not kept."""
+
+
+@dataclass
+class _Progress:
+    """Where a session's stream is: the interval being sent, and the resume token its
+    client holds (None until a welcome went out: nothing to resume with)."""
+
+    interval: int = 0
+    token: str | None = None
+
+
 @dataclass
 class _Kept:
     """A dropped session in its grace period: where it goes on, and its expiry."""
@@ -103,6 +125,36 @@ class _Kept:
     session: ServerSession
     next_interval: int
     expiry: asyncio.TimerHandle | None = None
+
+
+class Refusals:
+    """Wrong tokens (a session token or a resume token) by peer address: each refusal
+    waits longer before it is answered (REFUSAL_DELAY, doubling to at most REFUSAL_MAX
+    within REFUSAL_WINDOW s), its connection is closed, and a peer's refusals are logged
+    at most once every REFUSAL_WINDOW s. Before, one connection got 1,546 answers a
+    second and the server said nothing."""
+
+    def __init__(self) -> None:
+        self.peers: dict[str, list[float]] = {}  # address -> [count, since, last logged]
+
+    async def count(self, request: web.Request, why: str) -> None:
+        peer, now = request.remote or "-", time.monotonic()
+        count, since, logged = self.peers.pop(peer, [0, now, -REFUSAL_WINDOW])
+        if now - since > REFUSAL_WINDOW:
+            count, since = 0, now
+        count += 1
+        if now - logged >= REFUSAL_WINDOW:
+            log.warning("%s from %s (%d in %.0f s)", why, peer, count, now - since)
+            logged = now
+        self.peers[peer] = [count, since, logged]  # the most recent last
+        while len(self.peers) > REFUSAL_PEERS:  # bounded: the longest quiet go first
+            del self.peers[next(iter(self.peers))]
+        await asyncio.sleep(min(REFUSAL_DELAY * 2 ** (count - 1), REFUSAL_MAX))
+
+    async def refuse(self, request: web.Request, why: str) -> web.Response:
+        """HTTP 401, after the peer's delay, on a connection then closed."""
+        await self.count(request, why)
+        return web.Response(status=401, text=f"{why}\n", headers={"Connection": "close"})
 
 
 class _Worker:
@@ -125,6 +177,8 @@ class Server:
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
         self.admitted = 0  # hellos admitted and not yet ended (set up, streaming, kept)
+        self.setting_up = 0  # admitted hellos whose setup has not finished
+        self.refusals = Refusals()
         self.kept: dict[str, _Kept] = {}  # dropped sessions in their grace, by token
         self.worker = _Worker()
         self.renderers = RendererPool(self.host.scene)  # at most max_sessions ever open
@@ -149,12 +203,12 @@ class Server:
 
     async def handle(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
-            return web.Response(status=401, text="missing or wrong session token\n")
-        ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE)
+            return await self.refusals.refuse(request, "missing or wrong session token")
+        ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=self.config.heartbeat)
         await ws.prepare(request)
         cpu = Cpu()
-        session, token, start = None, None, 0
-        admitted = kept = False
+        session, admitted, lost = None, False, False
+        progress = _Progress()
         reason = "end of clip"
         try:
             hello = await self.receive(ws, Hello, timeout=self.config.hello_timeout)
@@ -162,52 +216,31 @@ class Server:
                 held = self.kept.pop(hello.resume, None)
                 if held is None:
                     reason = "unknown resume token"
+                    await self.refusals.count(request, reason)
                     await self.send_error(
                         ws, "unknown-session", "no session to resume (its grace ran out?)", True
                     )
                     return ws
                 held.expiry.cancel()
-                session, token, start, admitted = (
-                    held.session,
-                    hello.resume,
-                    held.next_interval,
-                    True,
-                )
-                log.info("session %s resumed at interval %d", session.id, start)
+                session, admitted, progress.interval = held.session, True, held.next_interval
+                log.info("session %s resumed at interval %d", session.id, progress.interval)
             else:
-                if self.admitted >= self.config.max_sessions:
+                if not self._make_room():
                     reason = "busy"
-                    await self.send_error(
-                        ws, "busy", f"{self.admitted} sessions already: try again later", fatal=True
-                    )
+                    await self.send_error(ws, "busy", self._busy_reason(), fatal=True)
                     return ws
                 self.admitted += 1
                 admitted = True
-                live_pricing = self.config.options.live_pricing
-                if hello.realtime and not hello.full_cloud and live_pricing and not self.pricer:
-                    # Once per server, for its live sessions: it loads while this sets up.
-                    self.pricer = Pricer(self.host)
-                session_id = f"s{next(self._ids)}"
-                log.info("session %s began: %s", session_id, hello.mode)
-                session = await self.worker.run(
-                    ServerSession,
-                    self.host,
-                    session_id,
-                    hello.mode,
-                    self.config.options,
-                    self.renderers,
-                    hello.full_cloud,
-                )
-                self.sessions[session_id] = session
-                token = secrets.token_urlsafe(16)
-            progress = [start]
-            await self._run(ws, session, hello, token, progress, cpu)
+                session = await self._set_up(ws, hello)
+            await self._run(ws, session, hello, progress, cpu)
+        except _Gone:
+            reason = "client left before its welcome"
         except _Closed:
             reason = "client closed the connection"
         except _Lost:
-            reason, kept = "connection lost", True
+            reason, lost = "connection lost", True
         except ConnectionError:  # reset or aborted under a send: not a server fault
-            reason, kept = "client disconnected", True
+            reason, lost = "client disconnected", True
         except _Stalled:
             reason = "client stopped reading"
         except TimeoutError:
@@ -216,8 +249,9 @@ class Server:
             reason = f"protocol error: {err}"
             await self.send_error(ws, "protocol", str(err), fatal=True)
         finally:
-            if kept and session is not None and token and self.config.grace > 0:
-                self._keep(session, token, progress[0] + 1, reason)
+            # Kept only if its client holds a token (its welcome went out) to resume with.
+            if lost and session is not None and progress.token and self.config.grace > 0:
+                self._keep(session, progress.token, progress.interval + 1, reason)
             else:
                 log.info("session %s ended: %s", session.id if session else "-", reason)
                 self.admitted -= admitted
@@ -226,34 +260,101 @@ class Server:
             await ws.close()
         return ws
 
+    def _make_room(self) -> bool:
+        """Whether a new session may begin: a free place among max_sessions (one held by
+        a dropped session is freed for it, the oldest first) and few setups waiting."""
+        if self.admitted >= self.config.max_sessions and self.kept:
+            oldest = next(iter(self.kept))
+            self._end_kept(oldest, "its place went to a new client")
+        return self.admitted < self.config.max_sessions and self.setting_up < MAX_SETUPS
+
+    def _busy_reason(self) -> str:
+        if self.setting_up >= MAX_SETUPS:
+            return f"{self.setting_up} sessions are being set up: try again later"
+        return f"{self.admitted} sessions already: try again later"
+
+    async def _set_up(self, ws, hello: Hello) -> ServerSession:
+        """A new session for `hello`, set up on the render thread while its client stays
+        connected: one that leaves before its setup begins is skipped (`_Gone`), one that
+        leaves during it is closed when it is done, and neither is kept (no welcome, no
+        token). The wait counts against MAX_SETUPS until the client leaves."""
+        live_pricing = self.config.options.live_pricing
+        if hello.realtime and not hello.full_cloud and live_pricing and not self.pricer:
+            # Once per server, for its live sessions: it loads while this sets up.
+            self.pricer = Pricer(self.host)
+        session_id = f"s{next(self._ids)}"
+        log.info("session %s began: %s", session_id, hello.mode)
+        gone = threading.Event()
+
+        def setup() -> ServerSession:
+            if gone.is_set():
+                raise _Gone()
+            return ServerSession(
+                self.host,
+                session_id,
+                hello.mode,
+                self.config.options,
+                self.renderers,
+                hello.full_cloud,
+            )
+
+        self.setting_up += 1
+        made = asyncio.ensure_future(self.worker.run(setup))
+        watch = asyncio.ensure_future(ws.receive())
+        try:
+            await asyncio.wait({made, watch}, return_when=asyncio.FIRST_COMPLETED)
+        finally:
+            self.setting_up -= 1
+            watch.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await watch
+        if made.done():
+            session = made.result()
+            self.sessions[session_id] = session
+            return session
+        gone.set()  # skipped if it has not begun; closed when done if it has
+        made.add_done_callback(self._close_orphan)
+        message = watch.result()
+        if message.type in (WSMsgType.TEXT, WSMsgType.BINARY):
+            raise ProtocolError("a message before the welcome")
+        if isinstance(ws.exception(), asyncio.TimeoutError):  # no pong: silent, not gone
+            raise TimeoutError()
+        raise _Gone()
+
+    def _close_orphan(self, made: asyncio.Future) -> None:
+        """A setup whose client left while it ran: closed, never streamed."""
+        if not made.cancelled() and made.exception() is None:
+            asyncio.ensure_future(self._close(made.result()))
+
     def _keep(self, session: ServerSession, token: str, next_interval: int, why: str) -> None:
         """A dropped session, kept `grace` seconds for its client to resume it."""
         held = _Kept(session, next_interval)
         loop = asyncio.get_running_loop()
         held.expiry = loop.call_later(
-            self.config.grace, lambda: asyncio.ensure_future(self._expire(token))
+            self.config.grace, self._end_kept, token, "not resumed within its grace"
         )
         self.kept[token] = held
         log.info("session %s dropped (%s): kept %.0f s", session.id, why, self.config.grace)
 
-    async def _expire(self, token: str) -> None:
+    def _end_kept(self, token: str, why: str) -> None:
         held = self.kept.pop(token, None)
         if held is not None:
-            log.info("session %s ended: not resumed within its grace", held.session.id)
+            held.expiry.cancel()
+            log.info("session %s ended: %s", held.session.id, why)
             self.admitted -= 1
-            await self._close(held.session)
+            asyncio.ensure_future(self._close(held.session))
 
     async def _close(self, session: ServerSession) -> None:
         self.sessions.pop(session.id, None)
         await self.worker.run(session.close)
 
-    async def _run(
-        self, ws, session: ServerSession, hello: Hello, token, progress, cpu: Cpu
-    ) -> None:
-        """Stream the session from interval `progress[0]` (0, or where a resumed one goes
-        on: the welcome again, no models, every encoder restarted on a keyframe);
-        `progress[0]` follows the interval being sent."""
-        first_interval = progress[0]
+    async def _run(self, ws, session: ServerSession, hello: Hello, progress, cpu: Cpu) -> None:
+        """Stream the session from interval `progress.interval` (0, or where a resumed one
+        goes on: the welcome again, no models, every encoder restarted on a keyframe);
+        `progress.interval` follows the interval being sent. Every welcome carries a new
+        resume token: a token is good once."""
+        first_interval = progress.interval
+        token = secrets.token_urlsafe(16)
         welcome = session.welcome().model_copy(
             update={"resume_token": token, "grace": self.config.grace}
         )
@@ -261,6 +362,7 @@ class Server:
             welcome = welcome.model_copy(update={"resumed_at": first_interval})
             await self.worker.run(session.restart_streams)
         await self.send(ws, welcome)
+        progress.token = token
         if not first_interval:
             for chunk in session.model_chunks():
                 await self.send_bytes(ws, chunk.pack())
@@ -297,7 +399,7 @@ class Server:
         for index, (first, end) in enumerate(self.host.intervals()):
             if index < first_interval:
                 continue
-            progress[0] = index
+            progress.interval = index
             if stream is not None and stream.beside and index > first_interval:
                 accepted = await stream.begin(index)
             else:  # virtual time, a live session's first interval, or live pricing
@@ -410,6 +512,13 @@ def _check_open(ws) -> None:
         raise _Lost() if ws.close_code in (None, 1006) else _Closed()
 
 
+class _PrintableFormatter(logging.Formatter):
+    """Log lines with a peer's text in them (its names, its errors) escaped and capped."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        return printable(super().format(record))
+
+
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
@@ -430,7 +539,9 @@ def open_warning(config: ServerConfig) -> str | None:
 
 def serve(config: ServerConfig) -> None:
     """Run until interrupted; prints one JSON line with the address once listening."""
-    logging.basicConfig(level=logging.INFO, format="revi serve: %(message)s", stream=sys.stderr)
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_PrintableFormatter("revi serve: %(message)s"))
+    logging.basicConfig(level=logging.INFO, handlers=[handler])
     if open_warning(config):
         log.warning(open_warning(config))
     server = Server(config)
@@ -439,9 +550,16 @@ def serve(config: ServerConfig) -> None:
         runner = server.runner()
         await runner.setup()
         tls = config.tls()
-        site = web.TCPSite(runner, config.host, config.port, ssl_context=tls)
-        await site.start()
-        port = runner.addresses[0][1]
+        # Not aiohttp's TCPSite: it leaves the TLS handshake asyncio's 60 s; a connection
+        # that never sends its ClientHello is closed after the header timeout instead.
+        listening = await asyncio.get_running_loop().create_server(
+            runner.server,
+            config.host,
+            config.port,
+            ssl=tls,
+            ssl_handshake_timeout=config.header_timeout if tls else None,
+        )
+        port = listening.sockets[0].getsockname()[1]
         scheme = "wss" if tls else "ws"
         print(
             json.dumps(
@@ -455,6 +573,7 @@ def serve(config: ServerConfig) -> None:
         try:
             await asyncio.Event().wait()
         finally:
+            listening.close()
             await runner.cleanup()
             server.worker.close()
             if server.pricer is not None:

@@ -24,6 +24,14 @@ MAGIC = b"RV"
 WIRE_VERSION = 1
 HEADER = struct.Struct(">2sBBIII")
 MAX_PAYLOAD = 64 << 20  # a chunk never carries more than a 64 MiB payload
+# A control message from the server is a few KB (a manifest: ~0.3 KB per asset); longer
+# ones end the session before they are parsed (a fake server's 200k-asset manifest took
+# the client 16 s and 902 MB).
+MAX_CONTROL_TEXT = 1 << 20
+# Both ends ping after HEARTBEAT s without data and drop a connection whose pong does
+# not come within half of it: a link that dies without a FIN or RST is noticed, and the
+# session resumes.
+HEARTBEAT = 4.0
 
 
 class ProtocolError(Exception):
