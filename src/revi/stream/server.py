@@ -38,7 +38,7 @@ from revi.scene.host import SceneHost
 from revi.stream.live import Cpu, LiveStream
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
 from revi.stream.pricer import Pricer
-from revi.stream.session import RequestError, ServerSession, StreamOptions
+from revi.stream.session import RequestError, ServerSession, SetupMemo, StreamOptions
 from revi.stream.wire import HEARTBEAT, Chunk, ProtocolError
 
 REQUEST_TIMEOUT = 30.0
@@ -182,6 +182,7 @@ class Server:
         self.kept: dict[str, _Kept] = {}  # dropped sessions in their grace, by token
         self.worker = _Worker()
         self.renderers = RendererPool(self.host.scene)  # at most max_sessions ever open
+        self.memo = SetupMemo()  # what every session's setup measures alike, once
         self.pricer: Pricer | None = None  # live sessions' pricing, started with the first
 
     def app(self) -> web.Application:
@@ -207,7 +208,7 @@ class Server:
         ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=self.config.heartbeat)
         await ws.prepare(request)
         cpu = Cpu()
-        session, admitted, lost = None, False, False
+        session, name, admitted, lost = None, "-", False, False
         progress = _Progress()
         reason = "end of clip"
         try:
@@ -230,8 +231,8 @@ class Server:
                     await self.send_error(ws, "busy", self._busy_reason(), fatal=True)
                     return ws
                 self.admitted += 1
-                admitted = True
-                session = await self._set_up(ws, hello)
+                admitted, name = True, f"s{next(self._ids)}"
+                session = await self._set_up(ws, hello, name)
             await self._run(ws, session, hello, progress, cpu)
         except _Gone:
             reason = "client left before its welcome"
@@ -253,7 +254,7 @@ class Server:
             if lost and session is not None and progress.token and self.config.grace > 0:
                 self._keep(session, progress.token, progress.interval + 1, reason)
             else:
-                log.info("session %s ended: %s", session.id if session else "-", reason)
+                log.info("session %s ended: %s", session.id if session else name, reason)
                 self.admitted -= admitted
                 if session is not None:
                     await self._close(session)
@@ -273,7 +274,7 @@ class Server:
             return f"{self.setting_up} sessions are being set up: try again later"
         return f"{self.admitted} sessions already: try again later"
 
-    async def _set_up(self, ws, hello: Hello) -> ServerSession:
+    async def _set_up(self, ws, hello: Hello, session_id: str) -> ServerSession:
         """A new session for `hello`, set up on the render thread while its client stays
         connected: one that leaves before its setup begins is skipped (`_Gone`), one that
         leaves during it is closed when it is done, and neither is kept (no welcome, no
@@ -282,7 +283,6 @@ class Server:
         if hello.realtime and not hello.full_cloud and live_pricing and not self.pricer:
             # Once per server, for its live sessions: it loads while this sets up.
             self.pricer = Pricer(self.host)
-        session_id = f"s{next(self._ids)}"
         log.info("session %s began: %s", session_id, hello.mode)
         gone = threading.Event()
 
@@ -296,6 +296,7 @@ class Server:
                 self.config.options,
                 self.renderers,
                 hello.full_cloud,
+                self.memo,
             )
 
         self.setting_up += 1

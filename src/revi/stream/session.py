@@ -10,6 +10,7 @@ the rendering and encoding of frames is `revi.stream.producer`.
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -70,6 +71,30 @@ class StreamOptions:
     live_pricing: bool = False
 
 
+class SetupMemo:
+    """What every session of a server's scene measures alike at its setup (whether
+    static shadows reach dynamic assets, the whole scene's visually-lossless CRF, the
+    first interval's probe), measured once and shared; the `size` most recent kept.
+
+    Without it each session measured the same first interval again on the one render
+    thread (about 4 s at 96x54), and a client's welcome waited behind every setup queued
+    ahead of it; a server's later sessions now set up in the time of their encoders."""
+
+    def __init__(self, size: int = 16):
+        self.size = size
+        self._items: OrderedDict = OrderedDict()
+
+    def get(self, key, compute):
+        """The value for `key`: remembered, or `compute()`d now and remembered."""
+        if key in self._items:
+            self._items.move_to_end(key)
+            return self._items[key]
+        value = self._items[key] = compute()
+        while len(self._items) > self.size:
+            self._items.popitem(last=False)
+        return value
+
+
 class ServerSession:
     def __init__(
         self,
@@ -79,12 +104,14 @@ class ServerSession:
         options: StreamOptions,
         renderers: RendererPool | None = None,
         full_cloud: bool = False,
+        memo: SetupMemo | None = None,
     ):
         """The session's setup: seconds of rendering and encoding (run it off the event
         loop: revi.stream.server does). `renderers`: a pool to borrow the renderer from
         (a server's), else the session opens its own. `full_cloud`: the plain full-cloud
         stream, the baseline (everything at the visually-lossless CRF; no probe, no
-        manifests)."""
+        manifests). `memo`: the server's `SetupMemo`, so that what every session of
+        the scene measures alike at its setup is measured once."""
         for name, value, allowed in (
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
@@ -96,6 +123,7 @@ class ServerSession:
         self.full_cloud = full_cloud
         self.fps = host.scene.fps
         self._renderers = renderers
+        self._memo = memo or SetupMemo()  # a server's, shared by its sessions; else its own
         self.renderer = renderers.acquire() if renderers else render.open(host.scene)
         try:
             self._set_up(host, mode, options)
@@ -106,14 +134,21 @@ class ServerSession:
     def _set_up(self, host: SceneHost, mode: str, options: StreamOptions) -> None:
         self.width, self.height = self.renderer.size
         # The full cloud draws no split: no shadows to check, no prices to probe.
-        self.static_shadows = not self.full_cloud and static_shadows_reach(host, self.renderer)
+        memo = self._memo
+        self.static_shadows = not self.full_cloud and memo.get(
+            ("shadows",), lambda: static_shadows_reach(host, self.renderer)
+        )
         first = probe_frames(*host.intervals()[0])
         recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
-            full = probe(self.renderer, host, first, recipe, prices=None)
             target = options.target_vmaf + options.vmaf_margin
-            crf = visually_lossless(full.full_frames, self.fps, target, recipe).crf
+
+            def search() -> int:
+                full = probe(self.renderer, host, first, recipe, prices=None)
+                return visually_lossless(full.full_frames, self.fps, target, recipe).crf
+
+            crf = memo.get(("crf", tuple(first), recipe, target), search)
         self.recipe = recipe.with_crf(crf)
         self.estimator = None
         self._features: dict[str, np.ndarray] = {}
@@ -122,7 +157,11 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
-        self._probe = None if self.full_cloud else self.measure(first)
+        if not self.full_cloud:
+            job = self._probe_job(first)
+            self._probe = memo.get(("probe", job), lambda: self.run(job))
+        else:
+            self._probe = None
         self.producer = self._producer()
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
