@@ -4,14 +4,16 @@ readable record, a client whose server vanishes exits with one clear line."""
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import json
 import os
 import signal
 import subprocess
 import time
 
+import pytest
+
 from revi.stream.client import PlayOptions
+from tests.fixtures.relay import Relay
 
 from .conftest import revi_command, start_server
 
@@ -73,38 +75,7 @@ def test_a_client_whose_server_vanishes_exits_with_one_clear_line(stream_scene, 
     ], err
 
 
-class _Relay:
-    """A TCP relay on 127.0.0.1 in front of a server: `cut()` drops every connection
-    through it at once (both sides closed, as a network that fails), later ones pass."""
-
-    def __init__(self, target_port: int):
-        self.target_port, self.pairs = target_port, []
-
-    async def start(self) -> int:
-        self.server = await asyncio.start_server(self._relay, "127.0.0.1", 0)
-        return self.server.sockets[0].getsockname()[1]
-
-    async def _relay(self, reader, writer):
-        up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.target_port)
-        self.pairs.append((writer, up_writer))
-
-        async def pipe(src, dst):
-            with contextlib.suppress(ConnectionError, OSError):
-                while data := await src.read(65536):
-                    dst.write(data)
-                    await dst.drain()
-            dst.close()
-
-        await asyncio.gather(pipe(reader, up_writer), pipe(up_reader, writer))
-
-    def cut(self) -> None:
-        for a, b in self.pairs:
-            a.transport.abort()
-            b.transport.abort()
-        self.pairs.clear()
-
-
-async def _dropped_and_resumed(scene_dir, out):
+async def _dropped_and_resumed(scene_dir, out, fault: str = "cut"):
     from aiohttp import web
 
     from revi.stream.play import play_async
@@ -116,7 +87,7 @@ async def _dropped_and_resumed(scene_dir, out):
     await runner.setup()
     site = web.TCPSite(runner, "127.0.0.1", 0)
     await site.start()
-    relay = _Relay(runner.addresses[0][1])
+    relay = Relay(runner.addresses[0][1])
     port = await relay.start()
     try:
         play = asyncio.create_task(
@@ -125,7 +96,7 @@ async def _dropped_and_resumed(scene_dir, out):
         metrics = out / "metrics.jsonl"
         while not (metrics.exists() and '"interval"' in metrics.read_text()):
             await asyncio.sleep(0.05)
-        relay.cut()  # mid-session, after the first interval
+        getattr(relay, fault)()  # mid-session, after the first interval
         summary = await asyncio.wait_for(play, 300)
         return summary, dict(server.kept), server.admitted
     finally:
@@ -134,17 +105,21 @@ async def _dropped_and_resumed(scene_dir, out):
         server.worker.close()
 
 
-def test_a_dropped_connection_resumes_at_the_next_interval(tmp_path, caplog):
-    """The connection fails mid-session: the client connects again with its resume
-    token and the server, which kept the session, goes on at the next interval; the
-    frames in between are lost (late), every later one is shown."""
+@pytest.mark.parametrize("fault", ["cut", "freeze"])
+def test_a_dropped_connection_resumes_at_the_next_interval(fault, tmp_path, caplog):
+    """The connection fails mid-session, with a reset (`cut`) or silently (`freeze`:
+    both ends notice by their heartbeats; before them, every resume within the grace
+    was refused and the session ended at the 120 s silence timeout): the client
+    connects again with its resume token and the server, which kept the session, goes
+    on at the next interval; the frames in between are lost (late), every later one is
+    shown."""
     from revi.scene.scenarios import write_scene
     from tests.conftest import STREAM_CLIP
 
     scene = tmp_path / "scene"
     write_scene(STREAM_CLIP.model_copy(update={"seconds": 24 / 30}), scene, glb=False)
     with caplog.at_level("INFO", logger="revi.stream.server"):
-        summary, kept, admitted = asyncio.run(_dropped_and_resumed(scene, tmp_path / "play"))
+        summary, kept, admitted = asyncio.run(_dropped_and_resumed(scene, tmp_path / "play", fault))
     logged = [r.getMessage() for r in caplog.records]
     assert any("dropped" in x for x in logged) and any("resumed at interval" in x for x in logged)
     assert summary.frames == 24 and kept == {} and admitted == 0

@@ -114,3 +114,56 @@ def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_pa
     assert run.returncode == 2
     assert "inflates past its" in run.one_line()
     assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
+
+
+def _welcome_with(welcome: dict, **fields) -> str:
+    return json.dumps({**welcome, **fields})
+
+
+def test_a_servers_text_reaches_the_terminal_escaped_and_capped(welcome, stream_scene, tmp_path):
+    """Escape sequences (screen clear, colour, an OSC title) and 500 KB of error text
+    from a server: one line, control characters escaped, a few hundred characters (it
+    printed 5 MB raw; a message over 1 MiB is now refused unparsed, as below)."""
+    text = "\x1b[2J\x1b[31mred\x1b]0;title\x07\nline two" + "x" * 500_000
+    error = json.dumps({"type": "error", "code": "busy", "message": text, "fatal": True})
+    run = _run([error], stream_scene, tmp_path)
+    line = run.one_line()
+    assert run.returncode == 2 and "\x1b" not in run.stderr and "\x07" not in run.stderr
+    assert "\\x1b[2J" in line and len(line) < 1000, line[:200]
+
+
+def test_a_servers_grace_is_capped_by_the_client(welcome, stream_scene, tmp_path, monkeypatch):
+    """A welcome that says `grace: 1e9`, then a dropped connection and a server that
+    knows no such session: the client gives up at its own cap, not the server's (it
+    retried for as long as it was let). The cap is made 3 s here to keep the test short."""
+    import asyncio
+    import time
+
+    from revi.stream import play
+    from revi.stream.client import PlayOptions
+    from revi.stream.wire import StreamError
+
+    first = _welcome_with(welcome, grace=1e9, resume_token="t" * 22)
+    unknown = json.dumps(
+        {"type": "error", "code": "unknown-session", "message": "no", "fatal": True}
+    )
+    monkeypatch.setattr(play, "MAX_GRACE", 3.0)
+    options = PlayOptions(full_cloud=True)
+    started = time.perf_counter()
+
+    def script(hello: str) -> list[str]:
+        return [unknown] if '"resume":"' in hello else [first]
+
+    with (
+        FakeServer(script, close=True) as fake,
+        pytest.raises(StreamError, match="within 3 s"),
+    ):
+        asyncio.run(play.play_async(fake.url, stream_scene, tmp_path / "run", options))
+    assert time.perf_counter() - started < 60 and len(fake.hellos) > 2
+
+
+def test_a_manifest_of_200k_assets_is_refused_unparsed(welcome, stream_scene, tmp_path):
+    offer = {"id": "a" * 8, "kind": "character", "distance": 1.0, "order": 0}
+    manifest = json.dumps({"type": "manifest", "assets": [offer] * 200_000})  # 13 MB
+    run = _run([json.dumps(welcome), manifest], stream_scene, tmp_path)
+    assert run.returncode == 2 and "control message: too long" in run.one_line()
