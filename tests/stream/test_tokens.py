@@ -1,5 +1,12 @@
 """Where the session token comes from, and the warning when there is none off loopback."""
 
+import contextlib
+import math
+import socket
+import threading
+import time
+from urllib.parse import urlparse
+
 import pytest
 import typer
 
@@ -63,11 +70,34 @@ def test_a_tls_server_streams_to_a_client_that_trusts_its_certificate(stream_sce
     server, url = start_server(stream_scene, "--crf", "30", "--cert", cert, "--key", key)
     try:
         assert url.startswith("wss://127.0.0.1:")
+        silent = _silent_for(urlparse(url).port)  # beside the sessions below
         options = PlayOptions("client-background", 0.5)
         with pytest.raises(StreamError, match="certificate is not trusted.*--cafile"):
             play(url, stream_scene, tmp_path / "untrusted", options)
         summary = play(url, stream_scene, tmp_path / "play", options, cafile=cert)
         assert summary.frames == 16 and summary.late_frames == 0
+        silent.join(60)
     finally:
         server.terminate()
         server.wait(timeout=10)
+    # A TCP connection that never sends its ClientHello is closed at the header
+    # timeout (10 s), not asyncio's TLS default of 60 s.
+    assert 5.0 < silent.held < 20.0, silent.held
+
+
+def _silent_for(port: int) -> threading.Thread:
+    """A thread holding a TCP connection that says nothing; `.held`: seconds until the
+    server closed it."""
+
+    def hold() -> None:
+        with socket.create_connection(("127.0.0.1", port)) as s:
+            s.settimeout(90)
+            start = time.perf_counter()
+            with contextlib.suppress(OSError):
+                s.recv(1)
+            thread.held = time.perf_counter() - start
+
+    thread = threading.Thread(target=hold, daemon=True)
+    thread.held = math.inf
+    thread.start()
+    return thread

@@ -29,9 +29,10 @@ MAX_PAYLOAD = 64 << 20  # a chunk never carries more than a 64 MiB payload
 # the client 16 s and 902 MB).
 MAX_CONTROL_TEXT = 1 << 20
 # Both ends ping after HEARTBEAT s without data and drop a connection whose pong does
-# not come within half of it: a link that dies without a FIN or RST is noticed, and the
-# session resumes.
-HEARTBEAT = 4.0
+# not come within half of it: a link that dies without a FIN or RST is noticed within
+# 1.5 HEARTBEAT, and the session resumes. At 4 s (a 2 s pong) a loaded 2-core machine
+# dropped sound connections: a process busy rendering answered a ping too late.
+HEARTBEAT = 10.0
 
 
 class ProtocolError(Exception):
