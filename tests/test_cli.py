@@ -232,3 +232,21 @@ def test_every_json_flag_is_the_shared_as_json_option():
     ]
     assert len(flags) == 13
     assert {(name, help) for _, name, help in flags} == {("as_json", "Print JSON.")}
+
+
+def test_play_into_a_folder_that_holds_a_run_is_refused(tmp_path):
+    """Runs never mix: a folder with a run's files is refused before any connection
+    (a rerun emptied metrics.jsonl at its start, and a kill then left two runs' files
+    side by side), unless --overwrite, which removes that run's files and no others."""
+    from revi.stream.evaluate import claim_run_folder
+
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "metrics.jsonl").write_text('{"kind": "frame"}\n')
+    (out / "notes.txt").write_text("mine")
+    refused = revi("play", "ws://127.0.0.1:9", "--scene", tmp_path, "--out", out)
+    assert refused.returncode == 2
+    assert "holds a run (metrics.jsonl)" in refused.stderr and "--overwrite" in refused.stderr
+    assert (out / "metrics.jsonl").read_text() == '{"kind": "frame"}\n'
+    claim_run_folder(out, overwrite=True)
+    assert not (out / "metrics.jsonl").exists() and (out / "notes.txt").exists()
