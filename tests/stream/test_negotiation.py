@@ -78,13 +78,17 @@ def test_requests_that_do_not_fit_are_named(stream_host, priced):
         assert err.value.code == code, request
 
 
-def test_a_huge_repeated_request_is_checked_in_linear_time(stream_host, priced):
-    """150,000 copies of one name: counted once (the check was quadratic: seconds)."""
+def test_a_huge_repeated_request_is_refused_before_it_is_counted(stream_host, priced):
+    """150,000 copies of one name: refused by their number alone (the check was
+    quadratic, then linear but 674 ms of the event loop: counting and sorting); a few
+    repeats are still counted and named."""
     m = build_manifest("s", 0, stream_host, priced, VIDEO, refresh=1)
     hero = next(a.id for a in m.assets if a.d_max)
-    with pytest.raises(RequestError, match=rf"repeated \['{hero}'\]") as err:
+    with pytest.raises(RequestError, match="names 150003 assets; the manifest offers 4") as err:
         validate_request(m, _request(m, [hero] * 150_000))
     assert err.value.code == "bad-split"
+    with pytest.raises(RequestError, match=rf"repeated \['{hero}'\]"):
+        validate_request(m, _request(m, [hero] * 2))
 
 
 def test_errors_quote_a_few_short_peer_names_only(stream_host, priced):
@@ -95,7 +99,7 @@ def test_errors_quote_a_few_short_peer_names_only(stream_host, priced):
     for names in (["x" * (1 << 20)], ["\u0085" * 50 + str(i) for i in range(5000)]):
         with pytest.raises(RequestError) as err:
             validate_request(m, _request(m, [hero, *names]))
-        assert err.value.code == "unknown-asset" and len(str(err.value)) < 450
+        assert err.value.code in ("unknown-asset", "bad-split") and len(str(err.value)) < 450
     assert "(1,048,576 characters)" in str(
         pytest.raises(RequestError, validate_request, m, _request(m, ["y" * (1 << 20)])).value
     )
