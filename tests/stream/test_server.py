@@ -11,6 +11,7 @@ from aiohttp import web
 from revi.stream.manifest import ErrorMessage, Hello, Welcome, parse_control
 from revi.stream.server import Server, ServerConfig
 from revi.stream.session import StreamOptions
+from tests.fixtures.attack import ws_frame
 
 
 @contextlib.asynccontextmanager
@@ -240,18 +241,6 @@ def test_sessions_one_after_another_share_one_renderer(stream_scene):
     assert _run(_one_after_another(stream_scene, 3)) == 1
 
 
-def _ws_frame(text: str) -> bytes:
-    """One masked WebSocket text frame, as a client sends it (RFC 6455)."""
-    import os
-    import struct
-
-    data, mask = text.encode(), os.urandom(4)
-    head = bytes([0x81])
-    n = len(data)
-    head += bytes([0x80 | n]) if n < 126 else bytes([0x80 | 126]) + struct.pack("!H", n)
-    return head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(data))
-
-
 async def _reader_that_stops(scene_dir) -> tuple[float, list[str]]:
     """A client that says hello on a socket with a 4 KiB receive buffer and then never
     reads, against a server whose sockets send through 4 KiB buffers."""
@@ -282,9 +271,7 @@ async def _reader_that_stops(scene_dir) -> tuple[float, list[str]]:
             "Sec-WebSocket-Version: 13\r\n\r\n"
         )
         await loop.sock_sendall(client, upgrade.encode())
-        await loop.sock_sendall(
-            client, _ws_frame(Hello(mode="client-background").model_dump_json())
-        )
+        await loop.sock_sendall(client, ws_frame(Hello(mode="client-background").model_dump_json()))
         start = time.perf_counter()
         while not server.sessions and time.perf_counter() - start < 60:
             await asyncio.sleep(0.02)

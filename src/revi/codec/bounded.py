@@ -29,7 +29,7 @@ def inflate(data: bytes, limit: int, what: str) -> bytes:
     if len(out) > limit:
         raise CodecError(f"{what} inflates past its {limit}-byte bound")
     if not inflater.eof:
-        raise CodecError(f"{what} is cut short (its zlib stream does not end)")
+        raise CodecError(f"{what} is corrupt (cut short: its zlib stream does not end)")
     return out
 
 

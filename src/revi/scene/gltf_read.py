@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from revi.scene.errors import FileRuleError, GltfError
-from revi.scene.files import read_file
+from revi.scene.files import inside, read_file
 from revi.scene.model import (
     CHANNEL_PATHS,
     CLAMP_TO_EDGE,
@@ -242,8 +242,12 @@ class _Reader:
             raise self.fail(f"{where}: remote URI {uri!r} is not allowed")
         base = self.path.parent
         name = urllib.parse.unquote(uri)
-        if Path(name).is_absolute():
-            raise self.fail(f"{where}: {uri!r} points outside the file's folder")
+        try:
+            if Path(name).is_absolute():
+                raise FileRuleError(name, "absolute")
+            inside(base / name, base)
+        except FileRuleError:
+            raise self.fail(f"{where}: {uri[:80]!r} points outside the file's folder") from None
         try:
             return read_file(base / name, base, MAX_FILE_BYTES)
         except FileRuleError as exc:
@@ -361,12 +365,14 @@ class _Reader:
         data = sum(len(self.buffer(i)) for i in range(len(self.items("buffers"))))
         budget = ACCESSOR_BUDGET_BASE + ACCESSOR_BUDGET_PER_BYTE * data
         total = 0
-        for spec in self.items("accessors"):
+        for i, spec in enumerate(self.items("accessors")):
             count, dtype = spec.get("count"), COMPONENT_DTYPES.get(spec.get("componentType"))
-            if isinstance(count, int) and dtype is not None:
-                total += (
-                    max(count, 0) * TYPE_SIZES.get(spec.get("type"), 1) * max(dtype.itemsize, 4)
-                )
+            if not isinstance(count, int) or dtype is None:
+                continue  # refused with its own error when it is read
+            size = max(count, 0) * TYPE_SIZES.get(spec.get("type"), 1) * max(dtype.itemsize, 4)
+            if size > MAX_ACCESSOR_BYTES:
+                raise self.fail(f"accessors[{i}]: count {count} would allocate more than 1 GiB")
+            total += size
         if total > budget:
             raise self.fail(
                 f"its accessors would decode to {total} bytes, over its budget of {budget} "

@@ -104,8 +104,6 @@ class ClientPipeline:
                 f"the local scene is {scene.size} x {scene.frames} frames, the server's "
                 f"{(welcome.width, welcome.height)} x {welcome.frames}"
             )
-        if sorted(a.id for a in welcome.assets) != sorted(scene.assets):
-            raise ProtocolError("the welcome's assets are not the local scene's")
         self.welcome, self.scene, self.options = welcome, scene, options
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}

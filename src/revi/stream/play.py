@@ -131,6 +131,8 @@ async def _stream(url, scene_dir, scene, out, options, token, cafile, renderer, 
                     f"{scene_dir} is not the server's scene {welcome.scene!r} "
                     "(content hash differs)"
                 )
+            if sorted(a.id for a in welcome.assets) != sorted(scene.assets):
+                raise ProtocolError("the welcome's assets are not the local scene's")
             pipe = ClientPipeline(welcome, scene, options, renderer)
             log = MetricsLog(Path(out) / "metrics.jsonl")
             try:
