@@ -54,8 +54,13 @@ def serve(
         str, typer.Option(help="The layer's CRF: composite (searched) | scene (inherited)")
     ] = "composite",
     prices: Annotated[
-        str, typer.Option(help="Probe prices: marginal (along the mode's order) | alone")
-    ] = "marginal",
+        str | None,
+        typer.Option(
+            help="Probe prices: marginal (along the mode's order) | alone | live (marginal, "
+            "a few sets refreshed an interval). Default: live with --live-pricing, else "
+            "marginal."
+        ),
+    ] = None,
     paper: Annotated[
         bool, typer.Option(help="The paper's setup: --mask video --rate scene --prices alone")
     ] = False,
@@ -84,6 +89,8 @@ def serve(
 
     if paper:
         mask, rate, prices = "video", "scene", "alone"
+    if prices is None:
+        prices = "live" if live_pricing else "marginal"
     for name, value, allowed in (
         ("mask", mask, MASK_METHODS),
         ("rate", rate, SERVER_RATES),

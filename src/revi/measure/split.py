@@ -247,6 +247,11 @@ class MarginalPrices:
     kbps: dict[str, float]  # kbps its pixels add to a layer (what the server's saves)
     order: tuple[str, ...]  # the order the chain added them in
     fixed_ms: float = 0.0  # the part of the first asset's c_ms any client set pays
+    # What the chain measured, for a live probe to keep (`revi.stream.rolling`): each
+    # timed client set with its median ms and mean covered pixels, and the whole
+    # scene's layer kbps at the chain's CRF (its first step's "before").
+    timed: tuple[tuple[tuple[str, ...], float, float], ...] = ()
+    layer_kbps: float = 0.0
 
 
 def marginal_prices(
@@ -294,7 +299,10 @@ def marginal_prices(
     drawn = [[render_client(session, f, view, host) for view in views] for f in frames]
     ms = [1000 * float(np.median([row[k].seconds for row in drawn])) for k in range(len(views))]
     covered = [float(np.mean([row[k].mask.sum() for row in drawn])) for k in range(len(views))]
-    rate = server_chain_kbps(host, session, frames, sequence, recipe, full_rgb)
+    if full_rgb is None:
+        full_rgb = [session.render(f).rgb for f in frames]
+    layer_kbps = kbps_at_crf(list(full_rgb), host.scene.fps, recipe)
+    rate = server_chain_kbps(host, session, frames, sequence, recipe, full_rgb, layer_kbps)
     n = len(sequence)
     calibration = [
         (ms[n + k], sum(host.scene.assets[a].triangle_count for a in s), covered[n + k])
@@ -302,7 +310,9 @@ def marginal_prices(
     ]
     steps, fixed = chain_costs(ms[:n], triangles, covered[:n], calibration)
     c_ms = dict(zip(sequence, steps, strict=True))
-    return MarginalPrices(c_ms, rate, tuple(sequence), fixed)
+    sets = [tuple(v.client) for v in views]
+    timed = tuple(zip(sets, ms, covered, strict=True))
+    return MarginalPrices(c_ms, rate, tuple(sequence), fixed, timed, layer_kbps)
 
 
 def server_chain_kbps(
@@ -312,6 +322,7 @@ def server_chain_kbps(
     sequence,
     recipe: Recipe,
     full_rgb: Sequence[np.ndarray] | None = None,
+    layer_kbps: float | None = None,
 ) -> dict[str, float]:
     """What each asset of the chain saves the server's layer at `recipe`'s CRF when it
     moves to the client after the ones before it: kbps(Sk-1) - kbps(Sk), Sk all but the
@@ -319,22 +330,35 @@ def server_chain_kbps(
     layer is not what the server's saves: on the still camera the nearest character,
     half out of the frame, cost a black layer its whole bits, where the server's layer,
     which draws the room behind it instead, saved 7%. `full_rgb`: the whole scene's
-    renders of `frames`, when the caller has them."""
-    if full_rgb is None:
-        full_rgb = [session.render(f).rgb for f in frames]
-    before = kbps_at_crf(list(full_rgb), host.scene.fps, recipe)  # S0: the whole scene
+    renders of `frames`, when the caller has them; `layer_kbps`: their kbps at
+    `recipe`'s CRF, when the caller has it."""
+    if layer_kbps is None:
+        if full_rgb is None:
+            full_rgb = [session.render(f).rgb for f in frames]
+        layer_kbps = kbps_at_crf(list(full_rgb), host.scene.fps, recipe)
+    before = layer_kbps  # S0: the whole scene
     saved = {}
     for k, asset in enumerate(sequence, start=1):
-        view = host_view(host, sequence[:k], sequence[k:])
-        rgb = [
-            session.render(f, visible=view.server, background=view.server_background).rgb
-            for f in frames
-        ]
-        now = kbps_at_crf(rgb, host.scene.fps, recipe) if view.server else 0.0
+        now = server_set_kbps(host, session, frames, sequence[k:], recipe)
         # Codec noise can make a step negative; an asset never saves less than nothing.
         saved[asset] = max(before - now, 0.0)
         before = min(before, now)
     return saved
+
+
+def server_set_kbps(
+    host: SceneHost, session: RenderSession, frames: Sequence[int], server, recipe: Recipe
+) -> float:
+    """kbps at `recipe`'s CRF of the server's layer of `server` (the rest on the client),
+    drawn as the server draws it; 0 for an empty set."""
+    if not server:
+        return 0.0
+    view = host_view(host, [a for a in host.ids if a not in set(server)], list(server))
+    rgb = [
+        session.render(f, visible=view.server, background=view.server_background).rgb
+        for f in frames
+    ]
+    return kbps_at_crf(rgb, host.scene.fps, recipe)
 
 
 def chain_costs(
@@ -353,15 +377,32 @@ def chain_costs(
     set's median time, `triangles` each step's asset's, `covered` each set's covered
     pixels; `calibration`: more sets' (ms, triangles, covered pixels), for the fit
     only."""
-    from scipy.optimize import nnls
-
     tris = np.cumsum(np.asarray(triangles, float))
     pixels = np.maximum.accumulate(np.asarray(covered, float))
-    points = np.column_stack([np.ones(len(ms)), tris, pixels, ms])
-    for set_ms, set_triangles, set_pixels in calibration:
-        points = np.vstack([points, [1.0, set_triangles, set_pixels, set_ms]])
-    scale = np.array([1.0, max(tris[-1], 1.0), max(pixels[-1], 1.0)])  # conditioning
-    fixed, per_triangle, per_pixel = nnls(points[:, :3] / scale, points[:, 3])[0] / scale
+    points = [(t, p, m) for t, p, m in zip(tris, pixels, ms, strict=True)]
+    points += [(t, p, m) for m, t, p in calibration]
+    model = fit_cost_model(points)
+    return chain_steps(model, triangles, covered), model[0]
+
+
+def fit_cost_model(points: Sequence[tuple[float, float, float]]) -> tuple[float, float, float]:
+    """(fixed, per triangle, per covered pixel), non-negative least squares, from the
+    sets' (triangles, covered pixels, time)."""
+    from scipy.optimize import nnls
+
+    x = np.array([[1.0, t, p] for t, p, _ in points])
+    y = np.array([m for _, _, m in points])
+    scale = np.maximum(np.abs(x).max(axis=0), 1.0)  # conditioning
+    fixed, per_triangle, per_pixel = nnls(x / scale, y)[0] / scale
+    return float(fixed), float(per_triangle), float(per_pixel)
+
+
+def chain_steps(model: tuple[float, float, float], triangles, covered) -> list[float]:
+    """Each step's time of a chain whose steps add `triangles` and whose sets cover
+    `covered` pixels, by the cost `model`; the first step carries the fixed cost."""
+    fixed, per_triangle, per_pixel = model
+    tris = np.cumsum(np.asarray(triangles, float))
+    pixels = np.maximum.accumulate(np.asarray(covered, float))
     steps = per_triangle * np.diff(tris, prepend=0.0) + per_pixel * np.diff(pixels, prepend=0.0)
     steps[0] += fixed
-    return [float(x) for x in steps], float(fixed)
+    return [float(x) for x in steps]

@@ -3,10 +3,12 @@ interval priced beside them, so that nothing but the frame is on its critical pa
 
 Each frame goes out at its due time (the stream's start + frame / fps); one that cannot
 start within a frame period of it is dropped and counted, never queued. While interval i
-plays, its first frames (8, or its first half if shorter) are probed, once they have
-played, in the pricer process (`revi.stream.pricer`), the
-manifest of i+1 goes out, the client's request comes back (read as it comes, beside the
-frames) and the server layer's CRF for that split is searched, again in the pricer. At
+plays, its first frames (at most its first half) are probed, once they have played, in
+the pricer process (`revi.stream.pricer`; with "live" prices a few renders, see
+`revi.stream.rolling`), the manifest of i+1 goes out, the client's request comes back
+(read as it comes, beside the frames) and the server layer's CRF for that split is
+searched, again in the pricer, on the probe's frames and against its renders of the
+whole scene; a request for the split streaming now keeps its CRF, unsearched. At
 i+1's first frame the split and CRF it brought are taken if they are ready; if not, the
 interval goes on with the last ones, the miss is counted, and they are taken at the first
 interval start after they are ready. With a manifest every r
@@ -25,7 +27,6 @@ from dataclasses import dataclass
 from revi.measure.rate import RateChoice
 from revi.stream.manifest import Accepted, Request
 from revi.stream.negotiation import RequestedSplit, RequestError
-from revi.stream.probe import PROBE_FRAMES
 from revi.stream.session import ServerSession
 from revi.stream.wire import ProtocolError
 
@@ -137,7 +138,7 @@ class LiveStream:
         session, server = self.session, self.server
         # At most the interval's first half, so that the other half is left to price in.
         first, end = session.host.intervals()[index]
-        job = session.probe_job(index, min(PROBE_FRAMES, max(1, (end - first) // 2)))
+        job = session.probe_job(index, max(1, (end - first) // 2))
         await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
         measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
         manifest = await self.loop.run_in_executor(None, session.make_manifest, upcoming, measured)
@@ -150,7 +151,10 @@ class LiveStream:
         except RequestError as err:
             await server.send_error(self.ws, err.code, str(err))
             return None
-        job = session.rate_job(session.view_of(split), list(job.frames), split.d)
+        if split == session.split:  # the split streaming now: its CRF goes on
+            return _Prepared(split, session.kept_rate())
+        view = session.view_of(split)
+        job = session.rate_job(view, list(job.frames), split.d, measured.full_frames)
         rate = job if isinstance(job, RateChoice) else None
         if rate is None:
             rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+
+import numpy as np
 
 from revi.codec.video import Recipe
 from revi.measure.rate import RateChoice, layer_crf
@@ -19,6 +21,7 @@ from revi.render.layer import RenderSession
 from revi.render.view import SplitView, draw_server
 from revi.scene.host import SceneHost
 from revi.stream.probe import probe
+from revi.stream.rolling import PriceBook
 
 
 @dataclass(frozen=True)
@@ -31,6 +34,7 @@ class ProbeJob:
     mode: str
     layer_crf: int
     static_shadows: bool
+    book: PriceBook | None = field(default=None, compare=False)  # "live" prices' last
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,9 @@ class RateJob:
     target: float
     floor: float
     start_crf: int
+    # The whole scene's renders of `frames`, when the caller has them (a live probe of
+    # the same frames just rendered them): the search then draws only the split.
+    reference: tuple[np.ndarray, ...] | None = field(default=None, compare=False)
 
 
 def run_job(renderer: RenderSession, host: SceneHost, job: ProbeJob | RateJob):
@@ -59,6 +66,7 @@ def run_job(renderer: RenderSession, host: SceneHost, job: ProbeJob | RateJob):
             job.mode,
             job.layer_crf,
             job.static_shadows,
+            job.book,
         )
     return layer_rate(renderer, host, job)
 
@@ -69,7 +77,7 @@ def layer_rate(renderer: RenderSession, host: SceneHost, job: RateJob) -> RateCh
     started = time.perf_counter()
     frames: Sequence[int] = job.frames
     view = job.view
-    reference = [renderer.render(f).rgb for f in frames]
+    reference = job.reference or [renderer.render(f).rgb for f in frames]
     client = [render_client(renderer, f, view, host, job.d) for f in frames]
     parts = [draw_server(renderer, f, view) for f in frames]
     fps = host.scene.fps

@@ -8,7 +8,10 @@ the whole scene, and each asset's price, in one of two ways:
   prefix sets (`measure.split.marginal_prices`), at the server layer's current CRF;
 - "alone" (the paper's): each asset alone, its own shadows only, on the neutral grey, at
   the full scene's CRF.
-Both price video in steady state (one keyframe per GOP). That is `kbps_at_crf`; the
+- "live": "marginal", kept in a book and refreshed a few sets an interval
+  (`revi.stream.rolling`): the first probe of a session measures the whole chain, the
+  later ones a few renders.
+All price video in steady state (one keyframe per GOP). That is `kbps_at_crf`; the
 profiler's `kbps_alone` is another quantity, each asset's own visually-lossless kbps over
 the whole interval.
 """
@@ -25,10 +28,12 @@ from revi.measure.layers import kbps_at_crf, render_alone, render_frames
 from revi.measure.split import marginal_prices
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
+from revi.stream.rolling import PriceBook, live_prices, seed_book
 
 PROBE_FRAMES = 8
 CHAIN_FRAMES = 4  # the marginal chain renders every prefix set: on the first 4 frames
-PRICES = ("marginal", "alone")
+LIVE_PROBE_FRAMES = 4  # the live probe's whole-scene frames (the CRF search's reference)
+PRICES = ("marginal", "alone", "live")
 
 
 @dataclass(frozen=True)
@@ -39,6 +44,7 @@ class Probe:
     full_kbps: float  # the whole scene at the session's CRF
     full_frames: tuple[np.ndarray, ...]  # the whole scene's renders (for the CRF search)
     fixed_ms: float = 0.0  # of the first asset's c_ms in the chain, what any client set pays
+    book: PriceBook | None = None  # "live" prices: what the next probe refreshes
 
 
 def probe_frames(start: int, end: int, count: int = PROBE_FRAMES) -> list[int]:
@@ -54,16 +60,23 @@ def probe(
     mode: str = "client-background",
     layer_crf: int | None = None,
     static_shadows: bool = True,
+    book: PriceBook | None = None,
 ) -> Probe:
-    """prices: "marginal" (along `mode`'s order, video at `layer_crf`), "alone", or None
-    for the whole scene only (a trained estimator gives the rest)."""
+    """prices: "marginal" (along `mode`'s order, video at `layer_crf`), "alone", "live"
+    ("marginal" refreshed from `book`; the whole chain without one), or None for the
+    whole scene only (a trained estimator gives the rest)."""
     if prices not in (*PRICES, None):
         raise ValueError(f"prices must be one of {PRICES}, got {prices!r}")
     fps, c_ms, kbps, fixed_ms = host.scene.fps, {}, {}, 0.0
     full = render_frames(session, frames, host.ids, host.ids)
     full_ms = full.ms
-    if prices == "marginal":
-        crf = recipe.crf if layer_crf is None else layer_crf
+    crf = recipe.crf if layer_crf is None else layer_crf
+    if prices == "live" and book is not None:
+        live = live_prices(
+            host, session, frames, mode, recipe.with_crf(crf), book, static_shadows, full
+        )
+        c_ms, kbps, fixed_ms, book = live.c_ms, live.kbps, live.fixed_ms, live.book
+    elif prices in ("marginal", "live"):
         chain = marginal_prices(
             host,
             session,
@@ -79,8 +92,9 @@ def probe(
         # machine's speed between two sets of renders (a slow spell during the separate
         # full render had priced the whole scene at 0.66 of itself).
         full_ms = sum(c_ms.values())
+        book = seed_book(host, chain, frames[:CHAIN_FRAMES]) if prices == "live" else None
     for a in host.ids if prices == "alone" else ():
         measured = render_alone(session, a, frames)
         c_ms[a], kbps[a] = measured.ms, kbps_at_crf(measured.rgb, fps, recipe)
     full_kbps = kbps_at_crf(full.rgb, fps, recipe)
-    return Probe(c_ms, kbps, full_ms, full_kbps, full.rgb, fixed_ms)
+    return Probe(c_ms, kbps, full_ms, full_kbps, full.rgb, fixed_ms, book)

@@ -40,7 +40,14 @@ from revi.stream.negotiation import (
     validate_request,
 )
 from revi.stream.pricing import ProbeJob, RateJob, run_job
-from revi.stream.probe import PRICES, PROBE_FRAMES, Probe, probe, probe_frames
+from revi.stream.probe import (
+    LIVE_PROBE_FRAMES,
+    PRICES,
+    PROBE_FRAMES,
+    Probe,
+    probe,
+    probe_frames,
+)
 from revi.stream.producer import FrameProducer, ProducedFrame
 from revi.stream.wire import Chunk, ChunkType
 
@@ -63,7 +70,7 @@ class StreamOptions:
     estimator: str | None = None  # a `revi estimate train` file: its b_vid and c
     # Without an estimator, the probe's prices: "marginal" (along the mode's order, ours)
     # or "alone" (each asset alone on grey, the paper's).
-    prices: str = "marginal"
+    prices: str = "marginal"  # or "live": marginal, refreshed a few sets an interval
     # Realtime: price the next interval beside the frames, in the pricer process, so that
     # no interval starts with a pause. Off by default until pricing is cheap: it costs
     # the pricer ~13 s of CPU an interval on the demo and lands late, and under the netns
@@ -157,11 +164,10 @@ class ServerSession:
 
             self.estimator = Estimator.load(options.estimator)
         self.layer_crf = int(crf)  # the server layer's CRF, searched from here each interval
+        self._probe: Probe | None = None
         if not self.full_cloud:
             job = self._probe_job(first)
             self._probe = memo.get(("probe", job), lambda: self.run(job))
-        else:
-            self._probe = None
         self.producer = self._producer()
         self.rate_log: list[RateChoice] = []
         # Until the first request: the server renders everything (full cloud).
@@ -257,16 +263,29 @@ class ServerSession:
         )
         return self.manifest
 
-    def probe_job(self, interval: int, count: int = PROBE_FRAMES) -> ProbeJob:
-        """The probe of interval `interval`'s first `count` frames, as a job."""
-        return self._probe_job(probe_frames(*self.host.intervals()[interval], count))
+    def probe_job(self, interval: int, limit: int = PROBE_FRAMES) -> ProbeJob:
+        """The probe of interval `interval`'s first frames (at most `limit`), as a job:
+        `PROBE_FRAMES` of them, or `LIVE_PROBE_FRAMES` for live prices with a book."""
+        count = LIVE_PROBE_FRAMES if self._book() is not None else PROBE_FRAMES
+        return self._probe_job(probe_frames(*self.host.intervals()[interval], min(count, limit)))
+
+    def _book(self):
+        """The last probe's book, for "live" prices (None: the next probe is a full one)."""
+        live = self.options.prices == "live" and self.estimator is None
+        return self._probe.book if live and self._probe is not None else None
 
     def _probe_job(self, frames: list[int]) -> ProbeJob:
         """The probe of `frames` as a job: the whole scene always, each asset's price
         unless an estimator predicts them."""
         prices = None if self.estimator is not None else self.options.prices
         return ProbeJob(
-            tuple(frames), self.recipe, prices, self.mode, self.layer_crf, self.static_shadows
+            tuple(frames),
+            self.recipe,
+            prices,
+            self.mode,
+            self.layer_crf,
+            self.static_shadows,
+            self._book(),
         )
 
     def run(self, job: ProbeJob | RateJob):
@@ -346,12 +365,17 @@ class ServerSession:
         return self.run(job) if isinstance(job, RateJob) else job
 
     def rate_job(
-        self, view: SplitView, frames: list[int], d: dict[str, int] | None = None
+        self,
+        view: SplitView,
+        frames: list[int],
+        d: dict[str, int] | None = None,
+        reference: tuple[np.ndarray, ...] | None = None,
     ) -> RateJob | RateChoice:
         """The search for the server layer's CRF on the composite, from the last one, as
-        a job; or the choice itself where there is nothing to search (a fixed CRF, the
-        "scene" rule, nothing on the server, or nothing on the client: the layer is then
-        the full cloud): the full scene's."""
+        a job (`reference`: the whole scene's renders of `frames`, when there are some);
+        or the choice itself where there is nothing to search (a fixed CRF, the "scene"
+        rule, nothing on the server, or nothing on the client: the layer is then the
+        full cloud): the full scene's."""
         fixed = self.options.crf is not None or self.options.rate == "scene"
         if fixed or not view.server or not view.client:
             return RateChoice(int(self.recipe.crf), 0.0, 0.0, 0, False)
@@ -364,6 +388,7 @@ class ServerSession:
             target,
             self.options.target_vmaf,
             self.layer_crf,
+            reference,
         )
 
     def kept_rate(self) -> RateChoice:

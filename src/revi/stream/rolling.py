@@ -1,0 +1,199 @@
+"""The live probe: an interval priced in a few renders, where the full probe
+(`revi.stream.probe`) renders every prefix set of the mode's chain, for the client and
+for the server (about 100 renders an interval on the demo, against the 36 frames the
+interval streams: a live server then cost more than streaming the full frame).
+
+It keeps what it measured in a `PriceBook` and refreshes it in turn. Each interval, on
+its first frames:
+- the whole scene: its time normalises the client's prices, its frames are the CRF
+  search's reference, its kbps the full cloud's and the server layer's scale;
+- `STEPS` slots of the chain, round-robin. A slot is a prefix set of the mode's order
+  (or one of the lightest assets' first sets, which pin the fixed cost): the client's
+  set timed, a point of the cost model; and for a prefix, the server's layer without its
+  last asset and with it, encoded: the kbps that asset's step saves.
+The other assets' kbps are the book's, scaled by how the whole layer's kbps moved since
+they were measured. Every prefix's client time comes from the cost model (fixed + per
+triangle + per covered pixel, as the full probe fits it) over the book's points; a set's
+covered pixels are the union of its assets' screen boxes times the fill (covered over
+box pixels) its timed sets measured. The book is plain data: the session keeps it and
+sends it with each job, so the pricer process holds no session's state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from revi.codec.video import Recipe
+from revi.control.split import MODE_ORDER, order_ids
+from revi.measure.layers import kbps_at_crf, render_frames
+from revi.measure.split import (
+    CALIBRATION_SETS,
+    MarginalPrices,
+    chain_steps,
+    fit_cost_model,
+    host_view,
+    render_client,
+    server_set_kbps,
+)
+from revi.render.layer import RenderSession
+from revi.scene.host import SceneHost
+
+STEPS = 1  # chain slots refreshed an interval
+TIMED_FRAMES = 2  # frames a slot's client set is timed on
+KBPS_FRAMES = 4  # frames a step's server layers are encoded on (2 priced them 1.7x as far off)
+
+
+@dataclass(frozen=True)
+class Point:
+    """A timed client set: its time over the whole scene's (measured in the same job),
+    its triangles, covered pixels and box pixels (the union of its screen boxes)."""
+
+    c: float
+    triangles: float
+    covered: float
+    boxed: float
+
+
+@dataclass(frozen=True)
+class PriceBook:
+    # asset -> (kbps its step saved, then the whole scene's layer kbps and its box pixels)
+    saved: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    points: dict[int, Point] = field(default_factory=dict)  # slot -> its last timed set
+    turn: int = 0  # the next slot to refresh
+
+
+@dataclass(frozen=True)
+class LivePrices:
+    c_ms: dict[str, float]
+    kbps: dict[str, float]
+    fixed_ms: float
+    full_ms: float
+    book: PriceBook
+
+
+def calibration_sets(host: SceneHost, sequence: Sequence[str]) -> list[list[str]]:
+    """The lightest assets' first prefixes (as `marginal_prices` adds them)."""
+    triangles = [host.scene.assets[a].triangle_count for a in sequence]
+    lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
+    return [lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)]
+
+
+def box_pixels(host: SceneHost, assets: Sequence[str], frames: Sequence[int]) -> float:
+    """Mean pixels of the union of `assets`' screen boxes over `frames` (the host's
+    state has a row per frame of the clip)."""
+    w, h = host.scene.size
+    total = 0.0
+    for row in frames:
+        covered = np.zeros((h, w), bool)
+        for a in assets:
+            track = host.state.assets[a]
+            if track.in_view[row]:
+                x0, y0, x1, y1 = (int(round(v)) for v in track.screen_box[row])
+                covered[max(y0, 0) : y1, max(x0, 0) : x1] = True
+        total += covered.sum()
+    return total / max(len(frames), 1)
+
+
+def _triangles(host: SceneHost, assets: Sequence[str]) -> float:
+    return float(sum(host.scene.assets[a].triangle_count for a in assets))
+
+
+def seed_book(host: SceneHost, chain: MarginalPrices, frames: Sequence[int]) -> PriceBook:
+    """A book from a full probe's chain: every step's kbps and every timed set."""
+    full_ms = sum(chain.c_ms.values())
+    saved = {
+        a: (kbps, chain.layer_kbps, box_pixels(host, [a], frames)) for a, kbps in chain.kbps.items()
+    }
+    points = {
+        slot: Point(ms / full_ms, _triangles(host, s), covered, box_pixels(host, s, frames))
+        for slot, (s, ms, covered) in enumerate(chain.timed)
+    }
+    return PriceBook(saved, points, 0)
+
+
+def live_prices(
+    host: SceneHost,
+    session: RenderSession,
+    frames: Sequence[int],
+    mode: str,
+    recipe: Recipe,
+    book: PriceBook,
+    static_shadows: bool = True,
+    full=None,
+) -> LivePrices:
+    """Prices of every asset along `mode`'s order from `book`, `STEPS` of its slots
+    refreshed on `frames` (video at `recipe`'s CRF). `full`: the whole scene rendered
+    on `frames` (`render_frames`), when the caller has it."""
+    frames = list(frames)
+    timed_frames, kbps_frames = frames[:TIMED_FRAMES], frames[:KBPS_FRAMES]
+    full = full or render_frames(session, frames, host.ids, host.ids)
+    sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
+    n = len(sequence)
+    slots = [sequence[:k] for k in range(1, n + 1)] + calibration_sets(host, sequence)
+    layer_kbps = kbps_at_crf(list(full.rgb[:KBPS_FRAMES]), host.scene.fps, recipe)
+    saved, points = dict(book.saved), dict(book.points)
+    kbps_of = {0: layer_kbps, n: 0.0}  # the server's layer without the first k assets
+
+    def server_kbps(k: int) -> float:
+        if k not in kbps_of:
+            kbps_of[k] = server_set_kbps(host, session, kbps_frames, sequence[k:], recipe)
+        return kbps_of[k]
+
+    boxes = {a: box_pixels(host, [a], kbps_frames) for a in sequence}
+
+    for step in range(STEPS):
+        slot = (book.turn + step) % len(slots)
+        s = slots[slot]
+        view = host_view(
+            host, s, [a for a in host.ids if a not in s], static_shadows=static_shadows
+        )
+        drawn = [render_client(session, f, view, host) for f in timed_frames]
+        ms = 1000 * float(np.median([layer.seconds for layer in drawn]))
+        covered = float(np.mean([layer.mask.sum() for layer in drawn]))
+        boxed = box_pixels(host, s, timed_frames)
+        points[slot] = Point(ms / full.ms, _triangles(host, s), covered, boxed)
+        if slot < n:  # a prefix: what its last asset saves the server's layer
+            k, a = slot + 1, sequence[slot]
+            step = max(server_kbps(k - 1) - server_kbps(k), 0.0)
+            saved[a] = (step, layer_kbps, boxes[a])
+    server_kbps(1)  # the layer without the chain's first asset: every interval an anchor
+    stale = [_scaled(saved[a], layer_kbps, boxes[a], a in host.background()) for a in sequence]
+    kbps = dict(zip(sequence, _anchored(stale, kbps_of), strict=True))
+    model = fit_cost_model([(p.triangles, p.covered, p.c) for p in points.values()])
+    fill = float(np.median([p.covered / p.boxed for p in points.values() if p.boxed > 0] or [1]))
+    prefix_boxes = [fill * box_pixels(host, s, timed_frames) for s in slots[:n]]
+    triangles = [host.scene.assets[a].triangle_count for a in sequence]
+    steps = chain_steps(model, triangles, prefix_boxes)
+    # Normalised to the whole scene's time, as the full probe's prices are to its chain's.
+    total = max(sum(steps), 1e-9)
+    c_ms = {a: full.ms * x / total for a, x in zip(sequence, steps, strict=True)}
+    turn = (book.turn + STEPS) % len(slots)
+    return LivePrices(
+        c_ms, kbps, full.ms * model[0] / total, full.ms, PriceBook(saved, points, turn)
+    )
+
+
+def _scaled(entry: tuple[float, float, float], layer_kbps: float, box: float, background: bool):
+    """A step's kbps measured earlier, now: a background's as the whole layer's moved
+    (it fills the frame), another asset's as its screen box grew or shrank."""
+    kbps, layer_then, box_then = entry
+    if background or box_then <= 0:
+        return kbps * layer_kbps / max(layer_then, 1e-9)
+    return kbps * box / box_then
+
+
+def _anchored(steps: Sequence[float], measured: dict[int, float]) -> list[float]:
+    """The chain's steps made to agree with the layers measured now: between two
+    measured sets k0 < k1 (the server's layer without the first k assets), the steps
+    k0+1..k1 scaled to add up to kbps(k0) - kbps(k1) (shared equally if they add to 0)."""
+    out = list(steps)
+    anchors = sorted(measured)
+    for k0, k1 in zip(anchors, anchors[1:], strict=False):
+        target = max(measured[k0] - measured[k1], 0.0)
+        total = sum(steps[k0:k1])
+        for j in range(k0, k1):
+            out[j] = steps[j] * target / total if total > 0 else target / (k1 - k0)
+    return out
