@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from revi import render
-from revi.stream.probe import LIVE_PROBE_FRAMES, PROBE_FRAMES, probe, probe_frames
+from revi.stream.probe import LIVE_PROBE_FRAMES, probe, probe_frames
 from revi.stream.rolling import (
     KBPS_FRAMES,
     STEPS,
