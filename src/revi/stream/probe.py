@@ -32,7 +32,7 @@ from revi.stream.rolling import PriceBook, live_prices, seed_book
 
 PROBE_FRAMES = 8
 CHAIN_FRAMES = 4  # the marginal chain renders every prefix set: on the first 4 frames
-LIVE_PROBE_FRAMES = 4  # the live probe's whole-scene frames (the CRF search's reference)
+LIVE_PROBE_FRAMES = 3  # the live probe's whole-scene frames (the CRF search's reference)
 PRICES = ("marginal", "alone", "live")
 
 

@@ -43,7 +43,7 @@ from revi.scene.host import SceneHost
 
 STEPS = 1  # chain slots refreshed an interval
 TIMED_FRAMES = 2  # frames a slot's client set is timed on
-KBPS_FRAMES = 4  # frames a step's server layers are encoded on (2 priced them 1.7x as far off)
+KBPS_FRAMES = 3  # frames the server's layers are encoded on (2 priced them 1.4x as far off)
 
 
 @dataclass(frozen=True)
@@ -144,7 +144,7 @@ def live_prices(
 
     boxes = {a: box_pixels(host, [a], kbps_frames) for a in sequence}
 
-    for step in range(STEPS):
+    for step in range(STEPS):  # client sets timed, in turn
         slot = (book.turn + step) % len(slots)
         s = slots[slot]
         view = host_view(
@@ -155,13 +155,16 @@ def live_prices(
         covered = float(np.mean([layer.mask.sum() for layer in drawn]))
         boxed = box_pixels(host, s, timed_frames)
         points[slot] = Point(ms / full.ms, _triangles(host, s), covered, boxed)
-        if slot < n:  # a prefix: what its last asset saves the server's layer
-            k, a = slot + 1, sequence[slot]
-            step = max(server_kbps(k - 1) - server_kbps(k), 0.0)
-            saved[a] = (step, layer_kbps, boxes[a])
-    server_kbps(1)  # the layer without the chain's first asset: every interval an anchor
+    # The server's layer measured now without the chain's first asset (every interval:
+    # in client-background the room, the largest step) and without its first k, k in
+    # turn; the book's steps are scaled to agree with them and kept so.
+    server_kbps(1)
+    if n > 2:
+        server_kbps(2 + (book.turn // STEPS) % (n - 2))
     stale = [_scaled(saved[a], layer_kbps, boxes[a], a in host.background()) for a in sequence]
-    kbps = dict(zip(sequence, _anchored(stale, kbps_of), strict=True))
+    steps_kbps = _anchored(stale, kbps_of)
+    kbps = dict(zip(sequence, steps_kbps, strict=True))
+    saved = {a: (kbps[a], layer_kbps, boxes[a]) for a in sequence}
     model = fit_cost_model([(p.triangles, p.covered, p.c) for p in points.values()])
     fill = float(np.median([p.covered / p.boxed for p in points.values() if p.boxed > 0] or [1]))
     prefix_boxes = [fill * box_pixels(host, s, timed_frames) for s in slots[:n]]
