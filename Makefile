@@ -10,6 +10,9 @@ SYSTEM_STAMP := $(VENV)/.system-checked
 VALIDATOR := $(VENV)/node/node_modules/gltf-validator
 VALIDATOR_VERSION := 2.0.0-dev.3.10
 TORCH := torch==2.13.0
+# `make test` runs the tests on every core (pytest-xdist, a module per worker), then the
+# ones judged by wall-clock time (marked serial) alone.
+TEST_WORKERS ?= auto
 
 .PHONY: demo test test-portable lint setup clean blender
 
@@ -19,7 +22,8 @@ demo: setup
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/ruff format --check src tests benchmarks
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not serial"
+	$(PY) -m pytest -q -m serial
 
 # The numeric tests (renders, VMAF, kbps) under lavapipe's other code generation: Mesa
 # generates its shaders for the CPU it runs on, so renders differ in the last bits from

@@ -59,11 +59,13 @@ def calibrate(scene: Path) -> dict:
     return {"server_frame_ms": round(median, 1), "sustained_fps": round(1000 / median, 2)}
 
 
-def run(scene: Path, out: Path, pace: float, full_cloud: bool) -> dict:
-    """One live session, server and client each in its own process: its summary."""
+def run(scene: Path, out: Path, pace: float, full_cloud: bool, prices: str | None = None) -> dict:
+    """One live session, server and client each in its own process: its summary
+    (`prices`: the server's `--prices`, default its own for live pricing)."""
     revi = [sys.executable, "-m", "revi.cli"]
+    serve = [*revi, "serve", str(scene), "--port", "0", "--live-pricing"]
     server = subprocess.Popen(
-        [*revi, "serve", str(scene), "--port", "0", "--live-pricing"],
+        [*serve, *(["--prices", prices] if prices else [])],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         text=True,
@@ -114,6 +116,9 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="a small scene, for CI")
     parser.add_argument("--json", action="store_true", help="one object of the headlines")
     parser.add_argument("--out", type=Path, help="keep the runs' folders here")
+    parser.add_argument(
+        "--prices", help="REVI's `revi serve --prices` (default: live; marginal: the full probe)"
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
@@ -125,7 +130,7 @@ def main() -> None:
         calibration = calibrate(scene)
         pace = max(1, math.floor(FRACTION * calibration["sustained_fps"]))
         full = figures(run(scene, out / "full-cloud", pace, True), pace)
-        revi = figures(run(scene, out / "revi", pace, False), pace)
+        revi = figures(run(scene, out / "revi", pace, False, args.prices), pace)
     ratios = {
         "server_cpu_ratio": round(revi["server_cpu_per_s"] / full["server_cpu_per_s"], 3),
         "latency_p95_ratio": round(revi["latency_ms"]["p95"] / full["latency_ms"]["p95"], 3),

@@ -86,3 +86,23 @@ def stream_scene(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def stream_host(stream_scene) -> SceneHost:
     return SceneHost.load(stream_scene, fit_codebook)
+
+
+# Tests whose assertions are about wall-clock time under a calibrated load (late
+# frames, a welcome's delay), by module or module::test: `make test` runs them alone,
+# after the rest has run on every core (pytest-xdist), so that no other test's work
+# shares their cores.
+SERIAL = {
+    "test_netns.py",
+    "test_admission.py",
+    "test_e2e.py::test_real_time_paces_and_counts_late_frames",
+    "test_live.py::test_live_pricing_runs_beside_the_frames",
+    "test_live.py::test_frames_the_server_dropped_are_late_and_keep_the_last_picture",
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        name = item.path.name
+        if name in SERIAL or f"{name}::{item.originalname}" in SERIAL:
+            item.add_marker(pytest.mark.serial)

@@ -72,9 +72,9 @@ class StreamOptions:
     # or "alone" (each asset alone on grey, the paper's).
     prices: str = "marginal"  # or "live": marginal, refreshed a few sets an interval
     # Realtime: price the next interval beside the frames, in the pricer process, so that
-    # no interval starts with a pause. Off by default until pricing is cheap: it costs
-    # the pricer ~13 s of CPU an interval on the demo and lands late, and under the netns
-    # bandwidth cut the split then moved five intervals after the cut, not two.
+    # no interval starts with a pause. Off by default: with live prices it still costs
+    # the pricer ~3.4 s of CPU an interval on the demo, and the server 1.18x the full
+    # cloud (README, "Streaming your own scene").
     live_pricing: bool = False
 
 
