@@ -8,7 +8,9 @@ the pricer process (`revi.stream.pricer`; with "live" prices a few renders, see
 `revi.stream.rolling`), the manifest of i+1 goes out, the client's request comes back
 (read as it comes, beside the frames) and the server layer's CRF for that split is
 searched, again in the pricer, on the probe's frames and against its renders of the
-whole scene; a request for the split streaming now keeps its CRF, unsearched. At
+whole scene; a request for the split streaming now keeps its CRF, unsearched, and the
+next manifest then offers the same prices again, unprobed (one manifest in two at most:
+a client that keeps its split costs the pricer half). At
 i+1's first frame the split and CRF it brought are taken if they are ready; if not, the
 interval goes on with the last ones, the miss is counted, and they are taken at the first
 interval start after they are ready. With a manifest every r
@@ -27,6 +29,7 @@ from dataclasses import dataclass
 from revi.measure.rate import RateChoice
 from revi.stream.manifest import Accepted, Request
 from revi.stream.negotiation import RequestedSplit, RequestError
+from revi.stream.probe import Probe
 from revi.stream.session import ServerSession
 from revi.stream.wire import ProtocolError
 
@@ -77,6 +80,9 @@ class LiveStream:
         self.requests: asyncio.Queue = asyncio.Queue()
         self.reader: asyncio.Task | None = None
         self.prepared: tuple[int, asyncio.Task] | None = None  # (its interval, its pricing)
+        self.priced: tuple[tuple[int, ...], Probe] | None = None  # the last probe: frames, prices
+        self.kept = False  # the client's last request asked for the split streaming then
+        self.rested = False  # the last manifest offered the prices of the one before it
 
     async def begin(self, index: int) -> Accepted:
         """Interval `index` on what was prepared for it, or on the last split and CRF. A
@@ -136,11 +142,18 @@ class LiveStream:
         played: a live game has no later state), offer it, take the client's request
         and search its CRF. None: no valid request (the last split goes on)."""
         session, server = self.session, self.server
-        # At most the interval's first half, so that the other half is left to price in.
-        first, end = session.host.intervals()[index]
-        job = session.probe_job(index, max(1, (end - first) // 2))
-        await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
-        measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
+        if self.kept and not self.rested and self.priced is not None:
+            # The client kept its split: offered the same prices once more, unprobed.
+            frames, measured = self.priced
+            self.rested = True
+        else:
+            # At most the interval's first half, so that the other half is left to price in.
+            first, end = session.host.intervals()[index]
+            job = session.probe_job(index, max(1, (end - first) // 2))
+            await asyncio.sleep(max(0.0, self._due(job.frames[-1] + 1) - self.loop.time()))
+            measured = await asyncio.wrap_future(server.pricer.submit(job, session.id))
+            frames, self.rested = job.frames, False
+            self.priced = (frames, measured)
         manifest = await self.loop.run_in_executor(None, session.make_manifest, upcoming, measured)
         await server.send(self.ws, manifest)
         request = await self._request(upcoming)
@@ -151,10 +164,11 @@ class LiveStream:
         except RequestError as err:
             await server.send_error(self.ws, err.code, str(err))
             return None
-        if split == session.split:  # the split streaming now: its CRF goes on
+        self.kept = split == session.split
+        if self.kept:  # the split streaming now: its CRF goes on
             return _Prepared(split, session.kept_rate())
         view = session.view_of(split)
-        job = session.rate_job(view, list(job.frames), split.d, measured.full_frames)
+        job = session.rate_job(view, list(frames), split.d, measured.full_frames)
         rate = job if isinstance(job, RateChoice) else None
         if rate is None:
             rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))
