@@ -6,14 +6,9 @@ from __future__ import annotations
 import pytest
 
 from revi import render
+from revi.measure.split import calibration_sets
 from revi.stream.probe import LIVE_PROBE_FRAMES, probe, probe_frames
-from revi.stream.rolling import (
-    KBPS_FRAMES,
-    STEPS,
-    TIMED_FRAMES,
-    box_pixels,
-    calibration_sets,
-)
+from revi.stream.rolling import KBPS_FRAMES, STEPS, TIMED_FRAMES, box_pixels
 
 
 class CountingRenderer:

@@ -283,13 +283,10 @@ def marginal_prices(
     # still camera's nearest) leaves to extrapolation (fitted at 17 ms, where small sets
     # measured 3-6 ms under their prices).
     triangles = [host.scene.assets[a].triangle_count for a in sequence]
-    lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
-    calibration_sets = [
-        lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)
-    ]
+    calibration = calibration_sets(host, sequence)
     views += [
-        host_view(host, s, lightest[len(s) :], static_shadows=static_shadows)
-        for s in calibration_sets
+        host_view(host, s, [a for a in sequence if a not in s], static_shadows=static_shadows)
+        for s in calibration
     ]
     # Frame by frame, every set in turn: a slow spell of the machine (the client still
     # drawing the last interval beside the server) then slows every set alike, where set
@@ -306,13 +303,21 @@ def marginal_prices(
     n = len(sequence)
     calibration = [
         (ms[n + k], sum(host.scene.assets[a].triangle_count for a in s), covered[n + k])
-        for k, s in enumerate(calibration_sets)
+        for k, s in enumerate(calibration)
     ]
     steps, fixed = chain_costs(ms[:n], triangles, covered[:n], calibration)
     c_ms = dict(zip(sequence, steps, strict=True))
     sets = [tuple(v.client) for v in views]
     timed = tuple(zip(sets, ms, covered, strict=True))
     return MarginalPrices(c_ms, rate, tuple(sequence), fixed, timed, layer_kbps)
+
+
+def calibration_sets(host: SceneHost, sequence: Sequence[str]) -> list[list[str]]:
+    """The lightest assets' first CALIBRATION_SETS prefixes (by triangles), timed
+    beside a chain for its cost model's fit only."""
+    triangles = [host.scene.assets[a].triangle_count for a in sequence]
+    lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
+    return [lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)]
 
 
 def server_chain_kbps(

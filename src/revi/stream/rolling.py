@@ -6,16 +6,17 @@ interval streams: a live server then cost more than streaming the full frame).
 It keeps what it measured in a `PriceBook` and refreshes it in turn. Each interval, on
 its first frames:
 - the whole scene: its time normalises the client's prices, its frames are the CRF
-  search's reference, its kbps the full cloud's and the server layer's scale;
-- `STEPS` slots of the chain, round-robin. A slot is a prefix set of the mode's order
-  (or one of the lightest assets' first sets, which pin the fixed cost): the client's
-  set timed, a point of the cost model; and for a prefix, the server's layer without its
-  last asset and with it, encoded: the kbps that asset's step saves.
-The other assets' kbps are the book's, scaled by how the whole layer's kbps moved since
-they were measured. Every prefix's client time comes from the cost model (fixed + per
-triangle + per covered pixel, as the full probe fits it) over the book's points; a set's
-covered pixels are the union of its assets' screen boxes times the fill (covered over
-box pixels) its timed sets measured. The book is plain data: the session keeps it and
+  search's reference, its kbps the server layer's whole (the chain's start);
+- the server's layer without the chain's first asset (in client-background the room,
+  the largest step) and without its first k, k in turn: the anchors the book's kbps
+  steps are scaled to agree with (first by each asset's screen box, the background's by
+  the whole layer), and kept so;
+- `STEPS` client sets timed, in turn: a prefix of the mode's order or one of the
+  lightest assets' first sets (which pin the fixed cost), points of the cost model.
+Every prefix's client time comes from that cost model (fixed + per triangle + per
+covered pixel, as the full probe fits it) over the book's points; a set's covered
+pixels are the union of its assets' screen boxes times the fill (covered over box
+pixels) its timed sets measured. The book is plain data: the session keeps it and
 sends it with each job, so the pricer process holds no session's state.
 """
 
@@ -30,8 +31,8 @@ from revi.codec.video import Recipe
 from revi.control.split import MODE_ORDER, order_ids
 from revi.measure.layers import kbps_at_crf, render_frames
 from revi.measure.split import (
-    CALIBRATION_SETS,
     MarginalPrices,
+    calibration_sets,
     chain_steps,
     fit_cost_model,
     host_view,
@@ -72,13 +73,6 @@ class LivePrices:
     fixed_ms: float
     full_ms: float
     book: PriceBook
-
-
-def calibration_sets(host: SceneHost, sequence: Sequence[str]) -> list[list[str]]:
-    """The lightest assets' first prefixes (as `marginal_prices` adds them)."""
-    triangles = [host.scene.assets[a].triangle_count for a in sequence]
-    lightest = [sequence[i] for i in np.argsort(triangles, kind="stable")]
-    return [lightest[:k] for k in range(1, min(CALIBRATION_SETS, len(sequence) - 1) + 1)]
 
 
 def box_pixels(host: SceneHost, assets: Sequence[str], frames: Sequence[int]) -> float:
