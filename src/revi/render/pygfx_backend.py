@@ -18,7 +18,6 @@ from __future__ import annotations
 import io
 import os
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -35,7 +34,6 @@ from revi.scene.scene import Scene, placement_matrix
 # wgpu's Vulkan loader complains on stderr when this is unset on a headless machine.
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
 SHADOW_BIAS = 0.002
-POSE_CACHE = 64  # posed assets kept (a live probe's frames, both poses: about 80)
 
 
 def pygfx_fov(vertical_fov_degrees: float, aspect: float) -> float:
@@ -265,12 +263,8 @@ class PygfxSession(RenderSession):
         cache: dict = {}
         for entry in scene.spec.assets:
             self.parts[entry.id] = self._build(scene.assets[entry.id], entry, cache)
-        self._posed: dict[str, object] = {}  # asset -> the pose its buffers hold
-        self._proxy_posed: dict[str, object] = {}  # asset -> the pose its proxy holds
-        # Posed vertices by (asset, proxy, pose), the most recent POSE_CACHE: a probe
-        # draws the same frames again and again, switching between the scene's poses and
-        # the client's decoded ones (posing was a fifth of a live probe's CPU).
-        self._pose_cache: OrderedDict = OrderedDict()
+        self._posed: dict[str, int] = {}  # asset -> frame its buffers hold
+        self._proxy_posed: dict[str, int] = {}  # asset -> frame its proxy holds
         self._clip_weights: dict[str, np.ndarray] = {}
         self.render(0)  # warm-up: compiles every pipeline once, untimed by callers
 
@@ -356,51 +350,31 @@ class PygfxSession(RenderSession):
         static asset is posed once)."""
         asset = self.scene.assets[asset_id]
         done = self._proxy_posed if proxy else self._posed
-        if asset.layout.dims == 0 and asset_id in done:
+        posed = done.get(asset_id, -1)
+        if w is None and (posed == frame or (asset.layout.dims == 0 and posed != -1)):
             return
+        caller_pose = w is not None
         if w is None:
             if asset_id not in self._clip_weights:  # the whole clip at once: one batch
                 self._clip_weights[asset_id] = self.scene.weights(
                     asset_id, np.arange(self.scene.frames)
                 )
-            w, key = self._clip_weights[asset_id][frame], ("frame", frame)
-        else:
-            key = ("weights", np.asarray(w).tobytes())
-        if done.get(asset_id) == key:
-            return
+            w = self._clip_weights[asset_id][frame]
         if not np.all(np.isfinite(w)):  # a NaN pose would silently vanish from the frame
             raise ValueError(f"{asset_id}: non-finite control weights at frame {frame}")
-        posed = self._posed_vertices(asset_id, proxy, key, w)
         if proxy:
-            positions = self.proxies[asset_id].geometry.positions
-            positions.data[:] = posed
-            positions.update_full()
+            shadow = self.proxies[asset_id]
+            nodes = asset.node_matrices(np.asarray(w, np.float64)[None])[0]
+            shadow.geometry.positions.data[:] = shadow.proxy.positions(nodes)
+            shadow.geometry.positions.update_full()
         else:
-            for part, (pos, nrm) in zip(self.parts[asset_id], posed, strict=True):
+            for part, (_prim, pos, nrm) in zip(self.parts[asset_id], asset.pose(w), strict=True):
                 part.geometry.positions.data[:] = pos
                 part.geometry.positions.update_full()
                 if nrm is not None:
                     part.geometry.normals.data[:] = nrm
                     part.geometry.normals.update_full()
-        done[asset_id] = key
-
-    def _posed_vertices(self, asset_id: str, proxy: bool, key, w: np.ndarray):
-        """An asset's posed vertices (its proxy's, or its primitives' positions and
-        normals), from the cache or computed and kept."""
-        cache_key = (asset_id, proxy, key)
-        if cache_key in self._pose_cache:
-            self._pose_cache.move_to_end(cache_key)
-            return self._pose_cache[cache_key]
-        asset = self.scene.assets[asset_id]
-        if proxy:
-            nodes = asset.node_matrices(np.asarray(w, np.float64)[None])[0]
-            posed = self.proxies[asset_id].proxy.positions(nodes)
-        else:
-            posed = [(pos, nrm) for _prim, pos, nrm in asset.pose(w)]
-        self._pose_cache[cache_key] = posed
-        while len(self._pose_cache) > POSE_CACHE:
-            self._pose_cache.popitem(last=False)
-        return posed
+        done[asset_id] = -2 if caller_pose else frame  # -2: a caller's pose
 
     def _draw(self, r: DrawRequest) -> Layer:
         frame, visible, casters, weights = r.frame, r.visible, r.casters, r.weights
