@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import pytest
 from hypothesis import settings
 
-from revi.compaction.codebook import fit_codebook
+from revi.compaction.codebook import default_cache, load_host
 from revi.scene import Asset
 from revi.scene.host import SceneHost
 from revi.scene.kit.humanoid import build_humanoid
@@ -19,6 +21,11 @@ from revi.scene.scene import Scene
 # rerun and reproduced, and a green one is not luck.
 settings.register_profile("revi", derandomize=True, database=None)
 settings.load_profile("revi")
+
+# Fitted codebooks are kept by the scene's content and the fitting code (as `revi serve`
+# keeps them): every server a test starts on the streaming scene, in any worker, reads
+# the one fit (12 s of CPU each otherwise). Away from the user's own cache.
+os.environ.setdefault("REVI_CACHE", str(Path(tempfile.gettempdir()) / "revi-test-cache"))
 
 TINY_CLIP = ClipSpec(
     name="tiny",
@@ -85,7 +92,7 @@ def stream_scene(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def stream_host(stream_scene) -> SceneHost:
-    return SceneHost.load(stream_scene, fit_codebook)
+    return load_host(stream_scene, default_cache())
 
 
 # Tests whose assertions are about wall-clock time under a calibrated load (late

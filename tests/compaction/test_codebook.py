@@ -59,13 +59,32 @@ def test_hostile_codebook_bytes_are_clear_errors(data):
 
 
 def test_a_hosts_codebooks_are_kept_by_the_scenes_content(stream_scene, tmp_path):
-    """Fitted once, then read back: the same codebooks; a changed scene fits again."""
+    """Fitted once, then read back: the same codebooks. A kept file that is garbage or a
+    decompression bomb is fitted again and replaced; a cache that cannot be written is
+    passed by."""
+    import zipfile
+
     from revi.compaction.codebook import load_host
+
+    def same(a, b):
+        assert list(a.codebooks) == list(b.codebooks) and a.codebooks
+        assert all(a.codebooks[k].to_bytes() == b.codebooks[k].to_bytes() for k in a.codebooks)
 
     first = load_host(stream_scene, tmp_path)
     (kept,) = tmp_path.glob("*.npz")
-    again = load_host(stream_scene, tmp_path)
-    assert list(again.codebooks) == list(first.codebooks) and first.codebooks
-    for a, cb in first.codebooks.items():
-        assert again.codebooks[a].to_bytes() == cb.to_bytes()
     assert kept.name.startswith(first.hash[:24])
+    fitted = kept.read_bytes()
+    same(load_host(stream_scene, tmp_path), first)
+
+    with zipfile.ZipFile(kept, "w", zipfile.ZIP_DEFLATED) as bomb:  # 1 GiB of zeros
+        name = next(iter(first.codebooks))
+        with bomb.open(f"{name}.npy", "w", force_zip64=True) as member:
+            for _ in range(1024):
+                member.write(bytes(1 << 20))
+    assert kept.stat().st_size < 2 << 20
+    same(load_host(stream_scene, tmp_path), first)
+    assert kept.read_bytes() == fitted and not list(tmp_path.glob("*.part"))
+
+    blocked = tmp_path / "a file, not a folder"
+    blocked.write_text("")
+    same(load_host(stream_scene, blocked), first)

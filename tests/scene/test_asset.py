@@ -67,3 +67,59 @@ def test_wrong_length_control_vector_is_rejected(kit_character):
 def test_unknown_animation_is_a_scene_error(kit_character):
     with pytest.raises(SceneError, match="no animation"):
         kit_character.weights_at("moonwalk", np.zeros(1))
+
+
+def test_posing_many_poses_and_control_motion_agree_with_one_pose_at_a_time(tmp_path):
+    """`positions` is `deform`'s positions, pose by pose; `control_motion` (a Gram matrix
+    per primitive for the joints, posed morphs) is the finite difference posed directly,
+    on a character with two skins, morph targets and an unskinned part."""
+    from tests.fixtures import gltf_builders as gb
+
+    from revi.scene import load_asset
+
+    truth = gb.build_mixamo_character(tmp_path / "c.glb", vertices=300, morph_targets=2)
+    asset = load_asset(truth.path)
+    rng = np.random.default_rng(5)
+    rest = asset.rest_weights
+    poses = rest + 0.05 * rng.standard_normal((5, asset.layout.dims))
+    one_at_a_time = [np.concatenate([p for _, p, _ in asset.deform(w)]) for w in poses]
+    np.testing.assert_array_equal(asset.positions(poses), np.stack(one_at_a_time))
+
+    step, w0 = 1e-3, poses[2]
+    base = np.concatenate([p for _, p, _ in asset.deform(w0)]).astype(np.float64)
+    direct = []
+    for i in range(asset.layout.dims):
+        w = w0.copy()
+        w[i] += step
+        moved = np.concatenate([p for _, p, _ in asset.deform(w)]) - base
+        direct.append(np.sqrt(np.mean(np.sum(moved**2, axis=1))))
+    direct = np.array(direct)
+    motion = asset.control_motion(w0, step)
+    assert asset.layout.morph_count == 2 and direct[-2:].min() > 0
+    # float32 posing rounds a 1 mm nudge's motion to about 1e-7 m
+    np.testing.assert_allclose(motion, direct, rtol=0.02, atol=2e-7)
+
+
+def test_control_motion_of_a_rigid_part_is_its_nodes_motion(tmp_path):
+    """A mesh that no skin poses moves with its node: a child of the animated "mid"."""
+    import json
+
+    from tests.fixtures.gltf_builders import tiny_skinned_document
+    from tests.fixtures.hostile import pack_glb
+
+    from revi.scene import load_asset
+
+    doc, blob = tiny_skinned_document()
+    doc["nodes"][3].pop("skin")
+    doc["nodes"][1]["children"] = [2, 3]
+    doc["scenes"][0]["nodes"] = [0]
+    path = tmp_path / "rigid.glb"
+    path.write_bytes(pack_glb(json.dumps(doc).encode(), blob))
+    asset = load_asset(path)
+    assert all(asset._skin(n, p) is None for n, p in asset._primitives())
+    w0, step = asset.rest_weights, 1e-3
+    base = asset.positions(w0)[0].astype(np.float64)
+    nudged = w0 + step * np.eye(len(w0))
+    direct = np.sqrt(np.mean(np.sum((asset.positions(nudged) - base) ** 2, axis=2), axis=1))
+    np.testing.assert_allclose(asset.control_motion(w0, step), direct, rtol=0.02, atol=2e-7)
+    assert direct.max() > 0

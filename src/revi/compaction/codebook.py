@@ -14,6 +14,7 @@ rate` runs that one).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import os
@@ -35,6 +36,7 @@ from revi.compaction.data import animation_weights, canonical_weights
 from revi.compaction.models import PCA, model_bytes_limit
 from revi.compaction.rate import smallest_d
 from revi.scene.asset import Asset
+from revi.scene.files import read_file
 from revi.scene.host import SceneHost
 
 D_MAX = 80
@@ -131,14 +133,11 @@ def fit_codebook(
     Y_train = model.encode(W, model.d_max)
     picks = np.linspace(0, len(clip_weights) - 1, min(CHECK_FRAMES, len(clip_weights)))
     check = clip_weights[np.round(picks).astype(int)]
-    truth = [_vertices(asset, w) for w in check]
+    truth = asset.positions(check)
 
     def close_enough(d: int, step: float) -> bool:
         Y = round_trip(model.encode(canonical_weights(asset, check), d), step)
-        return all(
-            np.max(np.abs(_vertices(asset, w) - t)) <= tolerance_m
-            for w, t in zip(model.decode(Y), truth, strict=True)
-        )
+        return np.max(np.abs(asset.positions(model.decode(Y)) - truth)) <= tolerance_m
 
     # The coarsest step that quantisation alone keeps within the tolerance at d_max (a
     # root that walks metres needs more levels than a joint that turns a little), in
@@ -155,47 +154,68 @@ def _vertex_metric(asset: Asset, W: np.ndarray) -> np.ndarray:
     """Per control number, the RMS vertex motion (m) per unit of it, at the middle
     training pose (finite differences; numbers that move nothing get a thousandth of the
     largest weight, so PCA still sees them)."""
-    w0 = W[len(W) // 2]
-    rest = _vertices(asset, w0)
-    motion = np.empty(len(w0))
-    for i in range(len(w0)):
-        w = w0.copy()
-        w[i] += METRIC_STEP
-        moved = _vertices(asset, w) - rest
-        motion[i] = np.sqrt(np.mean(np.sum(moved**2, axis=1))) / METRIC_STEP
+    motion = asset.control_motion(W[len(W) // 2], METRIC_STEP) / METRIC_STEP
     return np.maximum(motion, 1e-3 * max(float(motion.max()), 1e-12))
 
 
-def _vertices(asset: Asset, w: np.ndarray) -> np.ndarray:
-    return np.concatenate([pos for _prim, pos, _n in asset.deform(w)])
-
-
-# What a cached codebook depends on besides the scene: this module's and the models'
-# code (a change to either fits again).
-_SOURCES = (Path(__file__), Path(__file__).with_name("models.py"))
+# What a cached codebook depends on besides the scene: the code that fits it (this
+# module, the models, and the posing it measures vertices with); a change fits again.
+_SOURCES = (
+    Path(__file__),
+    Path(__file__).with_name("models.py"),
+    Path(__file__).parents[1] / "scene" / "asset.py",
+)
 _FIT_DIGEST = hashlib.sha256(b"".join(p.read_bytes() for p in _SOURCES)).hexdigest()[:12]
+
+
+def default_cache() -> Path:
+    """Where `revi serve` and the demo keep fitted codebooks: $REVI_CACHE, else the
+    user's cache folder ($XDG_CACHE_HOME or ~/.cache) /revi, each under codebooks/."""
+    root = os.environ.get("REVI_CACHE") or Path(
+        os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache", "revi"
+    )
+    return Path(root) / "codebooks"
 
 
 def load_host(folder: str | Path, cache: str | Path | None = None) -> SceneHost:
     """The scene of `folder` with a codebook per dynamic asset (`fit_codebook`), kept in
-    `cache` by the scene's content hash: a profiler's workers and the experiments load
-    each clip several times, and fitting the codebooks is most of a load (17 s of 24 for
-    a 9-character clip at 160x90)."""
+    `cache` by the scene's content hash: fitting the codebooks is most of a load (17 s
+    of 24 for a 9-character clip at 160x90; 12 s of a `revi serve` start on the 3
+    characters of the tests' streaming scene), and servers, a profiler's workers and the
+    experiments load each clip many times. A cache that cannot be read or written is
+    passed by: the codebooks are fitted."""
     if cache is None:
         return SceneHost.load(folder, fit_codebook)
     host = SceneHost.load(folder)
     path = Path(cache) / f"{host.hash[:24]}-{_FIT_DIGEST}.npz"
     try:
-        with np.load(path, allow_pickle=False) as z:
-            host.codebooks = {a: Codebook.from_bytes(z[a].tobytes()) for a in z.files}
+        host.codebooks = _read_cached(path, host)
         return host
     except (OSError, ValueError, KeyError):
         pass  # not cached yet (or unreadable): fit and keep
     host = SceneHost.load(folder, fit_codebook)
+    with contextlib.suppress(OSError):  # a read-only cache: the next load fits again
+        _write_cached(path, host.codebooks)
+    return host
+
+
+def _read_cached(path: Path, host: SceneHost) -> dict[str, Codebook]:
+    """The codebooks kept at `path`, read as the client reads them from a server: each
+    bounded by its asset's model size, and every dynamic asset's present."""
+    dims = {a: host.scene.assets[a].layout.dims for a in host.ids}
+    dynamic = {a: d for a, d in dims.items() if d}
+    limit = sum(model_bytes_limit(d) for d in dynamic.values())
+    arrays = load_npz(read_file(path, path.parent, limit + (64 << 10)), limit, "codebook cache")
+    return {a: Codebook.from_bytes(arrays[a].tobytes(), d) for a, d in dynamic.items()}
+
+
+def _write_cached(path: Path, codebooks: dict[str, Codebook]) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f"{path.name}.{os.getpid()}.part")
-    with tmp.open("wb") as fh:
-        arrays = {a: np.frombuffer(cb.to_bytes(), np.uint8) for a, cb in host.codebooks.items()}
-        np.savez(fh, **arrays)
-    tmp.replace(path)
-    return host
+    try:
+        with tmp.open("wb") as fh:
+            arrays = {a: np.frombuffer(cb.to_bytes(), np.uint8) for a, cb in codebooks.items()}
+            np.savez(fh, **arrays)
+        tmp.replace(path)  # whole or not at all: a reader never sees half a file
+    finally:
+        tmp.unlink(missing_ok=True)

@@ -265,13 +265,12 @@ def _tradeoff(
     """Fig. 1 of one scene: tradeoff.csv and fig1.png (the runs, name -> mean client time
     and kbps, as stars) under `out`."""
     from revi import render
-    from revi.compaction.codebook import fit_codebook
+    from revi.compaction.codebook import default_cache, load_host
     from revi.experiments.tradeoff import measure_tradeoff, plot_tradeoff, window, write_csv
     from revi.measure.split import static_shadows_reach
-    from revi.scene.host import SceneHost
 
     out.mkdir(parents=True, exist_ok=True)
-    host = SceneHost.load(scene_dir, fit_codebook)
+    host = load_host(scene_dir, default_cache())
     frames = window(host)
     with render.open(host.scene) as session:
         points = measure_tradeoff(host, session, frames, static_shadows_reach(host, session))

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from PIL import Image as PILImage
 
+from revi.render.ctypes_parse import lean_wgpu
 from revi.render.environment import cube_faces
 from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene import model
@@ -225,6 +226,7 @@ class PygfxSession(RenderSession):
         import pygfx as gfx
         from rendercanvas.offscreen import RenderCanvas
 
+        lean_wgpu()  # before the first struct: saves seconds per process
         super().__init__(scene, size)
         self.canvas = RenderCanvas(size=self.size, pixel_ratio=1)
         self.renderer = gfx.WgpuRenderer(

@@ -31,6 +31,10 @@ from revi.scene.transforms import (
 
 ASSET_KINDS = ("background", "character", "avatar", "prop")
 JOINT_WIDTH = 7  # quaternion (4) + translation (3)
+# `Asset.positions` poses this many vertices at once (F poses x V): its skinning
+# transforms, 48 bytes a vertex, then take 1.5 MB. Batches of 12 MB were 1.8x slower than
+# one pose at a time (13-29k vertices): out of the caches, the gathers wait on memory.
+POSE_BATCH_VERTICES = 1 << 15
 
 
 @dataclass(frozen=True)
@@ -181,41 +185,110 @@ class Asset:
         """Posed (primitive, positions (V, 3), normals (V, 3) or None) in asset space.
 
         float32, like the vertex data itself: this runs for every asset every frame."""
-        doc = self.document
         w = np.asarray(w, dtype=np.float64)
         world = self.node_matrices(w[None])[0]
         _, _, morphs = self.layout.split(w)
-        morph_start = _morph_offsets(doc, self.layout)
         out = []
         for node_id, prim in self._primitives():
-            pos, nrm = prim.positions, prim.normals
-            if prim.targets and node_id in morph_start:
-                mw = morphs[morph_start[node_id] : morph_start[node_id] + len(prim.targets)]
-                pos, nrm = pos.copy(), None if nrm is None else nrm.copy()
-                for weight, target in zip(mw.astype(np.float32), prim.targets, strict=True):
-                    if weight:
-                        pos += weight * target.positions
-                        if nrm is not None and target.normals is not None:
-                            nrm += weight * target.normals
+            targets = self._morph_weights(node_id, prim, morphs)
+            pos = _morphed(prim.positions, [t.positions for t in prim.targets], targets)
+            nrm = prim.normals
+            if nrm is not None and targets is not None:
+                nrm = _morphed(nrm, [t.normals for t in prim.targets], targets)
             blend = self._vertex_transforms(world, node_id, prim)  # (V, 3, 4)
-            pos = _apply(blend, pos) + blend[:, :, 3]
+            pos = _apply(blend, pos) + blend[..., 3]
             if nrm is not None:
                 nrm = _apply(blend, nrm)
                 nrm /= np.maximum(np.sqrt(np.einsum("vi,vi->v", nrm, nrm))[:, None], 1e-12)
             out.append((prim, pos, nrm))
         return out
 
-    def _vertex_transforms(self, world: np.ndarray, node_id: int, prim: Primitive) -> np.ndarray:
-        """Per-vertex (V, 3, 4) affine transforms: linear blend skinning, or the node's."""
+    def positions(self, W: np.ndarray) -> np.ndarray:
+        """Posed vertex positions (F, V, 3), float32, of poses `W` (F, n): each row is
+        `deform`'s positions of that pose, every primitive's in turn, without normals.
+        Fitting a codebook poses an asset hundreds of times; a batch of poses at once is
+        several times cheaper than one at a time."""
+        W = np.atleast_2d(np.asarray(W, dtype=np.float64))
+        out = np.empty((len(W), self.vertex_count, 3), np.float32)
+        batch = max(1, POSE_BATCH_VERTICES // max(self.vertex_count, 1))
+        for lo in range(0, len(W), batch):
+            world = self.node_matrices(W[lo : lo + batch])
+            _, _, morphs = self.layout.split(W[lo : lo + batch])
+            start = 0
+            for node_id, prim in self._primitives():
+                targets = self._morph_weights(node_id, prim, morphs)
+                pos = _morphed(prim.positions, [t.positions for t in prim.targets], targets)
+                blend = self._vertex_transforms(world, node_id, prim)  # (F, V, 3, 4)
+                stop = start + prim.vertex_count
+                out[lo : lo + batch, start:stop] = _apply(blend, pos) + blend[..., 3]
+                start = stop
+        return out
+
+    def _morph_weights(self, node_id: int, prim: Primitive, morphs: np.ndarray):
+        """The weights (..., targets) of `prim`'s morph targets in `morphs`, or None."""
+        morph_start = _morph_offsets(self.document, self.layout)
+        if not prim.targets or node_id not in morph_start:
+            return None
+        start = morph_start[node_id]
+        return morphs[..., start : start + len(prim.targets)].astype(np.float32)
+
+    def control_motion(self, w0: np.ndarray, step: float) -> np.ndarray:
+        """Per control number, the RMS vertex motion (m) when that number alone of the pose
+        `w0` moves by `step`.
+
+        The joint numbers are exact and cheap: a posed vertex is linear in its palette (the
+        skinning matrices), so its squared motion is a quadratic form of the palette's
+        change, and the sum over vertices is one Gram matrix per primitive, built once.
+        Posing every vertex once per number cost 8 of the 12 s the tests' streaming scene
+        (3 characters of 13-29k vertices, 455 numbers) took to fit its codebooks. The morph
+        numbers (a vertex's rest position moves) are posed."""
+        w0 = np.asarray(w0, dtype=np.float64)
+        nudged = w0 + step * np.eye(len(w0))
+        joints = JOINT_WIDTH * self.layout.joint_count
+        squared = np.zeros(len(w0))
+        before = self.node_matrices(w0[None])[0]
+        after = self.node_matrices(nudged[:joints])  # (joint numbers, nodes, 4, 4)
+        _, _, morphs = self.layout.split(w0)
+        for node_id, prim in self._primitives():
+            targets = self._morph_weights(node_id, prim, morphs)
+            rest = _morphed(prim.positions, [t.positions for t in prim.targets], targets)
+            skin = self._skin(node_id, prim)
+            if skin is None:  # the node's own matrix: one palette entry, weight 1
+                palette = [world[..., [node_id], :3, :] for world in (before, after)]
+                index = np.zeros((prim.vertex_count, 1), np.int64)
+                weights = np.ones((prim.vertex_count, 1))
+            else:
+                palette = [_palette(world, skin) for world in (before, after)]
+                index, weights = prim.joints, self._normalised_weights(prim)
+            gram = _palette_gram(rest, index, weights, palette[0].shape[-3])
+            change = palette[1] - palette[0]  # (numbers, entries, 3, 4)
+            change = change.transpose(0, 2, 1, 3).reshape(len(change), 3, -1)
+            squared[:joints] += np.sum((change @ gram) * change, axis=(1, 2))
+        if len(w0) > joints:
+            moved = self.positions(nudged[joints:]) - self.positions(w0)
+            squared[joints:] = np.sum(moved.astype(np.float64) ** 2, axis=(1, 2))
+        return np.sqrt(squared / max(self.vertex_count, 1))
+
+    def _skin(self, node_id: int, prim: Primitive):
+        """The skin that poses `prim`, or None: its node's own matrix does."""
         node = self.document.nodes[node_id]
         if node.skin is None or prim.joints is None or prim.weights is None:
-            return np.broadcast_to(world[node_id, :3].astype(np.float32), (prim.vertex_count, 3, 4))
-        skin = self.document.skins[node.skin]
-        palette = (world[skin.joints] @ skin.inverse_bind)[:, :3].astype(np.float32)
+            return None
+        return self.document.skins[node.skin]
+
+    def _vertex_transforms(self, world: np.ndarray, node_id: int, prim: Primitive) -> np.ndarray:
+        """Per-vertex (..., V, 3, 4) affine transforms from node matrices (..., nodes, 4,
+        4): linear blend skinning, or the node's own."""
+        skin = self._skin(node_id, prim)
+        lead = world.shape[:-3]
+        if skin is None:
+            own = world[..., node_id, None, :3, :].astype(np.float32)
+            return np.broadcast_to(own, lead + (prim.vertex_count, 3, 4))
+        palette = _palette(world, skin).astype(np.float32)
         weights = self._normalised_weights(prim)
-        blend = np.zeros((prim.vertex_count, 3, 4), np.float32)
+        blend = np.zeros(lead + (prim.vertex_count, 3, 4), np.float32)
         for k in range(weights.shape[1]):  # a few influences: one gather-and-add each
-            blend += weights[:, k, None, None] * palette[prim.joints[:, k]]
+            blend += weights[:, k, None, None] * palette[..., prim.joints[:, k], :, :]
         return blend
 
     def _normalised_weights(self, prim: Primitive) -> np.ndarray:
@@ -371,8 +444,42 @@ def _face_normals(pos: np.ndarray, indices: np.ndarray) -> np.ndarray:
 
 
 def _apply(blend: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The 3x3 part of per-vertex transforms (V, 3, 4) applied to vectors (V, 3)."""
-    return blend[:, :, 0] * v[:, 0:1] + blend[:, :, 1] * v[:, 1:2] + blend[:, :, 2] * v[:, 2:3]
+    """The 3x3 part of per-vertex transforms (..., V, 3, 4) applied to vectors (..., V, 3)."""
+    return (
+        blend[..., 0] * v[..., 0:1] + blend[..., 1] * v[..., 1:2] + blend[..., 2] * v[..., 2:3]
+    )
+
+
+def _palette(world: np.ndarray, skin) -> np.ndarray:
+    """A skin's (..., joints, 3, 4) skinning matrices from node matrices (..., nodes, 4, 4)."""
+    return (world[..., skin.joints, :, :] @ skin.inverse_bind)[..., :3, :]
+
+
+def _palette_gram(rest: np.ndarray, index: np.ndarray, weights: np.ndarray, entries: int):
+    """G (entries x 4, entries x 4) with sum over vertices of |dP x_v|^2 = sum over rows r
+    of dP[:, r, :] . G . dP[:, r, :], for any change dP (entries, 3, 4) of the palette:
+    x_v is the vertex's rest position and 1, blended by its (index, weights) influences."""
+    from scipy.sparse import coo_matrix
+
+    vertices, influences = index.shape
+    x = np.concatenate([rest.astype(np.float64), np.ones((vertices, 1))], axis=1)
+    rows = np.repeat(np.arange(vertices), influences * 4)
+    cols = (4 * index.astype(np.int64)[:, :, None] + np.arange(4)).reshape(-1)
+    values = (weights.astype(np.float64)[:, :, None] * x[:, None, :]).reshape(-1)
+    a = coo_matrix((values, (rows, cols)), shape=(vertices, 4 * entries)).tocsr()
+    return (a.T @ a).toarray()
+
+
+def _morphed(base: np.ndarray, deltas: list, weights: np.ndarray | None) -> np.ndarray:
+    """`base` (V, 3) plus each target's `deltas` (V, 3) times its weight in `weights`
+    (..., targets): (..., V, 3); `base` itself without weights."""
+    if weights is None:
+        return base
+    out = np.broadcast_to(base, weights.shape[:-1] + base.shape).copy()
+    for k, delta in enumerate(deltas):
+        if delta is not None:
+            out += weights[..., k, None, None] * delta
+    return out
 
 
 def _morph_extent(prim: Primitive) -> tuple[np.ndarray, np.ndarray]:

@@ -31,10 +31,9 @@ from pathlib import Path
 
 from aiohttp import WSMsgType, web
 
-from revi.compaction.codebook import fit_codebook
+from revi.compaction.codebook import default_cache, load_host
 from revi.render.pool import RendererPool
 from revi.scene.errors import printable
-from revi.scene.host import SceneHost
 from revi.stream.live import Cpu, LiveStream
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
 from revi.stream.pricer import Pricer
@@ -173,7 +172,7 @@ class _Worker:
 class Server:
     def __init__(self, config: ServerConfig):
         self.config = config
-        self.host = SceneHost.load(config.scene_dir, fit_codebook)
+        self.host = load_host(config.scene_dir, default_cache())
         self._ids = itertools.count(1)
         self.sessions: dict[str, ServerSession] = {}
         self.admitted = 0  # hellos admitted and not yet ended (set up, streaming, kept)
