@@ -445,9 +445,7 @@ def _face_normals(pos: np.ndarray, indices: np.ndarray) -> np.ndarray:
 
 def _apply(blend: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The 3x3 part of per-vertex transforms (..., V, 3, 4) applied to vectors (..., V, 3)."""
-    return (
-        blend[..., 0] * v[..., 0:1] + blend[..., 1] * v[..., 1:2] + blend[..., 2] * v[..., 2:3]
-    )
+    return blend[..., 0] * v[..., 0:1] + blend[..., 1] * v[..., 1:2] + blend[..., 2] * v[..., 2:3]
 
 
 def _palette(world: np.ndarray, skin) -> np.ndarray:
