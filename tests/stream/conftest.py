@@ -9,16 +9,32 @@ import sys
 
 import pytest
 
-from revi.scene.host import SceneHost
+from revi.render.pool import RendererPool
 from revi.stream.client import ClientPipeline, PlayOptions
-from revi.stream.session import ServerSession, StreamOptions
+from revi.stream.session import ServerSession, SetupMemo, StreamOptions
 from revi.stream.wire import unpack
 from tests.fixtures.calibrate import FRACTION, Calibration, calibrate
 
 
-def run_in_process(host: SceneHost, options: PlayOptions) -> ClientPipeline:
-    """One whole session, every chunk through pack/unpack as on the wire."""
-    server = ServerSession(host, "local", options.mode, StreamOptions())
+@pytest.fixture(scope="session")
+def stream_server(stream_host):
+    """In-process sessions of the streaming scene built as a server builds its sessions:
+    from one renderer pool and one `SetupMemo`, so that a test's session sets up as a
+    server's later sessions do (its encoders), not with seconds of renders (7-8 s each
+    at 96x54: a test's own renderer, shadows check and first probe).
+    `stream_server(mode, options, session_id="t", **kw)` -> ServerSession."""
+    pool, memo = RendererPool(stream_host.scene), SetupMemo()
+
+    def session(mode: str, options: StreamOptions, session_id: str = "t", **kw):
+        return ServerSession(stream_host, session_id, mode, options, pool, memo=memo, **kw)
+
+    yield session
+    pool.close()
+
+
+def run_in_process(server: ServerSession, options: PlayOptions) -> ClientPipeline:
+    """One whole session of `server`, every chunk through pack/unpack as on the wire."""
+    host = server.host
     pipe = ClientPipeline(server.welcome(), host.scene, options)
     for chunk in server.model_chunks():
         pipe.add_model(unpack(chunk.pack()))

@@ -3,13 +3,13 @@ import pytest
 
 from revi.codec.weights import FrameEncoder
 from revi.stream.client import ClientPipeline, PlayOptions
-from revi.stream.session import ServerSession, StreamOptions
+from revi.stream.session import StreamOptions
 from revi.stream.wire import Chunk, ChunkType, ProtocolError
 
 
 @pytest.fixture()
-def pair(stream_host):
-    server = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+def pair(stream_host, stream_server):
+    server = stream_server("client-foreground", StreamOptions(crf=30))
     # A target no split exceeds: the client takes every character, whatever times it measures.
     options = PlayOptions("client-foreground", target_time=10.0)
     pipe = ClientPipeline(server.welcome(), stream_host.scene, options)
@@ -66,8 +66,8 @@ def test_a_model_that_is_not_one_is_refused(pair):
         pipe.add_model(Chunk(ChunkType.MODEL, 42, 0, b""))
 
 
-def test_a_scene_of_another_size_is_refused(stream_host):
-    server = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+def test_a_scene_of_another_size_is_refused(stream_host, stream_server):
+    server = stream_server("client-foreground", StreamOptions(crf=30))
     welcome = server.welcome().model_copy(update={"width": 640})
     server.close()
     with pytest.raises(ProtocolError, match="local scene"):

@@ -15,6 +15,7 @@ from revi.scene.framing import Stage
 from revi.scene.host import SceneHost
 from revi.scene.importer import import_scene
 from revi.stream.client import PlayOptions
+from revi.stream.session import ServerSession, StreamOptions
 from tests.fixtures import gltf_builders as gb
 
 from .conftest import run_in_process
@@ -61,7 +62,8 @@ def test_the_corpus_asset_is_framed_inside_the_set(host):
 def test_the_corpus_asset_streams_as_the_full_render_shows_it(host, mode):
     """The controller's own splits at Theta 0.9 (it leaves an asset on the server where
     moving it would not save bits), streamed in process, against the full render."""
-    pipe = run_in_process(host, PlayOptions(mode=mode, target_time=0.9))
+    server = ServerSession(host, "local", mode, StreamOptions())
+    pipe = run_in_process(server, PlayOptions(mode=mode, target_time=0.9))
     try:
         reference = [pipe.renderer.render(f).rgb for f in range(host.scene.frames)]
         scores = vmaf(pipe.composites, reference, FPS)

@@ -42,10 +42,10 @@ def test_invalid_messages_name_the_field(text, where):
         parse_control(text)
 
 
-def test_manifest_rejects_negative_bitrates(stream_host):
-    from revi.stream.session import ServerSession, StreamOptions
+def test_manifest_rejects_negative_bitrates(stream_server):
+    from revi.stream.session import StreamOptions
 
-    session = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    session = stream_server("client-foreground", StreamOptions(crf=30))
     try:
         data = json.loads(session.make_manifest(0).model_dump_json())
     finally:

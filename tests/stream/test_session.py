@@ -8,15 +8,15 @@ from revi.codec.quality import vmaf
 from revi.codec.weights import FrameDecoder
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import Request
-from revi.stream.session import RequestError, ServerSession, StreamOptions
+from revi.stream.session import RequestError, StreamOptions
 from revi.stream.wire import ChunkType
 
 from .conftest import run_in_process
 
 
 @pytest.fixture()
-def session(stream_host):
-    s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+def session(stream_server):
+    s = stream_server("client-foreground", StreamOptions(crf=30))
     s.make_manifest(0)
     yield s
     s.close()
@@ -65,10 +65,10 @@ def test_bad_requests_are_refused_and_the_split_stays(session, make, code):
 
 
 @pytest.mark.parametrize("mask", ["depth", "video"])
-def test_frames_carry_what_the_split_needs(stream_host, mask):
+def test_frames_carry_what_the_split_needs(stream_server, mask):
     """Client-background: the server set's video and what it shows (the exact map, or the
     paper's coded mask), the client set's weights, the server set's poses (shadows)."""
-    s = ServerSession(stream_host, "t", "client-background", StreamOptions(crf=30, mask=mask))
+    s = stream_server("client-background", StreamOptions(crf=30, mask=mask))
     try:
         assert s.welcome().mask == mask
         s.make_manifest(0)
@@ -98,12 +98,12 @@ def _posed(session, chunks, kind) -> set[str]:
     return {host.ids[i] for i in FrameDecoder(steps).decode(chunk.payload, chunk.frame)}
 
 
-def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host):
+def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_server):
     """The server knows per pixel where the client's character is in front (it draws it
     as a holdout): the map marks only where a server asset hides it, so the silhouettes
     cost no bits. The server characters' poses go too: their shadows fall on the client's
     character."""
-    s = ServerSession(stream_host, "t", "client-foreground", StreamOptions(crf=30))
+    s = stream_server("client-foreground", StreamOptions(crf=30))
     try:
         s.make_manifest(0)
         chars = [a for a in s.host.ids if a != "stage"]
@@ -123,8 +123,8 @@ def test_client_foreground_sends_the_exact_map_and_the_server_poses(stream_host)
 
 
 @pytest.mark.parametrize("mode", ["client-foreground", "client-background"])
-def test_in_process_session_composes_what_the_full_render_shows(stream_host, mode):
-    pipe = run_in_process(stream_host, PlayOptions(mode=mode, target_time=0.5))
+def test_in_process_session_composes_what_the_full_render_shows(stream_host, stream_server, mode):
+    pipe = run_in_process(stream_server(mode, StreamOptions()), PlayOptions(mode, 0.5))
     frames = stream_host.scene.frames
     assert len(pipe.composites) == frames and not any(f.late for f in pipe.frames)
     reference = [pipe.renderer.render(f).rgb for f in range(frames)]
@@ -142,21 +142,23 @@ def test_in_process_session_composes_what_the_full_render_shows(stream_host, mod
     pipe.close()
 
 
-def test_the_client_follows_its_target(stream_host):
+def test_the_client_follows_its_target(stream_server):
     """A tiny target keeps (almost) everything on the server; the client's theta rises
     only while its measured time is under the target."""
-    pipe = run_in_process(stream_host, PlayOptions(mode="client-foreground", target_time=0.01))
+    server = stream_server("client-foreground", StreamOptions())
+    pipe = run_in_process(server, PlayOptions(mode="client-foreground", target_time=0.01))
     assert all(rec.client == () for rec in pipe.intervals)
     assert np.all(np.array([f.client_ms for f in pipe.frames]) == 0)
     pipe.close()
 
 
-def test_the_evaluation_reuses_the_full_renders_of_another_run(stream_host, tmp_path):
+def test_the_evaluation_reuses_the_full_renders_of_another_run(stream_server, tmp_path):
     """A second run of the same scene and frames scores against the renders the first
     left in the cache, without rendering them again, and gets the same summary."""
     from revi.stream.evaluate import RunSummary, evaluate
 
-    pipe = run_in_process(stream_host, PlayOptions(mode="client-background", target_time=0.5))
+    server = stream_server("client-background", StreamOptions())
+    pipe = run_in_process(server, PlayOptions(mode="client-background", target_time=0.5))
     first, reference = evaluate(pipe, 1.0, tmp_path)
     assert len(list(tmp_path.glob("*.npz"))) == 1
     assert RunSummary.from_json(json.loads(json.dumps(first.to_json()))) == first

@@ -11,7 +11,7 @@ from revi.render.view import draw_server
 from revi.scene.scene import Scene
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.manifest import Request
-from revi.stream.session import ServerSession, StreamOptions
+from revi.stream.session import StreamOptions
 from revi.stream.wire import ChunkType
 
 # (mode, mask method, how many of the mode's order the client takes)
@@ -24,9 +24,9 @@ SPLITS = [
 
 @pytest.mark.parametrize(("mode", "mask", "k"), SPLITS, ids=[f"{m}-{x}" for m, x, _ in SPLITS])
 def test_a_client_from_the_messages_shows_what_the_server_scored(
-    stream_host, stream_scene, mode, mask, k
+    stream_host, stream_server, stream_scene, mode, mask, k
 ):
-    server = ServerSession(stream_host, "v", mode, StreamOptions(mask=mask))
+    server = stream_server(mode, StreamOptions(mask=mask), "v")
     # The client's own copy of the scene, loaded from its folder: no SceneHost.
     pipe = ClientPipeline(server.welcome(), Scene.load(stream_scene), PlayOptions(mode))
     try:
