@@ -37,16 +37,3 @@ def test_the_users_target_caps_the_budget():
     assert link.observe(*_interval(0, 15, 500), FPS) == 200.0
     frames, sizes, arrivals = _interval(15, 15, 3000, lag_per_frame=1 / FPS)
     assert link.observe(frames, sizes, arrivals, FPS) == 200.0  # 288 > 200
-
-
-def test_a_peek_at_an_interval_still_playing_lowers_the_budget_and_changes_nothing():
-    """Half an interval that already fell behind says the link is full; one on schedule,
-    or a single frame, says nothing; the meter itself moves only at the interval's end."""
-    link = LinkMeter()
-    frames, sizes, arrivals = _interval(0, 8, 3000, lag_per_frame=1 / FPS)
-    peeked = link.peek(frames, sizes, arrivals, FPS)
-    assert peeked < 720 * SHARE
-    assert link.peek(*_interval(0, 8, 3000), FPS) == math.inf
-    assert link.peek(frames[:1], sizes[:1], arrivals[:1], FPS) == math.inf
-    assert link.budget == math.inf and link.measured == []
-    assert link.observe(frames, sizes, arrivals, FPS) == peeked  # what the end then says

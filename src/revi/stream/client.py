@@ -131,7 +131,6 @@ class ClientPipeline:
         self.manifest: Manifest | None = None
         self.request: Request | None = None
         self.active: Accepted | None = None  # the split the server confirmed
-        self.ended = -1  # the last interval fed back (`on_interval_end`)
         self.view: SplitView | None = None  # what the active split looks like
         self.frames: list[FrameRecord] = []
         self.intervals: list[IntervalRecord] = []
@@ -201,15 +200,13 @@ class ClientPipeline:
             raise ProtocolError("a manifest offers assets twice or assets not in the welcome")
         self.manifest = m
         estimates = self._estimates(m)
-        budget = self._link_budget()
-        if not math.isfinite(budget):
+        if self.link is not None and not math.isfinite(self.link.budget):
             # No bound on the link yet: the full cloud, the least client time. A kbps
             # budget of the full cloud's would refuse it whenever the sets' marginal video
-            # prices sum past the full cloud's kbps, as a probe's can.
+            # prices sum past the full cloud's kbps, as a full probe's did (the netns
+            # runs kept the room on the client for two intervals, then dropped it).
             split = fixed_k(estimates, 0, self.control.order)
         else:
-            if self.link is not None and budget < self.link.budget:
-                self.control.clamp(budget / m.full_cloud_kbps)
             split = self.control.decide(estimates, m.full_cloud_kbps, m.c_fixed)
         raw_c = set_time(estimates, split.client_ids, self.control.order, m.c_fixed)
         # A live server takes a manifest's split at the first interval start after it is
@@ -283,23 +280,6 @@ class ClientPipeline:
                 self.manifest.c_fixed,
             )
 
-    def _link_budget(self) -> float:
-        """Following the link: the kbps budget to decide with now, the meter's, or lower
-        where the frames of the interval still playing already fell behind (a live
-        server's manifest comes mid-interval). Not following it: 0, unused."""
-        if self.link is None:
-            return 0.0
-        playing = self.active.interval if self.active is not None else self.ended
-        if playing <= self.ended:
-            return self.link.budget
-        timed = [f for f in self.frames if f.interval == playing and f.arrival_s is not None]
-        return self.link.peek(
-            [f.frame for f in timed],
-            [sum(f.bytes.values()) for f in timed],
-            [f.arrival_s for f in timed],
-            self.options.pace or self.welcome.fps,
-        )
-
     def on_interval_end(self, interval: int | None = None) -> None:
         """Feed interval `interval`'s measurements (default: the last one's) back to the
         controller. A live client may have decided the next interval already."""
@@ -308,7 +288,6 @@ class ClientPipeline:
             rec = next((r for r in self.intervals if r.interval == interval), None)
             if rec is None:
                 return
-        self.ended = max(self.ended, rec.interval)
         frames = [f for f in self.frames if f.interval == rec.interval]
         if not frames:
             return

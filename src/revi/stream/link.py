@@ -41,30 +41,12 @@ class LinkMeter:
         any origin). Returns the budget for the next interval."""
         if not sizes:
             return self.budget
-        rate = _behind_rate(frames, sizes, arrivals, fps)
-        if rate is not None:
+        span = max(arrivals[-1] - arrivals[0] + 1.0 / fps, 1e-3)  # + the first's own
+        rate = 8 * sum(sizes) / 1000 / span
+        behind = (arrivals[-1] - arrivals[0]) * fps - (frames[-1] - frames[0])  # frames
+        if behind > min(BEHIND_FRAMES, BEHIND_SHARE * (frames[-1] - frames[0])):
             self.measured.append(rate)
             self.budget = min(SHARE * rate, self.ceiling)
         elif math.isfinite(self.budget):
             self.budget = min(self.budget * GROWTH, self.ceiling)
         return self.budget
-
-    def peek(
-        self, frames: Sequence[int], sizes: Sequence[int], arrivals: Sequence[float], fps: int
-    ) -> float:
-        """The budget as the frames of an interval still playing say it is, the meter
-        unchanged: lower than `budget` where they already fell behind, else `budget`. A
-        live client decides the next interval mid-way through this one (its manifest
-        comes then), and waiting for the interval's end cost a whole interval more of a
-        stream the link could not carry (recovery 3 intervals, against 2)."""
-        rate = _behind_rate(frames, sizes, arrivals, fps) if len(sizes) > 1 else None
-        return self.budget if rate is None else min(SHARE * rate, self.ceiling, self.budget)
-
-
-def _behind_rate(frames, sizes, arrivals, fps) -> float | None:
-    """The rate (kbps) the frames arrived at, if they fell behind their schedule (the
-    link was the bottleneck), else None."""
-    span = max(arrivals[-1] - arrivals[0] + 1.0 / fps, 1e-3)  # + the first's own
-    rate = 8 * sum(sizes) / 1000 / span
-    behind = (arrivals[-1] - arrivals[0]) * fps - (frames[-1] - frames[0])  # frames
-    return rate if behind > min(BEHIND_FRAMES, BEHIND_SHARE * (frames[-1] - frames[0])) else None
