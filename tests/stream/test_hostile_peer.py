@@ -104,6 +104,7 @@ def test_a_model_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_p
     run = _run([json.dumps(welcome), model], stream_scene, tmp_path)
     assert run.returncode == 2
     assert "declare" in run.one_line() and "over" in run.one_line()
+    print(f"\nmodel bomb: peak {run.peak_mb:.0f} MB, {baseline_mb:.0f} without")
     assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
 
 
@@ -113,6 +114,7 @@ def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_pa
     run = _run(_mask_script(welcome, payload), stream_scene, tmp_path)
     assert run.returncode == 2
     assert "inflates past its" in run.one_line()
+    print(f"\nmask bomb: peak {run.peak_mb:.0f} MB, {baseline_mb:.0f} without")
     assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
 
 
