@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 from _timing import print_figures  # noqa: E402
 from tests.conftest import STREAM_CLIP  # noqa: E402
 
-from revi.compaction.codebook import fit_codebook  # noqa: E402
+from revi.compaction.codebook import default_cache, load_host  # noqa: E402
 from revi.scene.host import SceneHost  # noqa: E402
 from revi.scene.scenarios import write_scene  # noqa: E402
 from revi.stream.manifest import Request  # noqa: E402
@@ -85,7 +85,7 @@ def main() -> None:
     figures = {}
     with tempfile.TemporaryDirectory() as tmp:
         write_scene(clip, Path(tmp) / "scene", glb=False)
-        host = SceneHost.load(Path(tmp) / "scene", fit_codebook)
+        host = load_host(Path(tmp) / "scene", default_cache())
         for prices in ("marginal", "alone"):
             runs = [one_session(host, prices) for _ in range(args.repeats)]
             figures[prices] = {

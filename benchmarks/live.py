@@ -30,9 +30,8 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 
 from _timing import print_figures  # noqa: E402
 
-from revi.compaction.codebook import fit_codebook  # noqa: E402
+from revi.compaction.codebook import default_cache, load_host  # noqa: E402
 from revi.experiments.demo import DEMO  # noqa: E402
-from revi.scene.host import SceneHost  # noqa: E402
 from revi.scene.scenarios import write_scene  # noqa: E402
 from revi.stream.session import ServerSession, StreamOptions  # noqa: E402
 
@@ -46,7 +45,7 @@ WARMUP_FRAMES = 3  # the first frames compile pipelines and fill the encoder
 def calibrate(scene: Path) -> dict:
     """The full cloud's server frame, timed in this process: its median ms and the
     sustained frame rate it allows."""
-    host = SceneHost.load(scene, fit_codebook)
+    host = load_host(scene, default_cache())
     session = ServerSession(host, "calibrate", "client-background", StreamOptions(), None, True)
     try:
         ms = []

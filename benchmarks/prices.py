@@ -24,12 +24,11 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 
 from _timing import print_figures  # noqa: E402
 
-from revi.compaction.codebook import fit_codebook  # noqa: E402
+from revi.compaction.codebook import default_cache, load_host  # noqa: E402
 from revi.control.split import MODE_ORDER, order_ids  # noqa: E402
 from revi.experiments.demo import DEMO  # noqa: E402
 from revi.measure.layers import render_frames  # noqa: E402
 from revi.measure.split import host_view, render_client, server_set_kbps  # noqa: E402
-from revi.scene.host import SceneHost  # noqa: E402
 from revi.scene.scenarios import write_scene  # noqa: E402
 from revi.stream.probe import LIVE_PROBE_FRAMES, PROBE_FRAMES, probe, probe_frames  # noqa: E402
 from revi.stream.session import ServerSession, StreamOptions  # noqa: E402
@@ -79,7 +78,7 @@ def main() -> None:
         if scene is None:
             scene = Path(tmp) / "scene"
             write_scene(DEMO.clip, scene, glb=False)
-        host = SceneHost.load(scene, fit_codebook)
+        host = load_host(scene, default_cache())
         session = ServerSession(host, "prices", args.mode, StreamOptions(prices="live"))
         try:
             figures = run(session, args.mode, args.frames)

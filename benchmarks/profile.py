@@ -22,7 +22,7 @@ from _timing import median_seconds, print_figures  # noqa: E402
 
 from revi import render  # noqa: E402
 from revi.codec.quality import VMAF_TARGET, clear_search_cache  # noqa: E402
-from revi.compaction.codebook import fit_codebook  # noqa: E402
+from revi.compaction.codebook import default_cache, load_host  # noqa: E402
 from revi.measure.layers import render_alone, render_frames  # noqa: E402
 from revi.measure.rate import visually_lossless  # noqa: E402
 from revi.measure.split import measure_split, weights_kbps  # noqa: E402
@@ -66,7 +66,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "bench"
         write_scene(CLIP, folder, glb=False)
-        host = SceneHost.load(folder, fit_codebook)
+        host = load_host(folder, default_cache())
         with render.open(host.scene) as session:
             shard = Shard(str(folder), "bench", 0)
 
