@@ -27,13 +27,10 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
 # interval 0); loss and jitter are judged on the intervals they touch.
 RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # The bandwidth fault's recovery: the link meter measures the narrower link over the
-# interval it bites, and a manifest after that moves the split; the queue the bite left
-# drains over the interval after. The servers price beside the frames (--live-pricing):
-# the manifest of i+1 goes out while i plays, on the connection the frames fill, so
-# when the link narrows at i it waits behind i's queued frames, its request lands after
-# i+1 began and moves i+2 (measured: bitten at 4, moved at 6, back at 7; a server that
-# prices at the interval's start waits for the request there and was back at 6).
-RECOVERY_INTERVALS, EXCURSION_INTERVALS = 3, 2
+# interval it bites, and the next manifest moves the split; the queue the bite left
+# drains over that next interval (measured: 2 late frames in it, then none). Its server
+# prices at each interval's start (tests/fixtures/calibrate.py's PRICED_AT_START).
+RECOVERY_INTERVALS, EXCURSION_INTERVALS = 2, 2
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +64,8 @@ def test_a_network_fault_is_measured_and_survived(pair, scenes, calibration, tmp
     print(f"\n{fault}: {json.dumps(report)}")
     assert report["applied_at_interval"] == at
     # Before the fault, at the calibrated rate: at most the frame of each interval's
-    # start late, none behind it (priced beside the frames, none was: 0 in every run).
+    # start late (priced there, its pause; beside the frames, none was in any run), none
+    # behind it.
     late = report["late_by_interval"]
     base = max(late[1:at])
     assert base <= 1, f"the calibrated rate was not kept before the fault: {report}"
