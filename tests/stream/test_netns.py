@@ -29,7 +29,7 @@ RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # The bandwidth fault's recovery: the link meter measures the narrower link over the
 # interval it bites, and the next manifest moves the split; the queue the bite left
 # drains over that next interval (measured: 2 late frames in it, then none). Its server
-# prices at each interval's start (tests/fixtures/calibrate.py's PRICED_AT_START).
+# probes at each interval's start (tests/fixtures/calibrate.py's PRICED_AT_START).
 RECOVERY_INTERVALS, EXCURSION_INTERVALS = 2, 2
 
 
