@@ -56,7 +56,8 @@ RUNS = (
     DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
 )
 # The embedded default: 6 s at 30 fps in 5 intervals of 1.2 s, 320x180 (four runs and a
-# Fig. 1 within `make demo`'s 10 minutes here: at 10 s they took 606 s, at 8 s 623 s).
+# Fig. 1 in 401 s here, the codebooks fitted once for all of them; 690-830 s when every
+# server fitted its own).
 DEMO = DemoPlan(
     ClipSpec(
         name="demo",
