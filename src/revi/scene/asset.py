@@ -205,9 +205,9 @@ class Asset:
 
     def positions(self, W: np.ndarray) -> np.ndarray:
         """Posed vertex positions (F, V, 3), float32, of poses `W` (F, n): each row is
-        `deform`'s positions of that pose, every primitive's in turn, without normals.
-        Fitting a codebook poses an asset hundreds of times; a batch of poses at once is
-        several times cheaper than one at a time."""
+        `deform`'s positions of that pose, every primitive's in turn, without normals
+        (fitting a codebook poses an asset hundreds of times), in batches of
+        `POSE_BATCH_VERTICES`."""
         W = np.atleast_2d(np.asarray(W, dtype=np.float64))
         out = np.empty((len(W), self.vertex_count, 3), np.float32)
         batch = max(1, POSE_BATCH_VERTICES // max(self.vertex_count, 1))
@@ -475,7 +475,7 @@ def _morphed(base: np.ndarray, deltas: list, weights: np.ndarray | None) -> np.n
         return base
     out = np.broadcast_to(base, weights.shape[:-1] + base.shape).copy()
     for k, delta in enumerate(deltas):
-        if delta is not None:
+        if delta is not None and np.any(weights[..., k]):  # a face's many unused targets
             out += weights[..., k, None, None] * delta
     return out
 
