@@ -22,12 +22,13 @@ from revi.stream.manifest import Accepted
 from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import Chunk, ChunkType, ServerTimes
 from tests.fixtures.fake_server import FakeServer
-from tests.fixtures.peak import revi_measured
+from tests.fixtures.peak import PEAK_BUDGET_MB, revi_measured
 
 BOMB_BYTES = 512 << 20  # what each bomb inflates to: twice the whole budget
-# `revi play` holds its renderer (lavapipe) and decoders before the first frame: 253 MB
-# on this project's machine before any chunk. An attack may cost it this much more than
-# the same session's garbage does, measured in the same run.
+# A full-cloud `revi play` (a video client, no renderer) holds ~92 MB before its first
+# frame; one that renders holds its lavapipe renderer too, ~263 MB on this project's
+# machine before any chunk. Every attack ends under PEAK_BUDGET_MB in the first, and may
+# cost either this much more than the same session's garbage, measured in the same run.
 ATTACK_MB = 64.0
 
 
@@ -77,12 +78,13 @@ def _mask_script(welcome: dict, payload: bytes) -> list[str | bytes]:
     return [json.dumps(welcome), _accepted(), mask, _end(0)]
 
 
-def _run(script: list, scene, tmp_path):
+def _run(script: list, scene, tmp_path, *flags: str):
+    """`revi play` against the fake server (a full-cloud client unless `flags` say)."""
+    flags = flags or ("--full-cloud",)
     with FakeServer(lambda hello: script) as server:
         return revi_measured(
-            "play", server.url, "--scene", scene, "--out", tmp_path / "run", "--full-cloud",
-            timeout=90,
-        )  # fmt: skip
+            "play", server.url, "--scene", scene, "--out", tmp_path / "run", *flags, timeout=90
+        )
 
 
 @pytest.fixture(scope="module")
@@ -98,14 +100,36 @@ def baseline_mb(welcome, stream_scene, tmp_path_factory) -> float:
     return run.peak_mb
 
 
+def _within_budget(what: str, run, baseline_mb: float, absolute: bool = True) -> None:
+    print(f"\n{what}: peak {run.peak_mb:.0f} MB, {baseline_mb:.0f} without")
+    assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
+    assert not absolute or run.peak_mb < PEAK_BUDGET_MB, f"{run.peak_mb:.0f} MB"
+
+
+def _model(payload: bytes) -> bytes:
+    return Chunk(ChunkType.MODEL, 0, 0, payload).pack()
+
+
 def test_a_model_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
-    model = Chunk(ChunkType.MODEL, 0, 0, _npz_bomb()).pack()
+    model = _model(_npz_bomb())
     assert len(model) < 4 << 20
     run = _run([json.dumps(welcome), model], stream_scene, tmp_path)
     assert run.returncode == 2
     assert "declare" in run.one_line() and "over" in run.one_line()
-    print(f"\nmodel bomb: peak {run.peak_mb:.0f} MB, {baseline_mb:.0f} without")
-    assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
+    _within_budget("model bomb", run, baseline_mb)
+
+
+def test_a_model_bomb_costs_a_rendering_client_what_garbage_does(welcome, stream_scene, tmp_path):
+    """A client that renders holds its renderer before the first chunk (263 MB here):
+    the bomb may add to that only what the full-cloud client's budget allows."""
+    flags = ("--mode", "client-background")
+    garbage = _run(
+        [json.dumps(welcome), _model(b"not a codebook")], stream_scene, tmp_path / "g", *flags
+    )
+    assert garbage.returncode == 2 and "not a codebook" in garbage.one_line()
+    run = _run([json.dumps(welcome), _model(_npz_bomb())], stream_scene, tmp_path / "b", *flags)
+    assert run.returncode == 2 and "declare" in run.one_line()
+    _within_budget("model bomb, rendering client", run, garbage.peak_mb, absolute=False)
 
 
 def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
@@ -114,8 +138,7 @@ def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_pa
     run = _run(_mask_script(welcome, payload), stream_scene, tmp_path)
     assert run.returncode == 2
     assert "inflates past its" in run.one_line()
-    print(f"\nmask bomb: peak {run.peak_mb:.0f} MB, {baseline_mb:.0f} without")
-    assert run.peak_mb < baseline_mb + ATTACK_MB, f"{run.peak_mb:.0f} MB, {baseline_mb:.0f} without"
+    _within_budget("mask bomb", run, baseline_mb)
 
 
 def _welcome_with(welcome: dict, **fields) -> str:

@@ -96,9 +96,8 @@ class IntervalRecord:
 class ClientPipeline:
     def __init__(self, welcome: Welcome, scene: Scene, options: PlayOptions, renderer=None):
         """renderer: the client's render session of `scene` (opened here when None; open
-        it before connecting, as `play` does, so the server never waits for it)."""
-        from revi import render
-
+        it before connecting, as `play` does, so the server never waits for it). A
+        full-cloud client draws nothing live: it opens one only when first asked."""
         if (welcome.width, welcome.height) != scene.size or welcome.frames != scene.frames:
             raise ProtocolError(
                 f"the local scene is {scene.size} x {scene.frames} frames, the server's "
@@ -107,8 +106,10 @@ class ClientPipeline:
         self.welcome, self.scene, self.options = welcome, scene, options
         self.ids = [a.id for a in welcome.assets]
         self.background = {a.id for a in welcome.assets if a.kind == "background"}
-        self._owns_renderer = renderer is None  # close only what it opened
-        self.renderer = renderer or render.open(scene)
+        self._renderer = renderer
+        self._owns_renderer = False  # close only what it opened
+        if renderer is None and not options.full_cloud:
+            _ = self.renderer
         self.dynamic = [a.id for a in welcome.assets if a.dims]  # those with control weights
         self.codebooks: dict[str, Codebook] = {}
         self.decoders: dict[ChunkType, Decoder] = self._decoders()
@@ -436,9 +437,22 @@ class ClientPipeline:
         )
         return view.compose(video, layer, shown_map), layer.seconds * 1000
 
+    @property
+    def renderer(self):
+        """The client's render session, opened here at first use when it was given none.
+        A full-cloud client (a plain video client) first needs one for the evaluation's
+        reference: before that it holds no renderer, 150 MB and 1.5 s less (lavapipe)."""
+        if self._renderer is None:
+            from revi import render
+
+            self._renderer = render.open(self.scene)
+            self._owns_renderer = True
+        return self._renderer
+
     def close(self) -> None:
         if self._owns_renderer:
-            self.renderer.close()
+            self._renderer.close()
+            self._renderer, self._owns_renderer = None, False
 
 
 def clock() -> float:

@@ -85,9 +85,13 @@ async def play_async(
     loop = asyncio.get_running_loop()
     # The client's renderer lives on the render thread, where every frame is drawn;
     # opened before connecting (pipelines compile here, not live), closed however the
-    # session ends, a refused connection included.
+    # session ends, a refused connection included. A full-cloud client draws nothing
+    # live: its pipeline opens one for the evaluation only.
     frames = _render_thread()
-    renderer = await loop.run_in_executor(frames, render.open, scene)
+    renderer = None
+    if not options.full_cloud:
+        renderer = await loop.run_in_executor(frames, render.open, scene)
+    pipe = None
     try:
         started = time.perf_counter()
         pipe = await _stream(url, scene_dir, scene, out, options, token, cafile, renderer, frames)
@@ -98,7 +102,10 @@ async def play_async(
         write_outputs(pipe, summary, reference, Path(out))
         return summary
     finally:
-        await loop.run_in_executor(frames, renderer.close)
+        if pipe is not None:
+            await loop.run_in_executor(frames, pipe.close)
+        if renderer is not None:
+            await loop.run_in_executor(frames, renderer.close)
 
 
 _RENDER_THREAD: list[Executor] = []
