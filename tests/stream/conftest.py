@@ -3,12 +3,11 @@ carries, minus the sockets); the streaming scene is tests/conftest.py's."""
 
 from __future__ import annotations
 
-import json
 import subprocess
-import sys
 
 import pytest
 
+from revi.experiments import realtime
 from revi.render.pool import RendererPool
 from revi.stream.client import ClientPipeline, PlayOptions
 from revi.stream.session import ServerSession, SetupMemo, StreamOptions
@@ -49,19 +48,10 @@ def run_in_process(server: ServerSession, options: PlayOptions) -> ClientPipelin
     return pipe
 
 
-def revi_command(*args: str) -> list[str]:
-    return [sys.executable, "-m", "revi.cli", *map(str, args)]
-
-
 def start_server(scene_dir, *args: str) -> tuple[subprocess.Popen, str]:
-    """`revi serve SCENE --port 0 ARGS` in a process: (the process, its session URL)."""
-    cmd = revi_command("serve", scene_dir, "--port", "0", *args)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    if not line:
-        proc.kill()
-        raise RuntimeError(f"revi serve did not start: {proc.stderr.read()}")
-    return proc, json.loads(line)["listening"]
+    """`revi serve SCENE --port 0 ARGS` in a process, its log kept for the failure
+    message: (the process, its session URL)."""
+    return realtime.start_server(scene_dir, *args, stderr=subprocess.PIPE)
 
 
 def play_served(scene_dir, out, options: PlayOptions, *server_args: str):

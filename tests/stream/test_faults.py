@@ -12,10 +12,11 @@ import time
 
 import pytest
 
+from revi.experiments.realtime import revi_command
 from revi.stream.client import PlayOptions
 from tests.fixtures.relay import Relay
 
-from .conftest import revi_command, start_server
+from .conftest import start_server
 
 
 def _play(url: str, scene_dir, out) -> subprocess.Popen:

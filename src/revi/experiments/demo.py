@@ -8,15 +8,16 @@ configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of
 alone; `revi play --no-ceiling`: the paper's AIMD, and with the coded mask the prefix
 splits), so each gain can be attributed. Then it measures every prefix split of the orbit
 scene in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws its runs
-on the same axes. runs/demo/report.html has the tables, the per-interval plots, the figures and
-the composite videos. QUICK=1 runs a smaller, shorter version of the same.
+on the same axes. Last, one live session in real time (`revi play --realtime`) beside the
+plain full cloud at the same rate (`revi.experiments.realtime`: a rate this machine
+sustains, measured first): late frames, stalls, latency and the server's CPU against the
+full cloud's. runs/demo/report.html has the tables, the per-interval plots, the figures,
+the live timing and the composite videos. QUICK=1 runs a smaller, shorter version.
 """
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -44,6 +45,7 @@ class DemoPlan:
     clip: ClipSpec
     runs: tuple[DemoRun, ...]
     tradeoff: bool = True  # Fig. 1 of the demo scene
+    live: bool = True  # REVI and the plain full cloud in real time, on the first camera
 
 
 # Client-background on the orbiting camera; client-foreground where it pays: a still
@@ -158,22 +160,6 @@ def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
     return out / "scene"
 
 
-def _revi(*args: str) -> list[str]:
-    return [sys.executable, "-m", "revi.cli", *args]
-
-
-def start_server(scene_dir: Path, paper: bool = False) -> tuple[subprocess.Popen, str]:
-    """`revi serve` (with `paper`, in the paper's configuration) on a free loopback port;
-    (process, its ws:// URL)."""
-    args = ["serve", str(scene_dir), "--port", "0", *(["--paper"] if paper else [])]
-    proc = subprocess.Popen(_revi(*args), stdout=subprocess.PIPE, text=True)
-    line = proc.stdout.readline()
-    if not line:
-        proc.wait()
-        raise RuntimeError("revi serve did not start (see its messages above)")
-    return proc, json.loads(line)["listening"]
-
-
 def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> dict:
     """The demo (`plan` overrides the embedded default, e.g. for a tiny test run)."""
     from revi.experiments.stream_report import headline, plot_run, plot_timing, write_html
@@ -213,11 +199,16 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         }
         figures[camera] = _tradeoff(scene_dir, out / f"tradeoff-{camera}", runs, camera)
         print(f"Fig. 1, {camera} camera ({time.perf_counter() - t0:.0f} s)", flush=True)
+    live = None
+    if plan.live:
+        t0 = time.perf_counter()
+        live = _live(scene_dir, out, summaries, folders)
+        print(f"live, {live['fps']} fps ({time.perf_counter() - t0:.0f} s): {live}", flush=True)
     note = (
         f"Scene: the kit's {clip.background} with {clip.characters} characters, "
         f"{clip.width}x{clip.height}, {clip.seconds:g} s at {clip.fps} fps, intervals "
         f"of {clip.interval} frames; server and client on one machine (127.0.0.1), "
-        "virtual time."
+        "virtual time, but for the live runs."
     )
     pairs = [
         (r.name, p.name)
@@ -225,39 +216,45 @@ def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> di
         for p in plan.runs
         if not r.paper and p.paper and (r.mode, r.theta, r.camera) == (p.mode, p.theta, p.camera)
     ]
-    write_html(out / "report.html", folders, note, pairs, figures)
+    write_html(out / "report.html", folders, note, pairs, figures, live)
     total = time.perf_counter() - started
     print(f"wrote {out / 'report.html'} in {total:.0f} s")
-    return {"seconds": total, "runs": summaries}
+    return {"seconds": total, "runs": summaries, "live": live}
+
+
+LIVE_REVI, LIVE_FULL_CLOUD = "live-background-0.5", "live-full-cloud"
+
+
+def _live(scene_dir: Path, out: Path, summaries: dict, folders: dict) -> dict:
+    """The live pair at the rate this machine sustains (the full cloud first); its
+    figures and REVI's ratios to the full cloud, as the report shows them."""
+    from revi.experiments.realtime import calibrate, figures, live_run, ratios
+    from revi.experiments.stream_report import plot_run, plot_timing
+
+    calibration = calibrate(scene_dir)
+    fps = calibration["fps"]
+    measured = {}
+    for name, full_cloud in ((LIVE_FULL_CLOUD, True), (LIVE_REVI, False)):
+        summary = live_run(scene_dir, out / name, fps, full_cloud, None, out / "reference")
+        summaries[name], folders[name] = RunSummary.from_json(summary), out / name
+        measured[name] = figures(summary, fps)
+        title = f"{name}: live at {fps} fps" + (", the plain full cloud" if full_cloud else "")
+        plot_run(out / name, title)
+        plot_timing(out / name, title)
+    over = ratios(measured[LIVE_REVI], measured[LIVE_FULL_CLOUD])
+    return {"fps": fps, "calibration": calibration, "runs": measured, "revi_over_full_cloud": over}
 
 
 def _play(scene_dir: Path, folder: Path, run: DemoRun, references: Path) -> RunSummary:
     """One `revi serve` + `revi play` run; its summary (the full renders the evaluation
     scores against are kept in `references` for the other runs of the scene)."""
-    server, url = start_server(scene_dir, run.paper)
-    try:
-        cmd = _revi(
-            "play",
-            url,
-            "--scene",
-            str(scene_dir),
-            "--out",
-            str(folder),
-            "--mode",
-            run.mode,
-            "--target-time",
-            str(run.theta),
-            "--reference-cache",
-            str(references),
-            "--overwrite",
-            "--json",
-            *(["--no-ceiling"] if run.paper else []),
-        )
-        result = subprocess.run(cmd, check=True, capture_output=True, text=True)
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
-    return RunSummary.from_json(json.loads(result.stdout))
+    from revi.experiments.realtime import serve_and_play
+
+    play = ["--mode", run.mode, "--target-time", run.theta, "--reference-cache", references]
+    if run.paper:
+        play.append("--no-ceiling")
+    summary = serve_and_play(scene_dir, folder, ["--paper"] if run.paper else [], play)
+    return RunSummary.from_json(summary)
 
 
 def _tradeoff(

@@ -165,19 +165,54 @@ def _comparison(pairs, summaries: dict[str, RunSummary]) -> str:
     )
 
 
+def _live_table(live: dict) -> str:
+    """The live runs side by side, and REVI's ratios to the plain full cloud."""
+    head = (
+        "<tr><th>run</th><th>late</th><th>dropped</th><th>longest stall</th>"
+        "<th>latency p50 / p95 / p99</th><th>server CPU per streamed s</th><th>kbps</th>"
+        "<th>saving</th><th>VMAF (min)</th></tr>"
+    )
+    rows = []
+    for name, f in live["runs"].items():
+        lat = f["latency_ms"]
+        cells = (
+            name,
+            f"{100 * f['late_fraction']:.1f}%",
+            f["dropped_frames"],
+            f"{f['stall_max_ms']:.0f} ms",
+            f"{lat['p50']:.0f} / {lat['p95']:.0f} / {lat['p99']:.0f} ms",
+            f"{f['server_cpu_per_s']:.2f} s",
+            f"{f['kbps']:.0f}",
+            f"{100 * f['saving']:.1f}%",
+            f"{f['vmaf']:.1f} ({f['vmaf_min']:.1f})",
+        )
+        rows.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells))
+    over = live["revi_over_full_cloud"]
+    period = 1000 / live["fps"]
+    return f"""
+<h2>Live, against the plain full cloud</h2>
+<p>Both in real time at {live["fps"]} fps (a frame every {period:.0f} ms: 0.8 of the
+{live["calibration"]["sustained_fps"]:.1f} fps the full cloud's server frame sustains
+here), server and client as separate processes. REVI over the full cloud: server CPU
+{over["server_cpu_ratio"]:.2f}x, latency p95 {over["latency_p95_ratio"]:.2f}x.</p>
+<table>{head}{"".join(rows)}</table>"""
+
+
 def write_html(
     out: Path,
     runs: dict[str, Path],
     scene_note: str,
     pairs: list[tuple[str, str]] = (),
     figures: dict[str, Path] | None = None,
+    live: dict | None = None,
 ) -> Path:
     """out/report.html over `runs` (name -> play folder, relative to out's folder);
     `pairs` (ours, the paper's configuration) get a comparison table, `figures` (camera ->
-    Fig. 1 PNG) a section each."""
+    Fig. 1 PNG) a section each, `live` (the demo's live pair) a table of its figures."""
     rows, sections = [], []
     summaries = {name: load_run(folder)[0] for name, folder in runs.items()}
     comparison = _comparison(pairs, summaries) if pairs else ""
+    comparison += _live_table(live) if live else ""
     for camera, png in (figures or {}).items():
         rel = png.relative_to(out.parent)
         csv_rel = rel.parent / "tradeoff.csv"
