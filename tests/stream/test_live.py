@@ -78,18 +78,28 @@ def test_frames_the_server_dropped_are_late_and_keep_the_last_picture(stream_hos
         pipe.close()
 
 
-def test_live_pricing_runs_beside_the_frames(calibration, tmp_path):
+@pytest.mark.parametrize("share", ["inf", "0"])
+def test_live_pricing_runs_beside_the_frames(calibration, tmp_path, share):
     """`--live-pricing`: the next intervals are priced in the pricer process while the
     frames go out; its CPU is counted in the session's, and the session plays whole
-    whether or not each pricing lands in time (a late one is counted, not waited for)."""
+    whether or not each pricing lands in time (a late one is counted, not waited for).
+    `--pricing-share`: with no bound every interval is priced; with a share of 0 only the
+    first pricing starts (it costs something), and no later one."""
     from revi.scene.scenarios import write_scene
     from tests.conftest import STREAM_CLIP
 
     scene = tmp_path / "scene"
     write_scene(calibration.clip(STREAM_CLIP, 32, "live"), scene, glb=False)
     options = PlayOptions("client-background", 0.5, realtime=True)
-    summary = play_served(scene, tmp_path / "live", options, "--rate", "scene", "--live-pricing")
-    print(f"\nlive pricing at {calibration.fps} fps: {summary.to_json()}")
+    server = ("--rate", "scene", "--live-pricing", "--pricing-share", share)
+    summary = play_served(scene, tmp_path / "live", options, *server)
+    print(f"\nlive pricing at {calibration.fps} fps, share {share}: {summary.to_json()}")
     assert summary.frames == 32 and summary.intervals == 4 and summary.errors == ()
     assert summary.pricing_cpu_s > 0 and summary.server_cpu_s > summary.pricing_cpu_s
     assert 0 <= summary.prices_missed <= 3 and summary.latency_ms["p50"] > 0
+    # Three intervals have a next one to price: each is priced, unpriced or still
+    # waiting for the pricing before it (missed).
+    if share == "inf":
+        assert summary.unpriced == 0
+    else:
+        assert summary.unpriced >= 1 and summary.unpriced + summary.prices_missed <= 2

@@ -80,3 +80,24 @@ def test_box_pixels_is_the_union_of_the_screen_boxes(stream_host):
     assert 0 < everything <= w * h
     one = next(a for a in host.ids if host.state.assets[a].in_view[0])
     assert box_pixels(host, [one], [0]) <= everything
+
+
+def test_a_live_probe_poses_a_frame_once_for_all_its_server_sets(
+    stream_host, renderer, recipe, monkeypatch
+):
+    """The whole scene and the anchors' layers are drawn frame by frame, so they share
+    each frame's poses (set by set, every render posed every asset again: a fifth of
+    the probe's time on the demo scene)."""
+    host = stream_host
+    seeded = probe(renderer, host, probe_frames(*host.intervals()[0]), recipe, "live")
+    frames = probe_frames(*host.intervals()[1], LIVE_PROBE_FRAMES)
+    posed = []
+    for a in host.ids:
+        asset = host.scene.assets[a]
+        monkeypatch.setattr(
+            asset, "pose", lambda w, a=a, pose=asset.pose: posed.append(a) or pose(w)
+        )
+    probe(renderer, host, frames, recipe, "live", book=seeded.book)
+    dynamic = [a for a in host.ids if host.scene.assets[a].layout.dims]
+    # Each frame's scene poses once, and the timed client set's decoded poses.
+    assert 0 < len(posed) <= (LIVE_PROBE_FRAMES + STEPS * TIMED_FRAMES) * len(dynamic)

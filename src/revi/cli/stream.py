@@ -71,6 +71,14 @@ def serve(
             "not at the interval's start."
         ),
     ] = False,
+    pricing_share: Annotated[
+        float,
+        typer.Option(
+            min=0,
+            help="--live-pricing: a manifest is priced only while the pricer's CPU is at "
+            "most this share of the frames' (inf: every interval).",
+        ),
+    ] = 0.2,
     max_sessions: Annotated[
         int, typer.Option(min=1, help="Sessions at once; more are told busy.")
     ] = 8,
@@ -107,6 +115,7 @@ def serve(
         rate=rate,
         prices=prices,
         live_pricing=live_pricing,
+        pricing_share=pricing_share,
     )
     token = session_token(token, token_file)
     if (cert is None) != (key is None):

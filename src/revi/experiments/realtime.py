@@ -119,6 +119,7 @@ def figures(summary: dict, fps: int) -> dict:
         "server_setup_cpu_s": round(summary["server_setup_cpu_s"], 2),
         "pricing_cpu_s": round(summary["pricing_cpu_s"] or 0.0, 2),
         "prices_missed": summary["prices_missed"],
+        "unpriced": summary["unpriced"],
         "kbps": round(summary["mean_kbps"], 1),
         "saving": round(summary["bitrate_saving"], 4),
         "vmaf": round(summary["vmaf"], 2),

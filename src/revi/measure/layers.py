@@ -24,6 +24,12 @@ class Rendered:
     def frames(self) -> int:
         return len(self.rgb)
 
+    @classmethod
+    def of(cls, layers: Sequence[Layer]) -> Rendered:
+        """The layers of one set, frame by frame; its time the median frame's."""
+        ms = 1000 * float(np.median([layer.seconds for layer in layers]))
+        return cls(tuple(layer.rgb for layer in layers), tuple(layer.mask for layer in layers), ms)
+
 
 def render_frames(
     session: RenderSession,
@@ -37,8 +43,7 @@ def render_frames(
         session.render(f, visible=visible, shadow_casters=shadow_casters, background=background)
         for f in frames
     ]
-    ms = 1000 * float(np.median([layer.seconds for layer in layers]))
-    return Rendered(tuple(layer.rgb for layer in layers), tuple(layer.mask for layer in layers), ms)
+    return Rendered.of(layers)
 
 
 def render_alone(session: RenderSession, asset_id: str, frames: Iterable[int]) -> Rendered:

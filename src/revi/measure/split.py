@@ -358,12 +358,15 @@ def server_set_kbps(
     drawn as the server draws it; 0 for an empty set."""
     if not server:
         return 0.0
-    view = host_view(host, [a for a in host.ids if a not in set(server)], list(server))
-    rgb = [
-        session.render(f, visible=view.server, background=view.server_background).rgb
-        for f in frames
-    ]
+    rgb = [server_set_layer(host, session, f, server).rgb for f in frames]
     return kbps_at_crf(rgb, host.scene.fps, recipe)
+
+
+def server_set_layer(host: SceneHost, session: RenderSession, frame: int, server) -> Layer:
+    """The server's layer of `server` (the rest on the client) at `frame`, as the
+    server's video carries it (what `server_set_kbps` encodes)."""
+    view = host_view(host, [a for a in host.ids if a not in set(server)], list(server))
+    return session.render(frame, visible=view.server, background=view.server_background)
 
 
 def chain_costs(

@@ -65,6 +65,7 @@ class RunSummary:
     server_setup_cpu_s: float | None = None  # of it, before the first frame
     pricing_cpu_s: float | None = None  # of it, the pricer's (live pricing beside the stream)
     prices_missed: int = 0  # intervals whose split or CRF was not ready in time
+    unpriced: int = 0  # intervals whose next manifest was not priced (the pricing share)
 
     def to_json(self) -> dict:
         """The JSON object of summary.json and `--json` (plain dicts and lists)."""
@@ -151,6 +152,7 @@ def _live_figures(pipe: ClientPipeline) -> dict:
         "server_setup_cpu_s": bye.server_setup_cpu_s if bye else None,
         "pricing_cpu_s": bye.pricing_cpu_s if bye else None,
         "prices_missed": bye.prices_missed if bye else 0,
+        "unpriced": bye.unpriced if bye else 0,
     }
     if not pipe.options.realtime:
         return out

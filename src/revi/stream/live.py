@@ -83,6 +83,8 @@ class LiveStream:
         self.priced: tuple[tuple[int, ...], Probe] | None = None  # the last probe: frames, prices
         self.kept = False  # the client's last request asked for the split streaming then
         self.rested = False  # the last manifest offered the prices of the one before it
+        self.frames_cpu = 0.0  # the server's CPU while it made this session's frames
+        self.unpriced = 0  # intervals whose pricing did not start: over the share
 
     async def begin(self, index: int) -> Accepted:
         """Interval `index` on what was prepared for it, or on the last split and CRF. A
@@ -124,8 +126,11 @@ class LiveStream:
         upcoming = (index // refresh + 1) * refresh  # the next interval with a manifest
         offered = upcoming < len(session.host.intervals()) and not session.full_cloud
         if offered and self.beside and self.prepared is None:
-            task = asyncio.create_task(self._prepare(index, upcoming))
-            self.prepared = (upcoming, task)
+            if self._within_share():
+                task = asyncio.create_task(self._prepare(index, upcoming))
+                self.prepared = (upcoming, task)
+            else:
+                self.unpriced += 1
         for frame in range(first, end):
             due = self._due(frame)
             await asyncio.sleep(max(0.0, due - self.loop.time()))
@@ -133,7 +138,9 @@ class LiveStream:
             if self.loop.time() > due + self.period:  # it cannot be on time
                 self.dropped += 1
                 continue
+            cpu = time.process_time()
             made = await self.server.worker.run(session.produce, frame)
+            self.frames_cpu += time.process_time() - cpu
             for chunk in made.chunks(due, self.loop.time()):
                 await self.server.send_chunk(self.ws, chunk, sent)
 
@@ -173,6 +180,13 @@ class LiveStream:
         if rate is None:
             rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))
         return _Prepared(split, rate)
+
+    def _within_share(self) -> bool:
+        """Whether the pricer's CPU for this session (its jobs answered so far) is within
+        `pricing_share` of the frames' CPU: a pricing may start now."""
+        pricer = self.server.pricer
+        spent = pricer.cpu_s.get(self.session.id, 0.0) if pricer is not None else 0.0
+        return spent == 0 or spent <= self.session.options.pricing_share * self.frames_cpu
 
     def _due(self, frame: int) -> float:
         return self.start + frame * self.period

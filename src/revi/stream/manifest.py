@@ -215,6 +215,12 @@ class Bye(_Message):
         description="realtime: intervals whose manifest or CRF was not ready in time (the "
         "last split and CRF went on)",
     )
+    unpriced: int = Field(
+        0,
+        ge=0,
+        description="realtime: intervals whose next manifest was not priced, the pricer "
+        "being over its share of the frames' CPU (`--pricing-share`)",
+    )
 
 
 ControlMessage = Annotated[

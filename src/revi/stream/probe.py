@@ -68,15 +68,15 @@ def probe(
     if prices not in (*PRICES, None):
         raise ValueError(f"prices must be one of {PRICES}, got {prices!r}")
     fps, c_ms, kbps, fixed_ms = host.scene.fps, {}, {}, 0.0
-    full = render_frames(session, frames, host.ids, host.ids)
-    full_ms = full.ms
     crf = recipe.crf if layer_crf is None else layer_crf
-    if prices == "live" and book is not None:
-        live = live_prices(
-            host, session, frames, mode, recipe.with_crf(crf), book, static_shadows, full
-        )
-        c_ms, kbps, fixed_ms, book = live.c_ms, live.kbps, live.fixed_ms, live.book
-    elif prices in ("marginal", "live"):
+    rolling = prices == "live" and book is not None
+    if rolling:  # the live probe renders the whole scene with its own sets
+        live = live_prices(host, session, frames, mode, recipe.with_crf(crf), book, static_shadows)
+        c_ms, kbps, fixed_ms, book, full = live.c_ms, live.kbps, live.fixed_ms, live.book, live.full
+    else:
+        full = render_frames(session, frames, host.ids, host.ids)
+    full_ms = full.ms
+    if prices in ("marginal", "live") and not rolling:
         chain = marginal_prices(
             host,
             session,

@@ -29,7 +29,7 @@ import numpy as np
 
 from revi.codec.video import Recipe
 from revi.control.split import MODE_ORDER, order_ids
-from revi.measure.layers import kbps_at_crf, render_frames
+from revi.measure.layers import Rendered, kbps_at_crf
 from revi.measure.split import (
     MarginalPrices,
     calibration_sets,
@@ -37,7 +37,7 @@ from revi.measure.split import (
     fit_cost_model,
     host_view,
     render_client,
-    server_set_kbps,
+    server_set_layer,
 )
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
@@ -71,7 +71,7 @@ class LivePrices:
     c_ms: dict[str, float]
     kbps: dict[str, float]
     fixed_ms: float
-    full_ms: float
+    full: Rendered  # the whole scene on the probe's frames (the CRF search's reference)
     book: PriceBook
 
 
@@ -116,26 +116,24 @@ def live_prices(
     recipe: Recipe,
     book: PriceBook,
     static_shadows: bool = True,
-    full=None,
 ) -> LivePrices:
     """Prices of every asset along `mode`'s order from `book`, `STEPS` of its slots
-    refreshed on `frames` (video at `recipe`'s CRF). `full`: the whole scene rendered
-    on `frames` (`render_frames`), when the caller has it."""
+    refreshed on `frames` (video at `recipe`'s CRF), and the whole scene's renders."""
     frames = list(frames)
     timed_frames, kbps_frames = frames[:TIMED_FRAMES], frames[:KBPS_FRAMES]
-    full = full or render_frames(session, frames, host.ids, host.ids)
     sequence = order_ids(host.distances(np.asarray(frames)), MODE_ORDER[mode])
     n = len(sequence)
     slots = [sequence[:k] for k in range(1, n + 1)] + calibration_sets(host, sequence)
-    layer_kbps = kbps_at_crf(list(full.rgb[:KBPS_FRAMES]), host.scene.fps, recipe)
-    saved, points = dict(book.saved), dict(book.points)
+    # The server's layer measured now without the chain's first asset (every interval:
+    # in client-background the room, the largest step) and without its first k, k in
+    # turn; the book's steps are scaled to agree with them and kept so.
+    anchors = [1] + ([2 + (book.turn // STEPS) % (n - 2)] if n > 2 else [])
+    full, layers = _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors)
+    fps = host.scene.fps
+    layer_kbps = kbps_at_crf(list(full.rgb[:KBPS_FRAMES]), fps, recipe)
     kbps_of = {0: layer_kbps, n: 0.0}  # the server's layer without the first k assets
-
-    def server_kbps(k: int) -> float:
-        if k not in kbps_of:
-            kbps_of[k] = server_set_kbps(host, session, kbps_frames, sequence[k:], recipe)
-        return kbps_of[k]
-
+    kbps_of |= {k: kbps_at_crf(rgb, fps, recipe) for k, rgb in layers.items()}
+    saved, points = dict(book.saved), dict(book.points)
     boxes = {a: box_pixels(host, [a], kbps_frames) for a in sequence}
 
     for step in range(STEPS):  # client sets timed, in turn
@@ -149,12 +147,6 @@ def live_prices(
         covered = float(np.mean([layer.mask.sum() for layer in drawn]))
         boxed = box_pixels(host, s, timed_frames)
         points[slot] = Point(ms / full.ms, _triangles(host, s), covered, boxed)
-    # The server's layer measured now without the chain's first asset (every interval:
-    # in client-background the room, the largest step) and without its first k, k in
-    # turn; the book's steps are scaled to agree with them and kept so.
-    server_kbps(1)
-    if n > 2:
-        server_kbps(2 + (book.turn // STEPS) % (n - 2))
     stale = [_scaled(saved[a], layer_kbps, boxes[a], a in host.background()) for a in sequence]
     steps_kbps = _anchored(stale, kbps_of)
     kbps = dict(zip(sequence, steps_kbps, strict=True))
@@ -168,9 +160,20 @@ def live_prices(
     total = max(sum(steps), 1e-9)
     c_ms = {a: full.ms * x / total for a, x in zip(sequence, steps, strict=True)}
     turn = (book.turn + STEPS) % len(slots)
-    return LivePrices(
-        c_ms, kbps, full.ms * model[0] / total, full.ms, PriceBook(saved, points, turn)
-    )
+    return LivePrices(c_ms, kbps, full.ms * model[0] / total, full, PriceBook(saved, points, turn))
+
+
+def _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors):
+    """The whole scene on `frames`, and the server's layer without the first k assets
+    on `kbps_frames` for each anchor k: frame by frame, so that every render of a frame
+    shares its poses (the renderer keeps a frame's; set by set, each render posed every
+    asset again, a fifth of the probe)."""
+    whole, layers = [], {k: [] for k in anchors}
+    for f in frames:
+        whole.append(session.render(f, visible=host.ids, shadow_casters=host.ids))
+        for k in anchors if f in kbps_frames else ():
+            layers[k].append(server_set_layer(host, session, f, sequence[k:]).rgb)
+    return Rendered.of(whole), layers
 
 
 def _scaled(entry: tuple[float, float, float], layer_kbps: float, box: float, background: bool):

@@ -379,7 +379,9 @@ class Server:
         finally:
             if stream is not None:
                 stream.close()
-        dropped, missed = (stream.dropped, stream.missed) if stream else (0, 0)
+        dropped, missed, unpriced = (
+            (stream.dropped, stream.missed, stream.unpriced) if stream else (0, 0, 0)
+        )
         pricing = await stream.finish() if stream else 0.0
         await self.send(
             ws,
@@ -390,6 +392,7 @@ class Server:
                 server_setup_cpu_s=cpu.setup,
                 dropped_frames=dropped,
                 prices_missed=missed,
+                unpriced=unpriced,
             ),
         )
 

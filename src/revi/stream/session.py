@@ -76,6 +76,13 @@ class StreamOptions:
     # the pricer ~3.4 s of CPU an interval on the demo, and the server 1.18x the full
     # cloud (README, "Streaming your own scene").
     live_pricing: bool = False
+    # Priced beside the frames, the next manifest's pricing starts only while the
+    # pricer's CPU for the session is at most this share of the frames' (the server's
+    # CPU while it made them): a manifest comes as often as that allows, every interval
+    # with long intervals, every second or third with the demo's 1.2 s ones (inf: every
+    # interval, whatever it costs). Pricing every interval cost the demo's server 1.09x
+    # the plain full cloud (frames 0.77x, pricing 0.32x).
+    pricing_share: float = 0.2
 
 
 class SetupMemo:
