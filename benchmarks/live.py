@@ -4,11 +4,12 @@ First it calibrates: the full cloud's server frame (render and encode everything
 timed in process, and the sustained rate is 1000 / its median ms. Both sessions then
 stream at `FRACTION` of that rate (`revi play --realtime --pace`): the plain full cloud
 (`--full-cloud`: no probe, no map, no weights) and REVI (client-background, Theta 0.5,
-pricing beside the stream), each with `revi serve` and `revi play` as separate
-processes on loopback, as a deployment runs them. It prints, for each: late fraction,
-longest stall, latency p50/p95/p99 (due to display), the median ms of each stage of the
-pipeline, the server's CPU seconds per streamed second (its setup apart), bitrate and
-VMAF; and REVI's ratios to the full cloud, measured in the same run.
+pricing beside the stream), one after the other on one `revi serve --live-pricing`,
+each `revi play` a process of its own on loopback, as a deployment runs them. It
+prints, for each: late fraction, longest stall, latency p50/p95/p99 (due to display),
+the median ms of each stage of the pipeline, the server's CPU seconds per streamed
+second (its setup apart), bitrate and VMAF; and REVI's ratios to the full cloud,
+measured in the same run.
 
 The demo scene by default; `--scene DIR` for another; `--quick` a small scene (the
 streaming tests' stage, 96x54) for CI. `--json`: one object of the headline figures.
@@ -28,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).parents[1]))
 from _timing import print_figures  # noqa: E402
 
 from revi.experiments.demo import DEMO  # noqa: E402
-from revi.experiments.realtime import calibrate, figures, live_run, ratios  # noqa: E402
+from revi.experiments.realtime import calibrate, figures, live_pair, ratios  # noqa: E402
 from revi.scene.scenarios import write_scene  # noqa: E402
 
 
@@ -41,6 +42,7 @@ def main() -> None:
     parser.add_argument(
         "--prices", help="REVI's `revi serve --prices` (default: live; marginal: the full probe)"
     )
+    parser.add_argument("--pricing-share", help="REVI's `revi serve --pricing-share`")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
@@ -51,8 +53,11 @@ def main() -> None:
                 write_scene(_quick_clip() if args.quick else DEMO.clip, scene, glb=False)
         calibration = calibrate(scene)
         pace = calibration["fps"]
-        full = figures(live_run(scene, out / "full-cloud", pace, True), pace)
-        revi = figures(live_run(scene, out / "revi", pace, False, args.prices), pace)
+        serve = ["--prices", args.prices] if args.prices else []
+        if args.pricing_share is not None:
+            serve += ["--pricing-share", args.pricing_share]
+        runs = live_pair(scene, out, pace, serve)
+        full, revi = figures(runs["full-cloud"], pace), figures(runs["revi"], pace)
     over = ratios(revi, full)
     period_ms = 1000 / pace
     if args.json:

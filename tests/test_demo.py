@@ -40,11 +40,11 @@ def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):
     # The live pair: REVI and the plain full cloud in real time, at one calibrated rate.
     live = result["live"]
     assert live["fps"] >= 1 and set(live["runs"]) == {LIVE_REVI, LIVE_FULL_CLOUD}
-    for name in (LIVE_REVI, LIVE_FULL_CLOUD):
-        summary = json.loads((tmp_path / name / "summary.json").read_text())
+    for name, run in ((LIVE_REVI, "revi"), (LIVE_FULL_CLOUD, "full-cloud")):
+        summary = json.loads((tmp_path / "live" / run / "summary.json").read_text())
         assert summary["realtime"] and summary["full_cloud"] == (name == LIVE_FULL_CLOUD)
         assert summary["frames"] == 16 and summary["latency_ms"]["p95"] > 0
-        timing = np.asarray(Image.open(tmp_path / name / "timing.png"))
-        assert timing.std() > 5 and f"{name}/timing.png" in page
+        timing = np.asarray(Image.open(tmp_path / "live" / run / "timing.png"))
+        assert timing.std() > 5 and f"live/{run}/timing.png" in page
     assert live["revi_over_full_cloud"]["server_cpu_ratio"] > 0
     assert "Live, against the plain full cloud" in page

@@ -78,7 +78,7 @@ def serve(
             help="--live-pricing: a manifest is priced only while the pricer's CPU is at "
             "most this share of the frames' (inf: every interval).",
         ),
-    ] = 0.2,
+    ] = 0.25,
     max_sessions: Annotated[
         int, typer.Option(min=1, help="Sessions at once; more are told busy.")
     ] = 8,

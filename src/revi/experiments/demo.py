@@ -228,19 +228,22 @@ LIVE_REVI, LIVE_FULL_CLOUD = "live-background-0.5", "live-full-cloud"
 def _live(scene_dir: Path, out: Path, summaries: dict, folders: dict) -> dict:
     """The live pair at the rate this machine sustains (the full cloud first); its
     figures and REVI's ratios to the full cloud, as the report shows them."""
-    from revi.experiments.realtime import calibrate, figures, live_run, ratios
+    from revi.experiments.realtime import calibrate, figures, live_pair, ratios
     from revi.experiments.stream_report import plot_run, plot_timing
 
     calibration = calibrate(scene_dir)
     fps = calibration["fps"]
+    pair = live_pair(scene_dir, out / "live", fps, (), out / "reference")
     measured = {}
-    for name, full_cloud in ((LIVE_FULL_CLOUD, True), (LIVE_REVI, False)):
-        summary = live_run(scene_dir, out / name, fps, full_cloud, None, out / "reference")
-        summaries[name], folders[name] = RunSummary.from_json(summary), out / name
+    for name, (run, summary) in zip((LIVE_FULL_CLOUD, LIVE_REVI), pair.items(), strict=True):
+        folder = out / "live" / run
+        summaries[name], folders[name] = RunSummary.from_json(summary), folder
         measured[name] = figures(summary, fps)
-        title = f"{name}: live at {fps} fps" + (", the plain full cloud" if full_cloud else "")
-        plot_run(out / name, title)
-        plot_timing(out / name, title)
+        title = f"{name}: live at {fps} fps" + (
+            ", the plain full cloud" if run == "full-cloud" else ""
+        )
+        plot_run(folder, title)
+        plot_timing(folder, title)
     over = ratios(measured[LIVE_REVI], measured[LIVE_FULL_CLOUD])
     return {"fps": fps, "calibration": calibration, "runs": measured, "revi_over_full_cloud": over}
 

@@ -43,21 +43,27 @@ def start_server(scene_dir: Path, *args, stderr=None) -> tuple[subprocess.Popen,
     return proc, json.loads(line)["listening"]
 
 
-def serve_and_play(scene_dir: Path, out: Path, serve_args=(), play_args=()) -> dict:
-    """One `revi serve` with one `revi play --json` of it into `out` (replaced): the
-    run's summary as `summary.json` has it (the server's log goes to this stderr)."""
-    server, url = start_server(scene_dir, *serve_args)
-    try:
-        cmd = revi_command(
-            "play", url, "--scene", scene_dir, "--out", out, "--overwrite", "--json", *play_args
-        )
-        played = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
+def play(url: str, scene_dir: Path, out: Path, *args) -> dict:
+    """`revi play --json URL` into `out` (replaced): the run's summary as `summary.json`
+    has it."""
+    cmd = revi_command(
+        "play", url, "--scene", scene_dir, "--out", out, "--overwrite", "--json", *args
+    )
+    played = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if played.returncode:
         raise RuntimeError(f"revi play failed:\n{played.stderr[-2000:]}")
     return json.loads(played.stdout)
+
+
+def serve_and_play(scene_dir: Path, out: Path, serve_args=(), play_args=()) -> dict:
+    """One `revi serve` with one `revi play` of it into `out`: the run's summary (the
+    server's log goes to this stderr)."""
+    server, url = start_server(scene_dir, *serve_args)
+    try:
+        return play(url, scene_dir, out, *play_args)
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
 
 
 def calibrate(scene_dir: Path) -> dict:
@@ -84,24 +90,28 @@ def calibrate(scene_dir: Path) -> dict:
     }
 
 
-def live_run(
+def live_pair(
     scene_dir: Path,
     out: Path,
     fps: int,
-    full_cloud: bool,
-    prices: str | None = None,
+    serve_args=(),
     reference_cache: Path | None = None,
-) -> dict:
-    """One live session at `fps`: the plain full cloud, or REVI client-background at
-    `THETA` priced beside the frames (`prices`: the server's `--prices`, default its
-    own); its summary."""
-    serve = ["--live-pricing", *(["--prices", prices] if prices else [])]
-    play = ["--realtime", "--pace", fps, "--target-time", THETA]
-    if full_cloud:
-        play.append("--full-cloud")
+) -> dict[str, dict]:
+    """The plain full cloud, then REVI client-background at `THETA`, live at `fps`, one
+    after the other on one `revi serve --live-pricing SERVE_ARGS`, as a deployment serves
+    both kinds of client: their summaries, by name (`out/full-cloud`, `out/revi`)."""
+    server, url = start_server(scene_dir, "--live-pricing", *serve_args)
+    common = ["--realtime", "--pace", fps, "--target-time", THETA]
     if reference_cache is not None:
-        play += ["--reference-cache", reference_cache]
-    return serve_and_play(scene_dir, out, serve, play)
+        common += ["--reference-cache", reference_cache]
+    try:
+        return {
+            "full-cloud": play(url, scene_dir, out / "full-cloud", *common, "--full-cloud"),
+            "revi": play(url, scene_dir, out / "revi", *common),
+        }
+    finally:
+        server.terminate()
+        server.wait(timeout=30)
 
 
 def figures(summary: dict, fps: int) -> dict:

@@ -82,7 +82,7 @@ class StreamOptions:
     # with long intervals, every second or third with the demo's 1.2 s ones (inf: every
     # interval, whatever it costs). Pricing every interval cost the demo's server 1.09x
     # the plain full cloud (frames 0.77x, pricing 0.32x).
-    pricing_share: float = 0.2
+    pricing_share: float = 0.25
 
 
 class SetupMemo:
