@@ -84,3 +84,19 @@ def test_a_frame_without_the_poses_it_draws_is_refused(pair):
         for chunk in server.frame_chunks(0):
             if chunk.type != ChunkType.WEIGHTS:
                 pipe.on_chunk(chunk)
+
+
+def test_an_interval_with_no_manifest_keeps_the_last_prediction(pair):
+    """A live server may start an interval with no manifest of its own (its pricing over
+    its share): the split goes on, and so does what was predicted for it (the record
+    had said 0 kbps, and the report drew it)."""
+    server, pipe = pair
+    _start(server, pipe)
+    for chunk in server.frame_chunks(0):
+        pipe.on_chunk(chunk)
+    pipe.on_interval_end()
+    pipe.on_accepted(server.begin_interval(1, server.kept_rate()))
+    first, second = pipe.intervals
+    assert second.interval == 1 and (second.client, second.server) == (first.client, first.server)
+    assert second.predicted_kbps == first.predicted_kbps > 0
+    assert second.predicted_c == first.predicted_c

@@ -254,6 +254,7 @@ class ClientPipeline:
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
             m = self.manifest  # None: a full-cloud stream, which has no manifests
+            last = rec
             rec = IntervalRecord(
                 accepted.interval,
                 self.control.theta,
@@ -264,6 +265,13 @@ class ClientPipeline:
                 m.full_cloud_kbps if m else 0.0,
                 m.full_render_ms if m else 0.0,
             )
+            same = last is not None and (last.client, last.server) == (
+                tuple(accepted.client),
+                tuple(accepted.server),
+            )
+            if same:  # an interval with no manifest of its own: the last one's prediction
+                rec.client, rec.server = last.client, last.server
+                rec.predicted_c, rec.predicted_kbps = last.predicted_c, last.predicted_kbps
             self.intervals.append(rec)
         rec.layer_crf, rec.rate_encodes, rec.rate_ms = (
             accepted.crf,
