@@ -13,12 +13,15 @@ measured in the same run.
 
 The demo scene by default; `--scene DIR` for another; `--quick` a small scene (the
 streaming tests' stage, 96x54) for CI. `--json`: one object of the headline figures.
+`--runs N`: N live pairs after one calibration, each figure's median printed (and the
+server-CPU ratio of each run).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import sys
 import tempfile
 from pathlib import Path
@@ -43,6 +46,7 @@ def main() -> None:
         "--prices", help="REVI's `revi serve --prices` (default: live; marginal: the full probe)"
     )
     parser.add_argument("--pricing-share", help="REVI's `revi serve --pricing-share`")
+    parser.add_argument("--runs", type=int, default=1, help="live pairs; medians are printed")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         out = args.out or Path(tmp)
@@ -56,9 +60,13 @@ def main() -> None:
         serve = ["--prices", args.prices] if args.prices else []
         if args.pricing_share is not None:
             serve += ["--pricing-share", args.pricing_share]
-        runs = live_pair(scene, out, pace, serve)
-        full, revi = figures(runs["full-cloud"], pace), figures(runs["revi"], pace)
-    over = ratios(revi, full)
+        pairs = []
+        for run in range(args.runs):  # one folder a pair when there are several
+            pair = live_pair(scene, out / f"run-{run}" if args.runs > 1 else out, pace, serve)
+            pairs.append({name: figures(summary, pace) for name, summary in pair.items()})
+    full = _median([p["full-cloud"] for p in pairs])
+    revi = _median([p["revi"] for p in pairs])
+    over = _median([ratios(p["revi"], p["full-cloud"]) for p in pairs])
     period_ms = 1000 / pace
     if args.json:
         headline = {
@@ -79,8 +87,28 @@ def main() -> None:
             "full_cloud": full,
             "revi": revi,
             "revi_over_full_cloud": over,
+            "runs": args.runs,
+            "server_cpu_ratio_by_run": [
+                ratios(p["revi"], p["full-cloud"])["server_cpu_ratio"] for p in pairs
+            ],
         }
     )
+
+
+def _median(figures: list[dict]) -> dict:
+    """Each figure's median over the runs (dicts figure by figure; lists, such as k
+    per interval, as the runs gave them)."""
+    first = figures[0]
+    out = {}
+    for key, value in first.items():
+        values = [f[key] for f in figures]
+        if isinstance(value, dict):
+            out[key] = _median(values)
+        elif isinstance(value, list):
+            out[key] = values if len(values) > 1 else value
+        else:
+            out[key] = round(statistics.median(values), 4)
+    return out
 
 
 def _quick_clip():
