@@ -58,12 +58,8 @@ def play_served(scene_dir, out, options: PlayOptions, *server_args: str):
     """`revi serve SCENE ARGS` in a process, one `revi play` of it: its summary."""
     from revi.stream.play import play
 
-    proc, url = start_server(scene_dir, *server_args)
-    try:
+    with realtime.serving(scene_dir, *server_args, stderr=subprocess.PIPE) as url:
         return play(url, scene_dir, out, options)
-    finally:
-        proc.terminate()
-        proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")

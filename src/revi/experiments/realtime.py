@@ -16,6 +16,8 @@ import math
 import statistics
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 FRACTION = 0.8
@@ -55,15 +57,23 @@ def play(url: str, scene_dir: Path, out: Path, *args) -> dict:
     return json.loads(played.stdout)
 
 
-def serve_and_play(scene_dir: Path, out: Path, serve_args=(), play_args=()) -> dict:
-    """One `revi serve` with one `revi play` of it into `out`: the run's summary (the
-    server's log goes to this stderr)."""
-    server, url = start_server(scene_dir, *serve_args)
+@contextmanager
+def serving(scene_dir: Path, *args, stderr=None) -> Iterator[str]:
+    """`revi serve SCENE ARGS` for the block (`start_server`): its ws:// URL; the server
+    is stopped however the block ends."""
+    server, url = start_server(scene_dir, *args, stderr=stderr)
     try:
-        return play(url, scene_dir, out, *play_args)
+        yield url
     finally:
         server.terminate()
         server.wait(timeout=30)
+
+
+def serve_and_play(scene_dir: Path, out: Path, serve_args=(), play_args=()) -> dict:
+    """One `revi serve` with one `revi play` of it into `out`: the run's summary (the
+    server's log goes to this stderr)."""
+    with serving(scene_dir, *serve_args) as url:
+        return play(url, scene_dir, out, *play_args)
 
 
 def calibrate(scene_dir: Path) -> dict:
@@ -100,18 +110,14 @@ def live_pair(
     """The plain full cloud, then REVI client-background at `THETA`, live at `fps`, one
     after the other on one `revi serve --live-pricing SERVE_ARGS`, as a deployment serves
     both kinds of client: their summaries, by name (`out/full-cloud`, `out/revi`)."""
-    server, url = start_server(scene_dir, "--live-pricing", *serve_args)
     common = ["--realtime", "--pace", fps, "--target-time", THETA]
     if reference_cache is not None:
         common += ["--reference-cache", reference_cache]
-    try:
+    with serving(scene_dir, "--live-pricing", *serve_args) as url:
         return {
             "full-cloud": play(url, scene_dir, out / "full-cloud", *common, "--full-cloud"),
             "revi": play(url, scene_dir, out / "revi", *common),
         }
-    finally:
-        server.terminate()
-        server.wait(timeout=30)
 
 
 def figures(summary: dict, fps: int) -> dict:

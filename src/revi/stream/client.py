@@ -109,7 +109,7 @@ class ClientPipeline:
         self._renderer = renderer
         self._owns_renderer = False  # close only what it opened
         if renderer is None and not options.full_cloud:
-            _ = self.renderer
+            self._open_renderer()
         self.dynamic = [a.id for a in welcome.assets if a.dims]  # those with control weights
         self.codebooks: dict[str, Codebook] = {}
         self.decoders: dict[ChunkType, Decoder] = self._decoders()
@@ -251,6 +251,7 @@ class ClientPipeline:
             w.mask == "video",
             w.static_shadows,
         )
+        split = (tuple(accepted.client), tuple(accepted.server))
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
             m = self.manifest  # None: a full-cloud stream, which has no manifests
@@ -265,12 +266,9 @@ class ClientPipeline:
                 m.full_cloud_kbps if m else 0.0,
                 m.full_render_ms if m else 0.0,
             )
-            same = last is not None and (last.client, last.server) == (
-                tuple(accepted.client),
-                tuple(accepted.server),
-            )
-            if same:  # an interval with no manifest of its own: the last one's prediction
-                rec.client, rec.server = last.client, last.server
+            if last is not None and (last.client, last.server) == split:
+                # An interval with no manifest of its own: the last one's prediction.
+                rec.client, rec.server = split
                 rec.predicted_c, rec.predicted_kbps = last.predicted_c, last.predicted_kbps
             self.intervals.append(rec)
         rec.layer_crf, rec.rate_encodes, rec.rate_ms = (
@@ -278,8 +276,8 @@ class ClientPipeline:
             accepted.rate_encodes,
             accepted.rate_ms,
         )
-        if (tuple(accepted.client), tuple(accepted.server)) != (rec.client, rec.server):
-            rec.client, rec.server = tuple(accepted.client), tuple(accepted.server)
+        if split != (rec.client, rec.server):
+            rec.client, rec.server = split
             if self.manifest is None:  # the full cloud: nothing was predicted
                 return
             rec.predicted_c = set_time(
@@ -451,11 +449,13 @@ class ClientPipeline:
         A full-cloud client (a plain video client) first needs one for the evaluation's
         reference: before that it holds no renderer, 150 MB and 1.5 s less (lavapipe)."""
         if self._renderer is None:
-            from revi import render
-
-            self._renderer = render.open(self.scene)
-            self._owns_renderer = True
+            self._open_renderer()
         return self._renderer
+
+    def _open_renderer(self) -> None:
+        from revi import render
+
+        self._renderer, self._owns_renderer = render.open(self.scene), True
 
     def close(self) -> None:
         if self._owns_renderer:
