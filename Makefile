@@ -50,7 +50,7 @@ $(SYSTEM_STAMP): scripts/system-deps.sh | $(PY)
 	touch $@
 
 # torch first, pinned: its CPU build lies on disk; an unpinned torch pulls a CUDA build.
-$(STAMP): pyproject.toml | $(PY)
+$(STAMP): pyproject.toml setup.py src/revi/codec/_bilevel.c | $(PY)
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH)
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $@

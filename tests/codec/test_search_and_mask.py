@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 
 from revi.codec.errors import CodecError
-from revi.codec.mask import DEPTH_HEADER, MASK_CRF, decode_shown, encode_shown, mask_stream
+from revi.codec.mask import (
+    MAP_HEADER,
+    MASK_CRF,
+    MapState,
+    decode_shown,
+    encode_shown,
+    mask_stream,
+)
 from revi.codec.quality import encoded_quality
 from revi.codec.video import HevcEncoder, Recipe
 from revi.measure.rate import visually_lossless
@@ -60,8 +67,8 @@ def test_mask_stream_within_one_percent_at_its_setting(renders):
 
 
 def test_exact_map_packets_round_trip_and_refuse_damage():
-    """The exact map is lossless; a map with nothing set is its header and a flag byte;
-    a packet cut short, padded or flipped is a clear error, never a silent map."""
+    """The exact map is lossless; a map with nothing set is its header alone; a packet
+    cut short, padded or flipped is a clear error, never a silent map."""
     rng = np.random.default_rng(0)
     shown = rng.random((36, 64)) < 0.3
     packet = encode_shown(shown, 7)
@@ -69,13 +76,15 @@ def test_exact_map_packets_round_trip_and_refuse_damage():
     assert frame == 7
     np.testing.assert_array_equal(got, shown)
     empty = encode_shown(np.zeros((36, 64), bool), 8)
-    assert len(empty) == DEPTH_HEADER.size
+    assert len(empty) == MAP_HEADER.size
     assert not decode_shown(empty, (36, 64))[1].any()
+    flags = MAP_HEADER.size - 9  # the flag byte, before the reference frame and the CRC
     for bad, match in (
         (packet[:-3], "corrupt"),
-        (packet[: DEPTH_HEADER.size], "corrupt"),
+        (packet[: MAP_HEADER.size], "corrupt"),
+        (packet[:30] + bytes([packet[30] ^ 0x10]) + packet[31:], "checksum"),
         (empty + b"\x00", "bad flag or length"),
-        (empty[:-1] + b"\x05", "bad flag or length"),
+        (empty[:flags] + b"\x05" + empty[flags + 1 :], "bad flag or length"),
         (packet[:5], "truncated"),
         (b"XX" + packet[2:], "not a REVI mask"),
     ):
@@ -83,3 +92,28 @@ def test_exact_map_packets_round_trip_and_refuse_damage():
             decode_shown(bad, (36, 64))
     with pytest.raises(CodecError, match="the stream is"):
         decode_shown(packet, (18, 32))
+
+
+def _moving_disc(frame: int, shape=(36, 64)) -> np.ndarray:
+    y, x = np.mgrid[: shape[0], : shape[1]]
+    return (y - 18) ** 2 + (x - 20 - frame) ** 2 < 100
+
+
+def test_exact_map_stream_predicts_each_frame_from_the_last():
+    """Later packets code what the frame before does not say (smaller than the first:
+    42 bytes, then 39 down to 25 as the model learns);
+    a decoder that missed the frame a packet predicts from refuses it, and one that
+    refused a damaged packet still decodes the intact one."""
+    sender, receiver = MapState(), MapState()
+    packets = [encode_shown(_moving_disc(f), f, sender) for f in range(6)]
+    assert max(len(p) for p in packets[1:]) < len(packets[0])
+    for f, p in enumerate(packets[:3]):
+        np.testing.assert_array_equal(decode_shown(p, (36, 64), receiver)[1], _moving_disc(f))
+    with pytest.raises(CodecError, match="predicts from frame 3; the last map decoded is 2"):
+        decode_shown(packets[4], (36, 64), receiver)
+    at = MAP_HEADER.size + 2  # in the body (its last bytes may be the coder's flush)
+    damaged = packets[3][:at] + bytes([packets[3][at] ^ 0xFF]) + packets[3][at + 1 :]
+    with pytest.raises(CodecError, match="checksum"):
+        decode_shown(damaged, (36, 64), receiver)
+    for f, p in enumerate(packets[3:], 3):
+        np.testing.assert_array_equal(decode_shown(p, (36, 64), receiver)[1], _moving_disc(f))

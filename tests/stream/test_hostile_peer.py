@@ -12,12 +12,11 @@ from __future__ import annotations
 import io
 import json
 import zipfile
-import zlib
 
 import numpy as np
 import pytest
 
-from revi.codec.mask import DEPTH_HEADER, DEPTH_MAGIC, DEPTH_VERSION
+from revi.codec.mask import MAP_HEADER, MAP_MAGIC, MAP_SET, MAP_VERSION
 from revi.stream.manifest import Accepted
 from revi.stream.session import ServerSession, StreamOptions
 from revi.stream.wire import Chunk, ChunkType, ServerTimes
@@ -57,12 +56,10 @@ def _npz_bomb() -> bytes:
     return buf.getvalue()
 
 
-def _mask_bomb(welcome: dict) -> bytes:
+def _map_packet(welcome: dict, body: bytes) -> bytes:
+    """An intra exact-map packet of the session's size (its checksum a wrong one)."""
     h, w = welcome["height"], welcome["width"]
-    packer = zlib.compressobj(9)
-    zeros = bytes(1 << 20)
-    body = b"".join(packer.compress(zeros) for _ in range(BOMB_BYTES >> 20)) + packer.flush()
-    return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, 0, h, w, 1) + body
+    return MAP_HEADER.pack(MAP_MAGIC, MAP_VERSION, 0, h, w, MAP_SET, 0, 0) + body
 
 
 def _accepted() -> str:
@@ -91,10 +88,7 @@ def _run(script: list, scene, tmp_path, *flags: str):
 def baseline_mb(welcome, stream_scene, tmp_path_factory) -> float:
     """`revi play`'s peak when its first frame's map is 20 bytes of garbage: the
     client at its fullest before a frame (scene, renderer, decoders), nothing inflated."""
-    header = DEPTH_HEADER.pack(
-        DEPTH_MAGIC, DEPTH_VERSION, 0, welcome["height"], welcome["width"], 1
-    )
-    script = _mask_script(welcome, header + b"not a zlib stream...")
+    script = _mask_script(welcome, _map_packet(welcome, b"not a coded map....."))
     run = _run(script, stream_scene, tmp_path_factory.mktemp("garbage"))
     assert run.returncode == 2 and "mask packet for frame 0 is corrupt" in run.one_line()
     return run.peak_mb
@@ -132,13 +126,14 @@ def test_a_model_bomb_costs_a_rendering_client_what_garbage_does(welcome, stream
     _within_budget("model bomb, rendering client", run, garbage.peak_mb, absolute=False)
 
 
-def test_a_mask_bomb_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
-    payload = _mask_bomb(welcome)
-    assert len(payload) < 4 << 20
-    run = _run(_mask_script(welcome, payload), stream_scene, tmp_path)
+def test_a_mask_packet_of_megabytes_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
+    """A map decodes into its frame's pixels whatever its body holds (the coder reads only
+    what it needs): 32 MiB of junk costs the client the packet, nothing more."""
+    junk = np.random.default_rng(3).integers(0, 256, 32 << 20, np.uint8).tobytes()
+    run = _run(_mask_script(welcome, _map_packet(welcome, junk)), stream_scene, tmp_path)
     assert run.returncode == 2
-    assert "inflates past its" in run.one_line()
-    _within_budget("mask bomb", run, baseline_mb)
+    assert "mask packet for frame 0 is corrupt (checksum)" in run.one_line()
+    _within_budget("mask packet of 32 MiB", run, baseline_mb)
 
 
 def _welcome_with(welcome: dict, **fields) -> str:

@@ -2,19 +2,19 @@
 
 The paper's (client-background): the server's foreground coverage as luma-only HEVC, with
 the same low-latency recipe as the colour. Ours (both modes): the exact map of the pixels
-where a server asset is the nearest surface, packed and deflated. Their bits count in the
+where a server asset is the nearest surface, range-coded by context. Their bits count in the
 server's bitrate."""
 
 from __future__ import annotations
 
 import struct
-import zlib
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from zlib import crc32
 
 import numpy as np
 
-from revi.codec.bounded import inflate
+from revi.codec import _bilevel
 from revi.codec.errors import CodecError
 from revi.codec.video import HevcDecoder, HevcEncoder, Recipe, kbps_per_interval
 
@@ -56,42 +56,84 @@ def mask_stream(
 # ---- the exact mask: which pixels the server's video shows, losslessly ---------------
 #
 # With the client's assets drawn into the server's depth as holdouts, the server knows per
-# pixel whose surface is nearest. That bit plane goes out packed and deflated: exact at
-# every edge, and on the demo's room about a third of what the luma stream cost (measured:
-# 329 kbps against 1,054 at 320x180). Corruption is a CodecError (zlib's own checksum).
-# A map with nothing set (client-foreground's usual frame: nothing hides the client's
-# assets) is its header and one byte.
-DEPTH_MAGIC = b"RM"
-DEPTH_HEADER = struct.Struct("<2sBIHHB")  # magic, version, frame, height, width, set
-DEPTH_VERSION = 2
+# pixel whose surface is nearest. That bit plane goes out exact at every edge, each pixel
+# range-coded from its causal neighbours and the previous frame's map around it
+# (`revi.codec._bilevel`, in C: per pixel it is too slow in Python). Measured on the
+# demo's maps (320x180, 30 fps, three client characters): 65 kbps, against 221 for the
+# packed bits deflated (version 2) and 127 for CCITT G4; 0.5 ms a frame each way.
+#
+# A stream's packets depend on each other, as the video's do: the first of an encoder is
+# intra (a fresh model, no previous map); each later one says the frame it predicts from,
+# and a decoder that did not decode that frame refuses it. A packet also carries the CRC-32
+# of its map, so corruption is a CodecError, and the decoder's state is unchanged by a
+# packet it refused. A map with nothing set carries no body.
+MAP_MAGIC = b"RM"
+MAP_HEADER = struct.Struct("<2sBIHHBII")  # magic, version, frame, h, w, flags, ref, crc
+MAP_VERSION = 3
+MAP_SET = 1  # some pixel is set: the coded map follows
+MAP_INTER = 2  # predicted from the map of frame `ref` (otherwise intra: ref is the frame)
 
 
-def encode_shown(shown: np.ndarray, frame: int) -> bytes:
-    """The boolean (H, W) exact map of a frame as one packet."""
+def fresh_model() -> np.ndarray:
+    """The coder's model before any frame: every context at one half."""
+    return np.zeros(_bilevel.CONTEXTS, np.uint32)
+
+
+@dataclass
+class MapState:
+    """What an end of a map stream carries from one packet to the next."""
+
+    model: np.ndarray = field(default_factory=fresh_model)
+    previous: bytes | None = None  # the last map, h*w bytes of 0/1
+    frame: int | None = None  # its frame
+
+
+def encode_shown(shown: np.ndarray, frame: int, state: MapState | None = None) -> bytes:
+    """The boolean (H, W) exact map of a frame as one packet; with `state`, predicted
+    from the map `state` last coded (and `state` advanced), else intra."""
+    state = state if state is not None else MapState()
     h, w = shown.shape
-    shown = np.asarray(shown, bool)
-    if not shown.any():
-        return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, frame, h, w, 0)
-    body = zlib.compress(np.packbits(shown).tobytes(), 6)
-    return DEPTH_HEADER.pack(DEPTH_MAGIC, DEPTH_VERSION, frame, h, w, 1) + body
+    bits = np.ascontiguousarray(shown, bool)
+    raw = bits.view(np.uint8).tobytes()
+    inter = state.frame is not None
+    flags = MAP_INTER if inter else 0
+    body = b""
+    if bits.any():
+        flags |= MAP_SET
+        body = _bilevel.encode(raw, state.model, state.previous, h, w)
+    header = MAP_HEADER.pack(
+        MAP_MAGIC, MAP_VERSION, frame, h, w, flags, state.frame if inter else frame, crc32(raw)
+    )
+    state.previous, state.frame = raw, frame
+    return header + body
 
 
-def decode_shown(packet: bytes, shape: tuple[int, int]) -> tuple[int, np.ndarray]:
-    """(frame, the boolean map) of a packet; CodecError when it is not one of `shape`."""
-    if len(packet) < DEPTH_HEADER.size:
+def decode_shown(
+    packet: bytes, shape: tuple[int, int], state: MapState | None = None
+) -> tuple[int, np.ndarray]:
+    """(frame, the boolean map) of a packet; CodecError when it is not one of `shape`, or
+    predicts from a map `state` did not decode last. `state` advances only on success."""
+    state = state if state is not None else MapState()
+    if len(packet) < MAP_HEADER.size:
         raise CodecError(f"mask packet truncated: {len(packet)} bytes")
-    magic, version, frame, h, w, anything = DEPTH_HEADER.unpack_from(packet)
-    if magic != DEPTH_MAGIC or version != DEPTH_VERSION:
+    magic, version, frame, h, w, flags, ref, crc = MAP_HEADER.unpack_from(packet)
+    if magic != MAP_MAGIC or version != MAP_VERSION:
         raise CodecError("not a REVI mask packet (bad magic or version)")
     if (h, w) != tuple(shape):
         raise CodecError(f"mask packet of {w}x{h}, the stream is {shape[1]}x{shape[0]}")
-    if anything not in (0, 1) or (anything == 0 and len(packet) != DEPTH_HEADER.size):
+    body = packet[MAP_HEADER.size :]
+    if flags & ~(MAP_SET | MAP_INTER) or (not flags & MAP_SET and body):
         raise CodecError(f"mask packet for frame {frame} is corrupt (bad flag or length)")
-    if not anything:
-        return frame, np.zeros((h, w), bool)
-    size = (h * w + 7) // 8  # its bits: what the frame allows, inflated no further
-    body = inflate(packet[DEPTH_HEADER.size :], size, f"mask packet for frame {frame}")
-    bits = np.frombuffer(body, np.uint8)
-    if bits.size != (h * w + 7) // 8:
-        raise CodecError(f"mask packet for frame {frame} has {bits.size} bytes of bits")
-    return frame, np.unpackbits(bits)[: h * w].reshape(h, w).astype(bool)
+    inter = bool(flags & MAP_INTER)
+    if inter and ref != state.frame:
+        raise CodecError(
+            f"mask packet for frame {frame} predicts from frame {ref}; "
+            f"the last map decoded is {state.frame}"
+        )
+    model = state.model.copy() if inter else fresh_model()
+    previous = state.previous if inter else None
+    raw = _bilevel.decode(body, model, previous, h, w) if flags & MAP_SET else bytes(h * w)
+    if crc32(raw) != crc:
+        raise CodecError(f"mask packet for frame {frame} is corrupt (checksum)")
+    state.model, state.previous, state.frame = model, raw, frame
+    return frame, np.frombuffer(raw, np.uint8).reshape(h, w).astype(bool)

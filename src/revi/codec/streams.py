@@ -20,7 +20,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from revi.codec.errors import CodecError
-from revi.codec.mask import decode_shown, encode_shown, mask_recipe, to_luma
+from revi.codec.mask import MapState, decode_shown, encode_shown, mask_recipe, to_luma
 from revi.codec.state import STATE_STEP
 from revi.codec.video import AccessUnit, HevcDecoder, HevcEncoder, Recipe
 from revi.codec.weights import FrameDecoder, FrameEncoder, WeightDecoder, WeightEncoder
@@ -64,18 +64,23 @@ class VideoDecoder(Decoder):
 
 
 class ExactMapEncoder(Encoder):
-    """Ours: the map of where the server's video shows, packed and deflated."""
+    """Ours: the map of where the server's video shows, each packet predicted from the
+    last (`revi.codec.mask`); a new encoder starts intra."""
+
+    def __init__(self):
+        self.state = MapState()
 
     def encode(self, value: np.ndarray, frame: int) -> bytes:
-        return encode_shown(value, frame)
+        return encode_shown(value, frame, self.state)
 
 
 class ExactMapDecoder(Decoder):
     def __init__(self, shape: tuple[int, int]):
         self.shape = shape
+        self.state = MapState()
 
     def decode(self, payload: bytes, frame: int) -> np.ndarray:
-        packet_frame, shown = decode_shown(payload, self.shape)
+        packet_frame, shown = decode_shown(payload, self.shape, self.state)
         if packet_frame != frame:
             raise CodecError(f"packet of frame {packet_frame} in the chunk of frame {frame}")
         return shown
