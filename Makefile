@@ -17,7 +17,7 @@ TEST_WORKERS ?= auto
 .PHONY: demo test test-portable lint setup clean blender
 
 demo: setup
-	$(VENV)/bin/revi demo --out runs/demo $(if $(QUICK),--quick)
+	$(VENV)/bin/revi demo --out runs/demo $(if $(QUICK),--quick) $(if $(PAPER),--paper)
 
 test: setup
 	$(VENV)/bin/ruff check src tests benchmarks

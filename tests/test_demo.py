@@ -3,13 +3,13 @@ import json
 import numpy as np
 from PIL import Image
 
-from revi.experiments.demo import LIVE_FULL_CLOUD, LIVE_REVI, RUNS, DemoPlan, run_demo
+from revi.experiments.demo import LIVE_FULL_CLOUD, LIVE_REVI, PAPER_RUNS, DemoPlan, run_demo
 
 from .conftest import STREAM_CLIP
 
 # Ours and the paper's on one setting (the report's comparison of the pair), and Fig. 1;
-# `make demo` runs all four, the other mode's sessions are tests/stream's.
-TWO_RUNS = RUNS[:2]
+# `make demo PAPER=1` runs all four, the other mode's sessions are tests/stream's.
+TWO_RUNS = PAPER_RUNS[:2]
 
 
 def test_demo_runs_the_whole_pipeline_and_writes_its_report(tmp_path):

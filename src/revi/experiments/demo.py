@@ -3,10 +3,10 @@
 It generates a third-person scene (the kit's room, 9 characters, an orbiting camera) and
 the same cast under a still camera, serves each with `revi serve` on a free loopback port,
 and runs `revi play`: client-background at Theta = 0.5 on the orbit, client-foreground at
-Theta = 0.4 on the still camera, each twice, with our server and with the paper's
-configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of assets
-alone; `revi play --no-ceiling`: the paper's AIMD, and with the coded mask the prefix
-splits), so each gain can be attributed. Then it measures every prefix split of the orbit
+Theta = 0.4 on the still camera; with PAPER=1 each twice, with our server and with the
+paper's configuration (`revi serve --paper`: coded mask, the full scene's CRF, prices of
+assets alone; `revi play --no-ceiling`: the paper's AIMD, and with the coded mask the
+prefix splits), so each gain can be attributed. Then it measures every prefix split of the orbit
 scene in both orders (the paper's Fig. 1, `revi.experiments.tradeoff`) and draws its runs
 on the same axes. Last, one live session in real time (`revi play --realtime`) beside the
 plain full cloud at the same rate (`revi.experiments.realtime`: a rate this machine
@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -49,9 +49,14 @@ class DemoPlan:
 
 
 # Client-background on the orbiting camera; client-foreground where it pays: a still
-# camera, on which the characters, not the background, carry the bits. Each beside the
-# paper's configuration.
+# camera, on which the characters, not the background, carry the bits. With `paper`,
+# each beside the paper's configuration (two runs more: about 2.5 minutes here, which
+# put the demo over its 8: 10 min 18 s with them in the host's slower spell).
 RUNS = (
+    DemoRun("background-0.5", "client-background", 0.5, "orbit"),
+    DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
+)
+PAPER_RUNS = (
     DemoRun("background-0.5", "client-background", 0.5, "orbit"),
     DemoRun("background-0.5-paper", "client-background", 0.5, "orbit", paper=True),
     DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
@@ -160,11 +165,16 @@ def write_demo_scene(out: Path, plan: DemoPlan) -> Path:
     return out / "scene"
 
 
-def run_demo(out: Path, quick: bool = False, plan: DemoPlan | None = None) -> dict:
-    """The demo (`plan` overrides the embedded default, e.g. for a tiny test run)."""
+def run_demo(
+    out: Path, quick: bool = False, plan: DemoPlan | None = None, paper: bool = False
+) -> dict:
+    """The demo (`plan` overrides the embedded default, e.g. for a tiny test run; `paper`
+    adds the paper's configuration beside each run)."""
     from revi.experiments.stream_report import headline, plot_run, plot_timing, write_html
 
     plan = plan or (QUICK if quick else DEMO)
+    if paper:
+        plan = replace(plan, runs=PAPER_RUNS)
     started = time.perf_counter()
     scene_dir = write_demo_scene(out, plan)
     clip = plan.clip
