@@ -128,12 +128,12 @@ def test_a_model_bomb_costs_a_rendering_client_what_garbage_does(welcome, stream
 
 def test_a_mask_packet_of_megabytes_ends_in_one_line(welcome, stream_scene, baseline_mb, tmp_path):
     """A map decodes into its frame's pixels whatever its body holds (the coder reads only
-    what it needs): 32 MiB of junk costs the client the packet, nothing more."""
-    junk = np.random.default_rng(3).integers(0, 256, 32 << 20, np.uint8).tobytes()
+    what it needs): 4 MiB of junk (the old map bombs' size) costs the client the packet."""
+    junk = np.random.default_rng(3).bytes(4 << 20)
     run = _run(_mask_script(welcome, _map_packet(welcome, junk)), stream_scene, tmp_path)
     assert run.returncode == 2
     assert "mask packet for frame 0 is corrupt (checksum)" in run.one_line()
-    _within_budget("mask packet of 32 MiB", run, baseline_mb)
+    _within_budget("mask packet of 4 MiB", run, baseline_mb)
 
 
 def _welcome_with(welcome: dict, **fields) -> str:

@@ -121,8 +121,8 @@ def decode_shown(
         raise CodecError("not a REVI mask packet (bad magic or version)")
     if (h, w) != tuple(shape):
         raise CodecError(f"mask packet of {w}x{h}, the stream is {shape[1]}x{shape[0]}")
-    body = packet[MAP_HEADER.size :]
-    if flags & ~(MAP_SET | MAP_INTER) or (not flags & MAP_SET and body):
+    body = memoryview(packet)[MAP_HEADER.size :]  # not copied: it may be megabytes
+    if flags & ~(MAP_SET | MAP_INTER) or (not flags & MAP_SET and len(body)):
         raise CodecError(f"mask packet for frame {frame} is corrupt (bad flag or length)")
     inter = bool(flags & MAP_INTER)
     if inter and ref != state.frame:
