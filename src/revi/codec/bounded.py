@@ -1,9 +1,10 @@
 """Decompression with its output bounded while it inflates, never checked after: the
-one rule for every zlib stream and .npz archive a peer (or a file) hands REVI.
+one rule for every .npz archive a peer (or a file) hands REVI.
 
-The bound is what the format allows: a mask's bits for its frame size, a model's arrays
-for its asset's weight count. Before this rule a 2 MB MODEL chunk (a deflated .npy that
-claimed 2 GiB) or MASK payload drove `revi play` to 4.47 GB before its error.
+The bound is what the format allows: a model's arrays for its asset's weight count.
+Before this rule a 2 MB MODEL chunk (a deflated .npy that claimed 2 GiB) drove `revi
+play` to 4.47 GB before its error. (The exact map was the other deflated stream; its
+range coder now decodes into its frame's pixels and no more.)
 """
 
 from __future__ import annotations
@@ -14,23 +15,6 @@ import zlib
 
 import numpy as np
 from numpy.lib import format as npy
-
-from revi.codec.errors import CodecError
-
-
-def inflate(data: bytes, limit: int, what: str) -> bytes:
-    """`data` inflated (zlib), CodecError when it is corrupt, cut short or would give
-    more than `limit` bytes (it stops at `limit + 1`: no more is ever allocated)."""
-    inflater = zlib.decompressobj()
-    try:
-        out = inflater.decompress(data, limit + 1)
-    except zlib.error as err:
-        raise CodecError(f"{what} is corrupt ({err})") from None
-    if len(out) > limit:
-        raise CodecError(f"{what} inflates past its {limit}-byte bound")
-    if not inflater.eof:
-        raise CodecError(f"{what} is corrupt (cut short: its zlib stream does not end)")
-    return out
 
 
 def load_npz(data: bytes, limit: int, what: str) -> dict[str, np.ndarray]:
