@@ -37,12 +37,15 @@ SPLITS = (("client-background", 1), ("client-background", 3), ("client-backgroun
 SPLITS += (("client-foreground", 2),)
 
 
-def split_maps(host: SceneHost, session, frames, mode: str, k: int) -> list[np.ndarray]:
+def split_maps(host: SceneHost, session, frames, mode: str, k: int) -> list[np.ndarray] | None:
     """The maps the server sends for `frames` with the first `k` of the mode's order on
-    the client (and the background, in client-background)."""
+    the client (and the background, in client-background); None where the clip has no
+    more than `k` characters (nothing left on the server: no map)."""
     background = host.background()
     order = order_ids(host.distances(frames), MODE_ORDER[mode])
     characters = [a for a in order if a not in background]
+    if len(characters) <= k:
+        return None
     ahead = tuple(sorted(background)) if mode == "client-background" else ()
     client = ahead + tuple(characters[:k])
     server = tuple(a for a in host.ids if a not in client)
@@ -84,7 +87,8 @@ def clip_figures(scene, folder: Path) -> dict:
     with render.open(host.scene) as session:
         for mode, k in SPLITS:
             maps = split_maps(host, session, frames, mode, k)
-            figures[f"{mode} k={k}"] = coded(maps, scene.fps)
+            if maps is not None:
+                figures[f"{mode} k={k}"] = coded(maps, scene.fps)
     return figures
 
 
