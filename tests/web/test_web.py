@@ -1,0 +1,69 @@
+"""The browser client's JavaScript under `node --test`, against vectors the Python
+encoders write here (so they never go stale): the exact map's decoder for now."""
+
+from __future__ import annotations
+
+import base64
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from revi.codec.mask import MapState, encode_shown
+
+NODE = shutil.which("node")
+HERE = Path(__file__).parent
+
+
+def _b64(data: bytes) -> str:
+    return base64.b64encode(data).decode()
+
+
+def _stream(name: str, maps: list[np.ndarray]) -> dict:
+    """One map stream as the server codes it: its packets, and each map's h*w bytes."""
+    state = MapState()
+    frames = list(range(10, 10 + len(maps)))
+    packets = [encode_shown(m, f, state) for f, m in zip(frames, maps, strict=True)]
+    h, w = maps[0].shape
+    return {
+        "name": name,
+        "height": h,
+        "width": w,
+        "frames": frames,
+        "packets": [_b64(p) for p in packets],
+        "maps": [_b64(m.astype(np.uint8).tobytes()) for m in maps],
+    }
+
+
+def _blobs(frame: int, shape=(36, 64)) -> np.ndarray:
+    """Two discs and a box moving their own ways, as characters do."""
+    y, x = np.mgrid[: shape[0], : shape[1]]
+    a = (y - 18) ** 2 + (x - 12 - frame) ** 2 < 64
+    b = (y - 10 - frame // 2) ** 2 + (x - 45) ** 2 < 30
+    box = (abs(y - 28) < 5) & (abs(x - 40 + 2 * frame) < 7)
+    return a | b | box
+
+
+def vectors() -> dict:
+    rng = np.random.default_rng(5)
+    moving = [_blobs(f) for f in range(10)]
+    moving[6] = np.zeros_like(moving[6])  # nothing set: a header alone, then on again
+    noise = [rng.random((9, 100)) < p for p in (0.5, 0.05, 0.95)]  # odd sizes, every bit
+    return {"streams": [_stream("moving", moving), _stream("noise", noise)]}
+
+
+@pytest.mark.skipif(NODE is None, reason="Node.js is not installed")
+def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
+    (tmp_path / "map.json").write_text(json.dumps(vectors()))
+    run = subprocess.run(
+        [NODE, "--test", str(HERE / "map.test.mjs")],
+        env={"REVI_VECTORS": str(tmp_path), "PATH": "/usr/bin:/bin"},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
+    assert "# fail 0" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
