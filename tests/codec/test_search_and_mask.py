@@ -117,3 +117,20 @@ def test_exact_map_stream_predicts_each_frame_from_the_last():
         decode_shown(damaged, (36, 64), receiver)
     for f, p in enumerate(packets[3:], 3):
         np.testing.assert_array_equal(decode_shown(p, (36, 64), receiver)[1], _moving_disc(f))
+
+
+def test_the_map_coder_refuses_arguments_that_do_not_fit():
+    """The compiled coder checks what it is given (the packet layer never passes such)."""
+    from revi.codec import _bilevel
+
+    model = np.zeros(_bilevel.CONTEXTS, np.uint32)
+    for args, match in (
+        ((b"", np.zeros(5, np.uint32), None, 2, 2), "model must hold"),
+        ((bytes(4), model, b"x", 2, 2), "previous map must be 2 x 2"),
+        ((bytes(4), model, None, 0, 2), "map size out of range"),
+    ):
+        for code in (_bilevel.encode, _bilevel.decode):
+            with pytest.raises(ValueError, match=match):
+                code(*args)
+    with pytest.raises(ValueError, match="image must be 2 x 2"):
+        _bilevel.encode(bytes(3), model, None, 2, 2)

@@ -154,110 +154,111 @@ static inline int decode_bit(Decoder *d, uint32_t *state) {
     return bit;
 }
 
-/* The arguments both functions share: the model (writable uint32 buffer of CONTEXTS), the
- * previous frame's map (h*w bytes, or None: an intra frame, all zeros), h, w. */
-static int check_model(Py_buffer *model) {
-    if (model->len != (Py_ssize_t)(CONTEXTS * sizeof(uint32_t))) {
-        PyErr_Format(PyExc_ValueError, "model must hold %d uint32 states", CONTEXTS);
-        return -1;
-    }
-    return 0;
+/* What both functions take, `(input, model, previous, h, w)`: the input (the image to
+ * encode, h*w bytes of 0/1, or the coded bytes to decode), the model (a writable uint32
+ * buffer of CONTEXTS states, updated), the previous frame's map (h*w bytes, or None: an
+ * intra frame, all zeros), and the padded planes the coder reads its contexts from. */
+typedef struct {
+    Py_buffer input, model, prev;
+    Py_ssize_t h, w, pw;
+    uint8_t *cur, *before;
+} Frame;
+
+static void close_frame(Frame *f) {
+    free(f->cur);
+    free(f->before);
+    if (f->prev.obj) PyBuffer_Release(&f->prev);
+    PyBuffer_Release(&f->input);
+    PyBuffer_Release(&f->model);
 }
 
 static int check_image(Py_buffer *image, Py_ssize_t h, Py_ssize_t w, const char *name) {
-    if (h <= 0 || w <= 0 || h > 16384 || w > 16384 || image->len != h * w) {
+    if (image->len != h * w) {
         PyErr_Format(PyExc_ValueError, "%s must be %zd x %zd bytes", name, h, w);
         return -1;
     }
     return 0;
 }
 
-static PyObject *bilevel_encode(PyObject *self, PyObject *args) {
-    Py_buffer image, model, prev = {0};
+/* 0 with `f` open (close it), -1 with an exception set and nothing held. `encoding`: the
+ * input is the image itself, so its plane is filled from it. */
+static int open_frame(PyObject *args, Frame *f, int encoding) {
     PyObject *prev_obj;
-    Py_ssize_t h, w;
-    if (!PyArg_ParseTuple(args, "y*w*Onn", &image, &model, &prev_obj, &h, &w)) return NULL;
-    PyObject *result = NULL;
-    uint8_t *cur = NULL, *before = NULL;
-    Encoder e = {NULL, 0, 0, 0, 0xFFFFFFFFu, 0, 1, 0};
-    if (prev_obj != Py_None && PyObject_GetBuffer(prev_obj, &prev, PyBUF_SIMPLE) < 0) goto done;
-    if (check_model(&model) < 0 || check_image(&image, h, w, "image") < 0) goto done;
-    if (prev.obj && check_image(&prev, h, w, "previous map") < 0) goto done;
-    cur = padded(image.buf, h, w);
-    before = padded(prev.obj ? prev.buf : NULL, h, w);
-    if (!cur || !before) {
-        PyErr_NoMemory();
-        goto done;
+    memset(f, 0, sizeof *f);
+    if (!PyArg_ParseTuple(args, "y*w*Onn", &f->input, &f->model, &prev_obj, &f->h, &f->w))
+        return -1;
+    if (prev_obj != Py_None && PyObject_GetBuffer(prev_obj, &f->prev, PyBUF_SIMPLE) < 0) goto fail;
+    if (f->model.len != (Py_ssize_t)(CONTEXTS * sizeof(uint32_t))) {
+        PyErr_Format(PyExc_ValueError, "model must hold %d uint32 states", CONTEXTS);
+        goto fail;
     }
-    uint32_t *states = model.buf;
-    Py_ssize_t pw = w + 2 * PAD;
+    if (f->h <= 0 || f->w <= 0 || f->h > 16384 || f->w > 16384) {
+        PyErr_SetString(PyExc_ValueError, "map size out of range");
+        goto fail;
+    }
+    if (encoding && check_image(&f->input, f->h, f->w, "image") < 0) goto fail;
+    if (f->prev.obj && check_image(&f->prev, f->h, f->w, "previous map") < 0) goto fail;
+    f->pw = f->w + 2 * PAD;
+    f->cur = padded(encoding ? f->input.buf : NULL, f->h, f->w);
+    f->before = padded(f->prev.obj ? f->prev.buf : NULL, f->h, f->w);
+    if (!f->cur || !f->before) {
+        PyErr_NoMemory();
+        goto fail;
+    }
+    return 0;
+fail:
+    close_frame(f);
+    return -1;
+}
+
+static PyObject *bilevel_encode(PyObject *self, PyObject *args) {
+    Frame f;
+    if (open_frame(args, &f, 1) < 0) return NULL;
+    Encoder e = {NULL, 0, 0, 0, 0xFFFFFFFFu, 0, 1, 0};
+    uint32_t *states = f.model.buf;
     int failed = 0;
     Py_BEGIN_ALLOW_THREADS
-    for (Py_ssize_t y = 0; y < h && !failed; y++)
-        for (Py_ssize_t x = 0; x < w && !failed; x++) {
-            uint32_t ctx = context(cur, before, pw, y, x);
-            failed = encode_bit(&e, &states[ctx], cur[(y + PAD) * pw + x + PAD]) < 0;
+    for (Py_ssize_t y = 0; y < f.h && !failed; y++)
+        for (Py_ssize_t x = 0; x < f.w && !failed; x++) {
+            uint32_t ctx = context(f.cur, f.before, f.pw, y, x);
+            failed = encode_bit(&e, &states[ctx], f.cur[(y + PAD) * f.pw + x + PAD]) < 0;
         }
     for (int i = 0; i < 5 && !failed; i++) failed = shift_low(&e) < 0;
     Py_END_ALLOW_THREADS
+    PyObject *result = NULL;
     if (failed) {
         PyErr_NoMemory();
-        goto done;
+    } else {
+        while (e.size && e.out[e.size - 1] == 0) e.size--; /* the decoder reads zeros past the end */
+        result = PyBytes_FromStringAndSize((const char *)e.out, (Py_ssize_t)e.size);
     }
-    while (e.size && e.out[e.size - 1] == 0) e.size--; /* the decoder reads zeros past the end */
-    result = PyBytes_FromStringAndSize((const char *)e.out, (Py_ssize_t)e.size);
-done:
     free(e.out);
-    free(cur);
-    free(before);
-    if (prev.obj) PyBuffer_Release(&prev);
-    PyBuffer_Release(&image);
-    PyBuffer_Release(&model);
+    close_frame(&f);
     return result;
 }
 
 static PyObject *bilevel_decode(PyObject *self, PyObject *args) {
-    Py_buffer data, model, prev = {0};
-    PyObject *prev_obj;
-    Py_ssize_t h, w;
-    if (!PyArg_ParseTuple(args, "y*w*Onn", &data, &model, &prev_obj, &h, &w)) return NULL;
-    PyObject *result = NULL;
-    uint8_t *cur = NULL, *before = NULL;
-    if (prev_obj != Py_None && PyObject_GetBuffer(prev_obj, &prev, PyBUF_SIMPLE) < 0) goto done;
-    if (check_model(&model) < 0) goto done;
-    if (h <= 0 || w <= 0 || h > 16384 || w > 16384) {
-        PyErr_SetString(PyExc_ValueError, "map size out of range");
-        goto done;
-    }
-    if (prev.obj && check_image(&prev, h, w, "previous map") < 0) goto done;
-    cur = padded(NULL, h, w);
-    before = padded(prev.obj ? prev.buf : NULL, h, w);
-    result = PyBytes_FromStringAndSize(NULL, h * w);
-    if (!cur || !before || !result) {
-        Py_CLEAR(result);
-        if (!PyErr_Occurred()) PyErr_NoMemory();
-        goto done;
+    Frame f;
+    if (open_frame(args, &f, 0) < 0) return NULL;
+    PyObject *result = PyBytes_FromStringAndSize(NULL, f.h * f.w);
+    if (!result) {
+        close_frame(&f);
+        return NULL;
     }
     uint8_t *out = (uint8_t *)PyBytes_AS_STRING(result);
-    uint32_t *states = model.buf;
-    Py_ssize_t pw = w + 2 * PAD;
-    Decoder d = {data.buf, data.len, 0, 0xFFFFFFFFu, 0};
+    uint32_t *states = f.model.buf;
+    Decoder d = {f.input.buf, f.input.len, 0, 0xFFFFFFFFu, 0};
     Py_BEGIN_ALLOW_THREADS
     for (int i = 0; i < 4; i++) d.code = (d.code << 8) | next_byte(&d);
-    for (Py_ssize_t y = 0; y < h; y++)
-        for (Py_ssize_t x = 0; x < w; x++) {
-            uint32_t ctx = context(cur, before, pw, y, x);
+    for (Py_ssize_t y = 0; y < f.h; y++)
+        for (Py_ssize_t x = 0; x < f.w; x++) {
+            uint32_t ctx = context(f.cur, f.before, f.pw, y, x);
             uint8_t bit = (uint8_t)decode_bit(&d, &states[ctx]);
-            cur[(y + PAD) * pw + x + PAD] = bit;
-            out[y * w + x] = bit;
+            f.cur[(y + PAD) * f.pw + x + PAD] = bit;
+            out[y * f.w + x] = bit;
         }
     Py_END_ALLOW_THREADS
-done:
-    free(cur);
-    free(before);
-    if (prev.obj) PyBuffer_Release(&prev);
-    PyBuffer_Release(&data);
-    PyBuffer_Release(&model);
+    close_frame(&f);
     return result;
 }
 
