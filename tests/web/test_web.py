@@ -1,5 +1,6 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
-encoders write here (so they never go stale): the exact map's decoder for now."""
+encoders write here (so they never go stale): the exact map's and the pose stream's
+decoders."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 
 from revi.codec.mask import MapState, encode_shown
+from revi.codec.weights import FrameDecoder, FrameEncoder
 
 NODE = shutil.which("node")
 HERE = Path(__file__).parent
@@ -47,6 +49,32 @@ def _blobs(frame: int, shape=(36, 64)) -> np.ndarray:
     return a | b | box
 
 
+def pose_vectors() -> dict:
+    """Three assets' latents over 14 frames as the server's pose stream codes them: smooth
+    motion (delta, linear), a jump (intra), an asset leaving and coming back, a latent
+    count that changes, and values far out (long exp-Golomb codes); what the Python
+    decoder gives back is what the browser's must."""
+    rng = np.random.default_rng(11)
+    steps = {0: 0.01, 3: 0.05, 7: 0.002}
+    t = np.arange(14)[:, None]
+    tracks = {
+        0: np.sin(0.3 * t + np.arange(12)) * 2.0,
+        3: np.cumsum(rng.normal(0, 0.2, (14, 5)), axis=0),
+        7: rng.normal(0, 1.0, (14, 30)) * np.where(t == 6, 400.0, 1.0),
+    }
+    encoder, decoder = FrameEncoder(steps), FrameDecoder(steps)
+    packets, latents = [], []
+    for f in range(14):
+        frame = {i: y[f] for i, y in tracks.items() if not (i == 3 and 4 <= f < 7)}
+        if f >= 10:
+            frame[0] = frame[0][:8]  # fewer latents: its d changed
+        packet = encoder.encode(frame)
+        packets.append(_b64(packet))
+        got = decoder.decode(packet, f)
+        latents.append({str(i): got[i].tolist() for i in sorted(got)})
+    return {"steps": {str(i): s for i, s in steps.items()}, "packets": packets, "latents": latents}
+
+
 def vectors() -> dict:
     rng = np.random.default_rng(5)
     moving = [_blobs(f) for f in range(10)]
@@ -58,12 +86,13 @@ def vectors() -> dict:
 @pytest.mark.skipif(NODE is None, reason="Node.js is not installed")
 def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "map.json").write_text(json.dumps(vectors()))
+    (tmp_path / "weights.json").write_text(json.dumps(pose_vectors()))
     run = subprocess.run(
-        [NODE, "--test", str(HERE / "map.test.mjs")],
+        [NODE, "--test", str(HERE / "map.test.mjs"), str(HERE / "weights.test.mjs")],
         env={"REVI_VECTORS": str(tmp_path), "PATH": "/usr/bin:/bin"},
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# fail 0" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 4" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
