@@ -17,7 +17,7 @@ from _timing import print_figures  # noqa: E402
 from revi import render  # noqa: E402
 from revi.codec import quality  # noqa: E402
 from revi.codec.bitrate import kbps  # noqa: E402
-from revi.codec.video import HevcDecoder, HevcEncoder, Recipe  # noqa: E402
+from revi.codec.video import LowLatencyDecoder, LowLatencyEncoder, Recipe  # noqa: E402
 from revi.measure.rate import visually_lossless  # noqa: E402
 from revi.scene.scenarios import ClipSpec, make_scene  # noqa: E402
 
@@ -47,8 +47,8 @@ def _row(w: int, h: int) -> dict:
     with render.open(scene) as session:
         frames = [session.render(f).rgb for f in range(FRAMES)]
     recipe = Recipe(crf=28, gop=120)
-    units, enc_s = _timed(lambda: HevcEncoder(w, h, 60, recipe).encode_all(frames))
-    decoded, dec_s = _timed(lambda: HevcDecoder().decode_all(units))
+    units, enc_s = _timed(lambda: LowLatencyEncoder(w, h, 60, recipe).encode_all(frames))
+    decoded, dec_s = _timed(lambda: LowLatencyDecoder().decode_all(units))
     _, vmaf_s = _timed(lambda: quality.vmaf(decoded, frames, 60))
     row = {
         "encode_fps": round(FRAMES / enc_s, 1),

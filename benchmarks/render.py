@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from _timing import print_figures  # noqa: E402
 
 from revi import render  # noqa: E402
-from revi.codec.video import HevcEncoder, Recipe  # noqa: E402
+from revi.codec.video import LowLatencyEncoder, Recipe  # noqa: E402
 from revi.scene.model import NEAREST, TextureSampler  # noqa: E402
 from revi.scene.scenarios import ClipSpec, make_scene  # noqa: E402
 
@@ -49,7 +49,7 @@ def _point_sampled(scene) -> None:
 
 def _kbps(frames: list[np.ndarray], fps: int, crf: int) -> float:
     height, width = frames[0].shape[:2]
-    units = HevcEncoder(width, height, fps, Recipe().with_crf(crf)).encode_all(frames)
+    units = LowLatencyEncoder(width, height, fps, Recipe().with_crf(crf)).encode_all(frames)
     return round(sum(u.size for u in units) * 8 * fps / len(frames) / 1000, 1)
 
 

@@ -11,7 +11,7 @@ from revi.codec.mask import (
     mask_stream,
 )
 from revi.codec.quality import encoded_quality
-from revi.codec.video import HevcEncoder, Recipe
+from revi.codec.video import LowLatencyEncoder, Recipe
 from revi.measure.rate import visually_lossless
 
 
@@ -34,13 +34,13 @@ def test_search_results_are_cached_by_content(renders, monkeypatch):
     and finds what the first did; other content is encoded afresh."""
     frames, _ = renders
     encoded = []
-    encode = HevcEncoder.encode
+    encode = LowLatencyEncoder.encode
 
     def counted(self, frame):
         encoded.append(frame.shape)
         return encode(self, frame)
 
-    monkeypatch.setattr(HevcEncoder, "encode", counted)
+    monkeypatch.setattr(LowLatencyEncoder, "encode", counted)
     clip = [np.ascontiguousarray(f[:, ::-1]) for f in frames[:8]]  # content no test has seen
     first = visually_lossless(clip, fps=30, recipe=Recipe(gop=8))
     assert len(encoded) == 8 * len(first.tried)  # every CRF tried: one encode of 8 frames

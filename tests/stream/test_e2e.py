@@ -124,6 +124,26 @@ def test_a_bad_request_gets_an_error_and_the_session_goes_on(server):
     assert kept.kept and kept.client == [] and len(kept.server) == len(welcome.assets)
 
 
+def test_the_hello_picks_the_video_codec(server):
+    """A browser asks for H.264 (WebCodecs in Chromium on Linux has no HEVC): the server
+    streams its first choice with x264; a codec it does not know is a clear error."""
+
+    async def welcome_for(codecs: list[str]):
+        headers = {"Authorization": f"Bearer {TOKEN}"}
+        hello = {"type": "hello", "version": 1, "mode": "client-background", "codecs": codecs}
+        async with (
+            aiohttp.ClientSession() as http,
+            http.ws_connect(server, headers=headers) as ws,
+        ):
+            await ws.send_str(json.dumps(hello))
+            return parse_control((await ws.receive()).data)
+
+    assert asyncio.run(welcome_for(["h264", "hevc"])).video.codec == "libx264"
+    assert asyncio.run(welcome_for(["hevc"])).video.codec == "libx265"
+    refused = asyncio.run(welcome_for(["vp9"]))
+    assert isinstance(refused, ErrorMessage) and "codecs" in refused.message, refused
+
+
 def test_the_server_outlives_a_client_that_vanishes(server, stream_scene, tmp_path):
     async def vanish():
         headers = {"Authorization": f"Bearer {TOKEN}"}

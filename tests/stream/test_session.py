@@ -142,6 +142,21 @@ def test_in_process_session_composes_what_the_full_render_shows(stream_host, str
     pipe.close()
 
 
+def test_an_h264_session_composes_as_an_hevc_one(stream_host, stream_server):
+    """The browser's codec through the same measurement core: x264 at the CRF its own
+    search picks, the composite visually lossless."""
+    server = stream_server("client-background", StreamOptions(), codec="h264")
+    assert server.welcome().video.codec == "libx264"
+    pipe = run_in_process(server, PlayOptions("client-background", 0.5, codec="h264"))
+    frames = stream_host.scene.frames
+    reference = [pipe.renderer.render(f).rgb for f in range(frames)]
+    score = vmaf(pipe.composites, reference, 30).mean
+    print(f"\nh264, client-background: composite VMAF {score:.2f}")
+    assert len(pipe.composites) == frames and score >= 95, score
+    assert any(rec.client for rec in pipe.intervals)
+    pipe.close()
+
+
 def test_the_client_follows_its_target(stream_server):
     """A tiny target keeps (almost) everything on the server; the client's theta rises
     only while its measured time is under the target."""

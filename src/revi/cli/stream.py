@@ -183,6 +183,9 @@ def play(
             "at the visually-lossless CRF; no manifest, probe, map or weights)."
         ),
     ] = False,
+    codec: Annotated[
+        str, typer.Option(help="The video codec to ask for: hevc | h264 (a browser's).")
+    ] = "hevc",
     reference_cache: Annotated[
         Path | None,
         typer.Option(help="Keep and reuse the evaluation's full renders here (same scene)."),
@@ -196,6 +199,7 @@ def play(
     as_json: AsJson = False,
 ) -> None:
     """A REVI client: decides the split per interval, renders its set, composes."""
+    from revi.codec.video import VIDEO_CODECS
     from revi.control.split import MODES
     from revi.experiments.stream_report import headline
     from revi.stream.client import PlayOptions
@@ -203,6 +207,8 @@ def play(
 
     if mode not in MODES:
         raise typer.BadParameter(f"mode must be one of {sorted(MODES)}, got {mode!r}")
+    if codec not in VIDEO_CODECS:
+        raise typer.BadParameter(f"codec must be one of {list(VIDEO_CODECS)}, got {codec!r}")
     if target_time is not None and (target_kbps is not None or follow_link):
         raise typer.BadParameter("give --target-time, or --target-kbps / --follow-link")
     if follow_link and not realtime:
@@ -225,6 +231,7 @@ def play(
         follow_link,
         full_cloud,
         pace,
+        codec,
     )
     token = session_token(token, token_file)
     summary = run(url, scene, out, options, token, reference_cache, cafile, overwrite)

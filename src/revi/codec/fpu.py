@@ -3,7 +3,7 @@
 x265's assembly leaves the CPU in MMX state: it does not execute EMMS before it returns.
 Every x87 instruction after that returns NaN. That breaks np.mod (fmod), long-double
 arithmetic and LAPACK's SVD, in the same thread, until some other library happens to run
-EMMS. Measured: after one HevcEncoder.encode, np.mod on finite floats gave NaN, and
+EMMS. Measured: after one LowLatencyEncoder.encode, np.mod on finite floats gave NaN, and
 np.linalg.svd raised "SVD did not converge". In a streaming server, a character's pose
 became NaN and it vanished from a frame. `clear_mmx_state()` runs EMMS (three bytes of
 machine code, called through ctypes). It does nothing off x86-64, or where the system

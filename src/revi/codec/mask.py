@@ -16,7 +16,7 @@ import numpy as np
 
 from revi.codec import _bilevel
 from revi.codec.errors import CodecError
-from revi.codec.video import HevcDecoder, HevcEncoder, Recipe, kbps_per_interval
+from revi.codec.video import LowLatencyDecoder, LowLatencyEncoder, Recipe, kbps_per_interval
 
 MASK_CRF = 26  # chosen: kit masks decode with no flipped pixel at 160x90 (tests: < 1%)
 THRESHOLD = 128
@@ -43,8 +43,10 @@ def mask_stream(
 ) -> MaskStreamReport:
     """Encode boolean masks, decode them, and measure bits and pixel error."""
     h, w = masks[0].shape
-    units = HevcEncoder(w, h, fps, mask_recipe(crf=crf)).encode_all([to_luma(m) for m in masks])
-    decoded = HevcDecoder(gray=True).decode_all(units)
+    units = LowLatencyEncoder(w, h, fps, mask_recipe(crf=crf)).encode_all(
+        [to_luma(m) for m in masks]
+    )
+    decoded = LowLatencyDecoder(gray=True).decode_all(units)
     errors = [
         np.mean((d >= THRESHOLD) != np.asarray(m, bool))
         for d, m in zip(decoded, masks, strict=True)

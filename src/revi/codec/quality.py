@@ -165,13 +165,13 @@ def content_hash(frames: Sequence[np.ndarray]) -> str:
 
 def encoded_quality(frames: Sequence[np.ndarray], fps: int, recipe) -> tuple[float, float]:
     """(VMAF mean, kbps) of `frames` through the recipe and back, cached by content."""
-    from revi.codec.video import HevcDecoder, HevcEncoder
+    from revi.codec.video import LowLatencyDecoder, LowLatencyEncoder
 
     key = (content_hash(frames), fps, recipe)
     if key not in _SEARCH_CACHE:
         h, w = frames[0].shape[:2]
-        units = HevcEncoder(w, h, fps, recipe).encode_all(frames)
-        decoded = HevcDecoder().decode_all(units)
+        units = LowLatencyEncoder(w, h, fps, recipe).encode_all(frames)
+        decoded = LowLatencyDecoder(codec=recipe.decoder).decode_all(units)
         if any(d is None for d in decoded):
             raise CodecError("the encoder produced units its own decoder rejects")
         rate = kbps(sum(u.size for u in units), len(frames), fps)

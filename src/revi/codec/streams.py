@@ -22,7 +22,7 @@ import numpy as np
 from revi.codec.errors import CodecError
 from revi.codec.mask import MapState, decode_shown, encode_shown, mask_recipe, to_luma
 from revi.codec.state import STATE_STEP
-from revi.codec.video import AccessUnit, HevcDecoder, HevcEncoder, Recipe
+from revi.codec.video import AccessUnit, LowLatencyDecoder, LowLatencyEncoder, Recipe
 from revi.codec.weights import FrameDecoder, FrameEncoder, WeightDecoder, WeightEncoder
 
 
@@ -42,7 +42,7 @@ class VideoEncoder(Encoder):
     """A layer as low-latency video, one access unit a frame (`revi.codec.video`)."""
 
     def __init__(self, width: int, height: int, fps: int, recipe: Recipe):
-        self.coder = HevcEncoder(width, height, fps, recipe)
+        self.coder = LowLatencyEncoder(width, height, fps, recipe)
 
     @property
     def recipe(self) -> Recipe:
@@ -53,8 +53,8 @@ class VideoEncoder(Encoder):
 
 
 class VideoDecoder(Decoder):
-    def __init__(self, gray: bool = False):
-        self.coder = HevcDecoder(gray=gray)
+    def __init__(self, gray: bool = False, codec: str = "hevc"):
+        self.coder = LowLatencyDecoder(gray=gray, codec=codec)
 
     def decode(self, payload: bytes, frame: int) -> np.ndarray:
         image = self.coder.decode(AccessUnit(payload, frame, False))
@@ -90,7 +90,7 @@ class CodedMaskEncoder(Encoder):
     """The paper's: the server's coverage as luma-only video at the mask's CRF."""
 
     def __init__(self, width: int, height: int, fps: int, recipe: Recipe, crf: int):
-        self.coder = HevcEncoder(width, height, fps, mask_recipe(recipe, crf))
+        self.coder = LowLatencyEncoder(width, height, fps, mask_recipe(recipe, crf))
 
     def encode(self, value: np.ndarray, frame: int) -> bytes:
         return self.coder.encode(to_luma(value)).data

@@ -1,4 +1,6 @@
-"""HEVC low-latency video through FFmpeg (PyAV): the server's stream of rendered layers.
+"""Low-latency video through FFmpeg (PyAV): the server's stream of rendered layers, HEVC
+(x265) for native clients, H.264 (x264) for browsers (Chromium on Linux decodes no HEVC
+in WebCodecs); the codec is negotiated in the hello (`VIDEO_CODECS`).
 
 The low-latency recipe (as in cloud gaming):
 - no B-frames and no lookahead (`bframes=0`, `rc-lookahead=0`, `tune=zerolatency`), and
@@ -10,6 +12,8 @@ The low-latency recipe (as in cloud gaming):
 - constant quality (CRF) or constrained bitrate (VBV: maxrate = bitrate, a one-frame
   buffer), and a preset (ultrafast by default: real time on a 2-core CPU).
 `hevc_nvenc` is used where the machine has NVENC (and `Recipe.codec="auto"`), else x265.
+The same recipe in x264's terms gives one access unit per frame too, Annex B, with its
+parameter sets on every keyframe.
 """
 
 from __future__ import annotations
@@ -25,10 +29,16 @@ from revi.codec.bitrate import kbps
 from revi.codec.errors import CodecError
 from revi.codec.fpu import clear_mmx_state
 
+# What a client may ask for in its hello -> the encoder the server uses for it.
+VIDEO_CODECS = {"hevc": "libx265", "h264": "libx264"}
+# Each encoder's stream, as a decoder names it.
+DECODER_OF = {"libx265": "hevc", "hevc_nvenc": "hevc", "auto": "hevc", "libx264": "h264"}
+
 
 @dataclass(frozen=True)
 class Recipe:
-    codec: str = "libx265"  # "libx265", "hevc_nvenc", or "auto" (NVENC where it works)
+    # "libx265", "hevc_nvenc", "auto" (NVENC where it works, else x265), or "libx264"
+    codec: str = "libx265"
     preset: str = "ultrafast"
     crf: int | None = 28  # constant quality; None with bitrate_kbps for VBV
     bitrate_kbps: int | None = None
@@ -38,6 +48,11 @@ class Recipe:
     def with_crf(self, crf: int) -> Recipe:
         return replace(self, crf=int(crf), bitrate_kbps=None)
 
+    @property
+    def decoder(self) -> str:
+        """The decoder of this recipe's stream ("hevc" or "h264")."""
+        return DECODER_OF[self.codec]
+
     def options(self, fps: int) -> dict[str, str]:
         if self.codec == "hevc_nvenc":
             opts = {"preset": "p1", "tune": "ull", "bf": "0", "g": str(self.gop), "forced-idr": "1"}
@@ -46,6 +61,7 @@ class Recipe:
             else:
                 opts |= {"rc": "constqp", "qp": str(self.crf)}
             return opts
+        x264 = self.codec == "libx264"
         params = [
             "bframes=0",
             "rc-lookahead=0",
@@ -53,8 +69,11 @@ class Recipe:
             f"min-keyint={self.gop}",
             "scenecut=0",
             "repeat-headers=1",
-            "frame-threads=1",
-            "log-level=error",
+            *(
+                ["threads=1", "sliced-threads=0"]
+                if x264
+                else ["frame-threads=1", "log-level=error"]
+            ),
         ]
         opts = {"preset": self.preset, "tune": "zerolatency", "forced-idr": "1"}
         if self.bitrate_kbps:
@@ -66,7 +85,7 @@ class Recipe:
             ]
         else:
             opts["crf"] = str(self.crf if self.crf is not None else 28)
-        opts["x265-params"] = ":".join(params)
+        opts["x264-params" if x264 else "x265-params"] = ":".join(params)
         return opts
 
 
@@ -95,14 +114,18 @@ def nvenc_available() -> bool:
         return False
 
 
-class HevcEncoder:
+class LowLatencyEncoder:
     """Frame in, access unit out (see the module docstring for the recipe)."""
 
     def __init__(self, width: int, height: int, fps: int = 60, recipe: Recipe = Recipe()):
         import av
 
         if width % 2 or height % 2:
-            raise CodecError(f"HEVC 4:2:0 needs even sizes, got {width}x{height}")
+            raise CodecError(f"4:2:0 video needs even sizes, got {width}x{height}")
+        if recipe.codec not in DECODER_OF:
+            raise CodecError(
+                f"unknown video encoder {recipe.codec!r}; choose from {list(DECODER_OF)}"
+            )
         codec = recipe.codec
         if codec == "auto":
             codec = "hevc_nvenc" if nvenc_available() else "libx265"
@@ -150,22 +173,27 @@ class HevcEncoder:
 
 
 @dataclass
-class HevcDecoder:
+class LowLatencyDecoder:
     """Access units back to frames. A corrupt unit is dropped, and so is everything up
     to the next keyframe (whose repeated headers make it a clean restart); `lost` lists
     the pts of what was not shown."""
 
     gray: bool = False
+    codec: str = "hevc"  # or "h264" (`Recipe.decoder`)
     lost: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
+        if self.codec not in VIDEO_CODECS:
+            raise CodecError(
+                f"unknown video codec {self.codec!r}; choose from {list(VIDEO_CODECS)}"
+            )
         self._new_context()
         self._waiting_for_key = False
 
     def _new_context(self) -> None:
         import av
 
-        self.ctx = av.CodecContext.create("hevc", "r")
+        self.ctx = av.CodecContext.create(self.codec, "r")
 
     def decode(self, au: AccessUnit) -> np.ndarray | None:
         import av
@@ -178,7 +206,7 @@ class HevcDecoder:
         except av.error.FFmpegError:
             frames = None
         if not frames:
-            # x265's one-in-one-out means an empty result is a unit the decoder refused.
+            # One in, one out (both recipes): an empty result is a unit the decoder refused.
             self.lost.append(au.pts)
             self._waiting_for_key = True
             self._new_context()

@@ -17,7 +17,7 @@ import numpy as np
 
 from revi.codec.bitrate import kbps
 from revi.codec.quality import VMAF_TARGET
-from revi.codec.video import HevcEncoder, Recipe
+from revi.codec.video import LowLatencyEncoder, Recipe
 from revi.compaction.codebook import fit_codebook
 from revi.estimate.features import LATENTS, WINDOW, frame_features, windowed
 from revi.measure.rate import visually_lossless
@@ -114,7 +114,8 @@ def clip_samples(clip: Scene, name: str, stride: int) -> Dataset:
     recipe = Recipe(gop=interval)
     crf = visually_lossless(rgb[:interval], fps, VMAF_TARGET, recipe).crf
     sizes = np.array(
-        [u.size for u in HevcEncoder(*clip.size, fps, recipe.with_crf(crf)).encode_all(rgb)], float
+        [u.size for u in LowLatencyEncoder(*clip.size, fps, recipe.with_crf(crf)).encode_all(rgb)],
+        float,
     )
     ms = np.array([1000 * layer.seconds for layer in layers])
     state = compute_state(clip)

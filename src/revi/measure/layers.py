@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.codec.bitrate import steady_kbps
-from revi.codec.video import HevcEncoder, Recipe
+from revi.codec.video import LowLatencyEncoder, Recipe
 from revi.render.layer import SCENE_BACKGROUND, Layer, RenderSession
 from revi.scene.alone import NEUTRAL_GREY
 
@@ -55,7 +55,7 @@ def kbps_at_crf(rgb: Sequence[np.ndarray], fps: int, recipe: Recipe) -> float:
     """Steady-state kbps of `rgb` through `recipe` at its own CRF (one keyframe per GOP,
     so a short run starting on a keyframe does not overstate the rate)."""
     h, w = rgb[0].shape[:2]
-    units = HevcEncoder(w, h, fps, recipe).encode_all(list(rgb))
+    units = LowLatencyEncoder(w, h, fps, recipe).encode_all(list(rgb))
     return steady_kbps([u.size for u in units], fps, recipe.gop)
 
 

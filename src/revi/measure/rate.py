@@ -15,7 +15,7 @@ import numpy as np
 from revi.codec.bitrate import kbps
 from revi.codec.quality import VMAF_TARGET, encoded_quality, vmaf
 from revi.codec.streams import VideoDecoder, VideoEncoder
-from revi.codec.video import HevcEncoder, Recipe
+from revi.codec.video import LowLatencyEncoder, Recipe
 from revi.codec.weights import WeightDecoder, WeightEncoder, choose_step, packets_kbps, round_trip
 from revi.compaction.rate import monotone_search, smallest_d
 from revi.render.compose import composite
@@ -59,7 +59,8 @@ class CompositeFrames:
         decoded, rate = list(self.server), 0.0
         if recipe is not None:
             h, w = self.server[0].shape[:2]
-            encoder, decoder = VideoEncoder(w, h, self.fps, recipe), VideoDecoder()
+            encoder = VideoEncoder(w, h, self.fps, recipe)
+            decoder = VideoDecoder(codec=recipe.decoder)
             units = [encoder.encode(x, i) for i, x in enumerate(self.server)]
             decoded = [decoder.decode(u, i) for i, u in enumerate(units)]
             rate = kbps(sum(len(u) for u in units), len(units), self.fps)
@@ -190,7 +191,7 @@ def interval_report(
             }
         )
     t0 = time.perf_counter()
-    HevcEncoder(frames[0].shape[1], frames[0].shape[0], fps, recipe).encode_all(frames)
+    LowLatencyEncoder(frames[0].shape[1], frames[0].shape[0], fps, recipe).encode_all(frames)
     speed = len(frames) / (time.perf_counter() - t0)
     total_kbits = sum(
         r["kbps"] * min(interval, len(frames) - r["interval"] * interval) / fps for r in rows

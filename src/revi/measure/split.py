@@ -207,7 +207,8 @@ def received_maps(
     if view.exact_mask:
         encoder, decoder = ExactMapEncoder(), ExactMapDecoder((h, w))
     else:
-        encoder, decoder = CodedMaskEncoder(w, h, fps, recipe, MASK_CRF), VideoDecoder(gray=True)
+        encoder = CodedMaskEncoder(w, h, fps, recipe, MASK_CRF)
+        decoder = VideoDecoder(gray=True, codec=recipe.decoder)
     packets = [encoder.encode(m, i) for i, m in enumerate(sent)]
     received = [decoder.decode(p, i) for i, p in enumerate(packets)]
     return received, kbps(sum(len(p) for p in packets), len(packets), fps)

@@ -24,6 +24,7 @@ from revi.codec.streams import (
     StateDecoder,
     VideoDecoder,
 )
+from revi.codec.video import DECODER_OF
 from revi.compaction.codebook import Codebook
 from revi.control.controller import Controller
 from revi.control.split import MODE_ORDER, AssetEstimate, fixed_k, set_time
@@ -49,6 +50,7 @@ class PlayOptions:
     follow_link: bool = False
     full_cloud: bool = False  # the baseline: ask for a plain full-cloud stream
     pace: float | None = None  # realtime: frames per second (default: the scene's fps)
+    codec: str = "hevc"  # the video codec asked for (revi.codec.video.VIDEO_CODECS)
 
 
 @dataclass
@@ -161,10 +163,15 @@ class ClientPipeline:
         """A decoder per media stream (the pose streams' once the models are in)."""
         shape = (self.welcome.height, self.welcome.width)
         coded = self.welcome.mask == "video"
+        codec = DECODER_OF.get(self.welcome.video.codec)
+        if codec is None:
+            raise ProtocolError(f"the server streams {self.welcome.video.codec!r}: no decoder")
         table: dict[ChunkType, Decoder] = {
             ChunkType.STATE: StateDecoder(),
-            ChunkType.VIDEO: VideoDecoder(),
-            ChunkType.MASK: VideoDecoder(gray=True) if coded else ExactMapDecoder(shape),
+            ChunkType.VIDEO: VideoDecoder(codec=codec),
+            ChunkType.MASK: (
+                VideoDecoder(gray=True, codec=codec) if coded else ExactMapDecoder(shape)
+            ),
         }
         return table | self._pose_decoders()
 

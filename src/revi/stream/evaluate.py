@@ -18,7 +18,7 @@ from PIL import Image
 from revi.codec.bitrate import kbps
 from revi.codec.frames import write_mp4
 from revi.codec.quality import vmaf
-from revi.codec.video import HevcEncoder, Recipe
+from revi.codec.video import DECODER_OF, VIDEO_CODECS, LowLatencyEncoder, Recipe
 from revi.stream.client import ClientPipeline
 from revi.stream.playout import latency_percentiles, longest_stall_ms
 from revi.stream.wire import ChunkType, StreamError
@@ -89,8 +89,12 @@ def evaluate(
     video = pipe.welcome.video
     fps = pipe.welcome.fps
     ref_rgb, ref_ms = _reference(pipe, frames, reference_cache)
-    recipe = Recipe(preset=video.preset, crf=video.crf, gop=video.gop)
-    units = HevcEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(ref_rgb)
+    # The full cloud in the session's codec (in software: the client may have no NVENC).
+    codec = VIDEO_CODECS[DECODER_OF[video.codec]]
+    recipe = Recipe(codec, video.preset, crf=video.crf, gop=video.gop)
+    units = LowLatencyEncoder(pipe.welcome.width, pipe.welcome.height, fps, recipe).encode_all(
+        ref_rgb
+    )
     full_bytes = sum(u.size for u in units)
     revi_bytes = sum(sum(f.bytes.values()) for f in pipe.frames)
     scores = vmaf(pipe.composites, ref_rgb, fps)

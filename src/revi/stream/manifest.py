@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
+from revi.codec.video import VIDEO_CODECS
 from revi.control.split import MODES, ORDERS
 from revi.scene.errors import first_problem
 from revi.stream.wire import ProtocolError
@@ -25,6 +26,7 @@ Mode = Literal[MODES]  # type: ignore[valid-type]
 Order = Literal[ORDERS]  # type: ignore[valid-type]
 MASK_METHODS = ("depth", "video")
 MaskMethod = Literal[MASK_METHODS]  # type: ignore[valid-type]
+VideoCodec = Literal[tuple(VIDEO_CODECS)]  # type: ignore[valid-type]
 
 
 class _Message(BaseModel):
@@ -105,6 +107,14 @@ class Hello(_Message):
     )
     resume: str | None = Field(
         None, max_length=64, description="a dropped session's resume token: go on with it"
+    )
+    codecs: tuple[VideoCodec, ...] = Field(
+        ("hevc",),
+        min_length=1,
+        max_length=len(VIDEO_CODECS),
+        description="the video codecs the client decodes, in its order of preference: the "
+        "server streams the first (a browser: h264; WebCodecs in Chromium on Linux has no "
+        "HEVC)",
     )
 
 

@@ -163,6 +163,7 @@ def _hello(options: PlayOptions, resume: str | None = None) -> Hello:
         pace=options.pace,
         full_cloud=options.full_cloud,
         resume=resume,
+        codecs=(options.codec,),
     )
 
 

@@ -282,7 +282,7 @@ class Server:
         if hello.realtime and not hello.full_cloud and live_pricing and not self.pricer:
             # Once per server, for its live sessions: it loads while this sets up.
             self.pricer = Pricer(self.host)
-        log.info("session %s began: %s", session_id, hello.mode)
+        log.info("session %s began: %s, %s", session_id, hello.mode, hello.codecs[0])
         gone = threading.Event()
 
         def setup() -> ServerSession:
@@ -296,6 +296,7 @@ class Server:
                 self.renderers,
                 hello.full_cloud,
                 self.memo,
+                hello.codecs[0],  # this server encodes every codec a hello may name
             )
 
         self.setting_up += 1

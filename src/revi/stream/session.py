@@ -17,7 +17,7 @@ import numpy as np
 
 from revi import render
 from revi.codec.mask import MASK_CRF
-from revi.codec.video import Recipe
+from revi.codec.video import VIDEO_CODECS, Recipe
 from revi.measure.rate import RateChoice, visually_lossless
 from revi.measure.split import host_view, static_shadows_reach
 from revi.render.pool import RendererPool
@@ -119,13 +119,15 @@ class ServerSession:
         renderers: RendererPool | None = None,
         full_cloud: bool = False,
         memo: SetupMemo | None = None,
+        codec: str = "hevc",
     ):
         """The session's setup: seconds of rendering and encoding (run it off the event
         loop: revi.stream.server does). `renderers`: a pool to borrow the renderer from
         (a server's), else the session opens its own. `full_cloud`: the plain full-cloud
         stream, the baseline (everything at the visually-lossless CRF; no probe, no
         manifests). `memo`: the server's `SetupMemo`, so that what every session of
-        the scene measures alike at its setup is measured once."""
+        the scene measures alike at its setup is measured once. `codec`: the video's, as the
+        hello chose it (`revi.codec.video.VIDEO_CODECS`)."""
         for name, value, allowed in (
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
@@ -133,6 +135,9 @@ class ServerSession:
         ):  # before seconds of rendering
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+        if codec not in VIDEO_CODECS:
+            raise ValueError(f"codec must be one of {list(VIDEO_CODECS)}, got {codec!r}")
+        self.codec = codec
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
         self.full_cloud = full_cloud
         self.fps = host.scene.fps
@@ -153,7 +158,7 @@ class ServerSession:
             ("shadows",), lambda: static_shadows_reach(host, self.renderer)
         )
         first = probe_frames(*host.intervals()[0])
-        recipe = Recipe(preset=options.preset, gop=host.scene.spec.interval)
+        recipe = Recipe(VIDEO_CODECS[self.codec], options.preset, gop=host.scene.spec.interval)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
             target = options.target_vmaf + options.vmaf_margin
