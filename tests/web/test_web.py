@@ -1,6 +1,6 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
 encoders write here (so they never go stale): the exact map's and the pose stream's
-decoders."""
+decoders, and the codebook that turns latents into an asset's weights."""
 
 from __future__ import annotations
 
@@ -75,6 +75,32 @@ def pose_vectors() -> dict:
     return {"steps": {str(i): s for i, s in steps.items()}, "packets": packets, "latents": latents}
 
 
+def codebook_vectors() -> dict:
+    """A PCA codebook of 40 weights fitted on correlated motion, as a MODEL chunk carries
+    it (scikit-learn's components Fortran-ordered in it), and the weights the Python
+    codebook gives for a few latents."""
+    import io
+
+    from revi.compaction.codebook import Codebook
+    from revi.compaction.models import PCA
+
+    rng = np.random.default_rng(3)
+    W = rng.normal(size=(200, 6)) @ rng.normal(size=(6, 40)) + rng.normal(0, 0.01, (200, 40))
+    book = Codebook(PCA(d_max=12).fit(W), step=0.004, d=6)
+    latents = [book.model.encode(W[f : f + 1], d)[0] for f, d in ((0, 6), (5, 12), (9, 3))]
+    deflated = io.BytesIO()
+    np.savez_compressed(deflated, model=np.zeros(3, np.uint8))
+    return {
+        "codebook": _b64(book.to_bytes()),
+        "dims": 40,
+        "d": 6,
+        "step": 0.004,
+        "latents": [y.tolist() for y in latents],
+        "weights": [book.weights(y)[0].tolist() for y in latents],
+        "deflated": _b64(deflated.getvalue()),
+    }
+
+
 def vectors() -> dict:
     rng = np.random.default_rng(5)
     moving = [_blobs(f) for f in range(10)]
@@ -87,12 +113,14 @@ def vectors() -> dict:
 def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "map.json").write_text(json.dumps(vectors()))
     (tmp_path / "weights.json").write_text(json.dumps(pose_vectors()))
+    (tmp_path / "codebook.json").write_text(json.dumps(codebook_vectors()))
+    tests = [str(HERE / f"{name}.test.mjs") for name in ("map", "weights", "codebook")]
     run = subprocess.run(
-        [NODE, "--test", str(HERE / "map.test.mjs"), str(HERE / "weights.test.mjs")],
+        [NODE, "--test", *tests],
         env={"REVI_VECTORS": str(tmp_path), "PATH": "/usr/bin:/bin"},
         capture_output=True,
         text=True,
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# pass 4" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 6" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
