@@ -1,6 +1,7 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
 encoders write here (so they never go stale): the exact map's and the pose stream's
-decoders, and the codebook that turns latents into an asset's weights."""
+decoders, the state stream's (camera, lights), and the codebook that turns latents into
+an asset's weights."""
 
 from __future__ import annotations
 
@@ -75,6 +76,27 @@ def pose_vectors() -> dict:
     return {"steps": {str(i): s for i, s in steps.items()}, "packets": packets, "latents": latents}
 
 
+def state_vectors() -> dict:
+    """Ten frames of an orbiting camera and two moving lights as the STATE stream codes
+    them (per-stream packets: intra, then deltas), and the vectors the Python decoder
+    gives back."""
+    from revi.codec.state import state_vector
+    from revi.codec.streams import StateDecoder, StateEncoder
+    from revi.scene.transforms import trs_matrices
+
+    encoder, decoder = StateEncoder(), StateDecoder()
+    packets, states = [], []
+    for f in range(10):
+        a = 0.05 * f
+        q = np.array([0.0, np.sin(a / 2), 0.0, np.cos(a / 2)])
+        camera = trs_matrices(np.array([4 * np.sin(a), 1.6, 4 * np.cos(a)]), q, np.ones(3))
+        lights = [np.array([1.0, 3.0 - 0.1 * f, 0.5, 40.0]), np.array([-2.0, 2.5, f, 10.0])]
+        packet = encoder.encode(state_vector(camera, lights), 100 + f)
+        packets.append(_b64(packet))
+        states.append(decoder.decode(packet, 100 + f).tolist())
+    return {"lights": 2, "first_frame": 100, "packets": packets, "states": states}
+
+
 def codebook_vectors() -> dict:
     """A PCA codebook of 40 weights fitted on correlated motion, as a MODEL chunk carries
     it (scikit-learn's components Fortran-ordered in it), and the weights the Python
@@ -114,6 +136,7 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "map.json").write_text(json.dumps(vectors()))
     (tmp_path / "weights.json").write_text(json.dumps(pose_vectors()))
     (tmp_path / "codebook.json").write_text(json.dumps(codebook_vectors()))
+    (tmp_path / "state.json").write_text(json.dumps(state_vectors()))
     tests = [str(HERE / f"{name}.test.mjs") for name in ("map", "weights", "codebook")]
     run = subprocess.run(
         [NODE, "--test", *tests],
@@ -123,4 +146,4 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# pass 6" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 7" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]

@@ -5,11 +5,27 @@ import { readFileSync } from "node:fs";
 import { join } from "node:path";
 import { test } from "node:test";
 
-import { FrameDecoder, WeightError } from "../../src/revi/web/weights.js";
+import { FrameDecoder, WeightDecoder, WeightError, stateFromVector } from "../../src/revi/web/weights.js";
 
 const folder = process.env.REVI_VECTORS;
 const vectors = folder ? JSON.parse(readFileSync(join(folder, "weights.json"), "utf8")) : null;
 const bytes = (b64) => new Uint8Array(Buffer.from(b64, "base64"));
+const states = folder ? JSON.parse(readFileSync(join(folder, "state.json"), "utf8")) : null;
+
+test("the state stream decodes to the camera and lights the Python decoder gives", { skip: !states }, () => {
+  const decoder = new WeightDecoder();
+  states.packets.forEach((packet, f) => {
+    const { values, frame } = decoder.decode(bytes(packet));
+    assert.equal(frame, states.first_frame + f);
+    assert.deepEqual(values, states.states[f]);
+    const view = stateFromVector(values, states.lights);
+    assert.equal(view.lights.length, 2);
+    assert.ok(Math.abs(Math.hypot(...view.quaternion) - 1) < 1e-3);
+  });
+  const fresh = new WeightDecoder();
+  assert.throws(() => fresh.decode(bytes(states.packets[1])), /previous frame is missing/);
+  assert.throws(() => stateFromVector([1, 2, 3], 2), /expected 15/);
+});
 
 test("every packet decodes to the latents the Python decoder gives", { skip: !vectors }, () => {
   const decoder = new FrameDecoder(vectors.steps);

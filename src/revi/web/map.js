@@ -7,6 +7,8 @@
 // order, range-coded with a probability adapted per context of 15 pixels (JBIG's
 // three-line template and five of the previous frame's map).
 
+import { crc32 } from "./checksums.js";
+
 export const CONTEXT_BITS = 15;
 export const CONTEXTS = 1 << CONTEXT_BITS;
 export const HEADER_BYTES = 20;
@@ -109,23 +111,6 @@ export function decodeBits(data, model, previous, h, w) {
     }
   }
   return out;
-}
-
-const CRC_TABLE = (() => {
-  const table = new Uint32Array(256);
-  for (let n = 0; n < 256; n++) {
-    let c = n;
-    for (let k = 0; k < 8; k++) c = c & 1 ? 0xedb88320 ^ (c >>> 1) : c >>> 1;
-    table[n] = c >>> 0;
-  }
-  return table;
-})();
-
-/** zlib's CRC-32 of `bytes`. */
-export function crc32(bytes) {
-  let c = 0xffffffff;
-  for (let i = 0; i < bytes.length; i++) c = CRC_TABLE[(c ^ bytes[i]) & 0xff] ^ (c >>> 8);
-  return (c ^ 0xffffffff) >>> 0;
 }
 
 /** One end of a map stream: decodes its packets in order, as revi.codec.mask does. */

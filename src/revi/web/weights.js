@@ -9,6 +9,8 @@
 // delta or linear-predicted from its own past, its residuals exp-Golomb coded under a
 // class of their running magnitude. Both ends carry that state from packet to packet.
 
+import { crc32, crcHqx } from "./checksums.js";
+
 const PROB_BITS = 11;
 const MOVE_BITS = 5;
 const TOP = 1 << 24;
@@ -85,16 +87,6 @@ function getValues(dec, ctx, d, classes = null) {
 }
 
 const bitLength = (s) => (s === 0 ? 0 : 32 - Math.clz32(s));
-
-/** CRC-16/CCITT with initial value 0 (Python's binascii.crc_hqx(data, 0)). */
-export function crcHqx(bytes) {
-  let crc = 0;
-  for (let i = 0; i < bytes.length; i++) {
-    crc ^= bytes[i] << 8;
-    for (let k = 0; k < 8; k++) crc = crc & 0x8000 ? ((crc << 1) ^ 0x1021) & 0xffff : (crc << 1) & 0xffff;
-  }
-  return crc;
-}
 
 /** One end of a pose stream: `steps` maps stream id -> its codebook's quantisation step. */
 export class FrameDecoder {
@@ -183,4 +175,58 @@ export class FrameDecoder {
     }
     return out;
   }
+}
+
+const WEIGHT_HEADER_BYTES = 18; // "RW", version, mode, d (u16), step (f32), frame, length
+
+/** One stream of per-stream packets (revi.codec.weights.WeightDecoder): the STATE
+ * stream's camera and lights. Each packet: an 18-byte header, the values (intra, or delta
+ * from the last packet's) coded as the frame packets' are with fresh contexts, a CRC-32. */
+export class WeightDecoder {
+  constructor() {
+    this.previous = null;
+  }
+
+  /** {values (an Array of Numbers), frame} of a packet (a Uint8Array). */
+  decode(packet) {
+    if (packet.length < WEIGHT_HEADER_BYTES + 4) throw new WeightError(`weight packet truncated: ${packet.length} bytes`);
+    const view = new DataView(packet.buffer, packet.byteOffset, packet.byteLength);
+    const body = packet.subarray(0, packet.length - 4);
+    const crc = view.getUint32(packet.length - 4, true);
+    if (packet[0] !== 0x52 || packet[1] !== 0x57 || packet[2] !== 1) {
+      throw new WeightError("not a REVI weight packet (bad magic or version)");
+    }
+    const mode = packet[3];
+    const d = view.getUint16(4, true);
+    const step = view.getFloat32(6, true);
+    const frame = view.getUint32(10, true);
+    const length = view.getUint32(14, true);
+    if (body.length !== WEIGHT_HEADER_BYTES + length) {
+      throw new WeightError(`weight packet truncated: payload ${body.length - WEIGHT_HEADER_BYTES} of ${length}`);
+    }
+    if (crc32(body) !== crc) throw new WeightError(`weight packet for frame ${frame} is corrupt (CRC mismatch)`);
+    let q = getValues(new RangeDecoder(body.subarray(WEIGHT_HEADER_BYTES)), contexts(), d);
+    if (mode === DELTA) {
+      if (!this.previous || this.previous.length !== d) {
+        throw new WeightError(`frame ${frame} is a delta but the previous frame is missing`);
+      }
+      q = q.map((v, j) => v + this.previous[j]);
+    }
+    this.previous = q;
+    return { values: q.map((v) => v * step), frame };
+  }
+}
+
+/** The STATE stream's vector as the view it is (revi.codec.state): the camera's position
+ * and rotation (a unit quaternion x, y, z, w), and each light's x, y, z, intensity. */
+export function stateFromVector(values, lights) {
+  if (values.length !== 7 + 4 * lights || !values.every(Number.isFinite)) {
+    throw new WeightError(`state vector has ${values.length} numbers, expected ${7 + 4 * lights}`);
+  }
+  const rest = values.slice(7);
+  return {
+    position: values.slice(0, 3),
+    quaternion: values.slice(3, 7),
+    lights: Array.from({ length: lights }, (_, i) => rest.slice(4 * i, 4 * i + 4)),
+  };
 }
