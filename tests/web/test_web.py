@@ -1,7 +1,7 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
 encoders write here (so they never go stale): the exact map's and the pose stream's
-decoders, the state stream's (camera, lights), and the codebook that turns latents into
-an asset's weights."""
+decoders, the state stream's (camera, lights), the codebook that turns latents into an
+asset's weights, and the chunks they arrive in."""
 
 from __future__ import annotations
 
@@ -76,6 +76,28 @@ def pose_vectors() -> dict:
     return {"steps": {str(i): s for i, s in steps.items()}, "packets": packets, "latents": latents}
 
 
+def wire_vectors() -> dict:
+    """Chunks of every type as the server packs them, and an END chunk's times."""
+    from revi.stream.wire import Chunk, ChunkType, ServerTimes
+
+    chunks = [Chunk(kind, 3 * kind, 1000 + kind, bytes(range(kind * 5))) for kind in ChunkType]
+    times = ServerTimes(0.5, 12.25, 15.0, 15.5)
+    return {
+        "chunks": [
+            {
+                "type": int(c.type),
+                "stream": c.stream,
+                "frame": c.frame,
+                "payload": _b64(c.payload),
+                "message": _b64(c.pack()),
+            }
+            for c in chunks
+        ],
+        "end": _b64(Chunk(ChunkType.END, 0, 7, times.pack()).pack()),
+        "times": [0.5, 12.25, 15.0, 15.5],  # float32 exactly
+    }
+
+
 def state_vectors() -> dict:
     """Ten frames of an orbiting camera and two moving lights as the STATE stream codes
     them (per-stream packets: intra, then deltas), and the vectors the Python decoder
@@ -137,7 +159,8 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "weights.json").write_text(json.dumps(pose_vectors()))
     (tmp_path / "codebook.json").write_text(json.dumps(codebook_vectors()))
     (tmp_path / "state.json").write_text(json.dumps(state_vectors()))
-    tests = [str(HERE / f"{name}.test.mjs") for name in ("map", "weights", "codebook")]
+    (tmp_path / "wire.json").write_text(json.dumps(wire_vectors()))
+    tests = [str(HERE / f"{n}.test.mjs") for n in ("map", "weights", "codebook", "wire")]
     run = subprocess.run(
         [NODE, "--test", *tests],
         env={"REVI_VECTORS": str(tmp_path), "PATH": "/usr/bin:/bin"},
@@ -146,4 +169,4 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# pass 7" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 8" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
