@@ -56,11 +56,8 @@ RUNS = (
     DemoRun("background-0.5", "client-background", 0.5, "orbit"),
     DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
 )
-PAPER_RUNS = (
-    DemoRun("background-0.5", "client-background", 0.5, "orbit"),
-    DemoRun("background-0.5-paper", "client-background", 0.5, "orbit", paper=True),
-    DemoRun("foreground-0.4-still", "client-foreground", 0.4, "still"),
-    DemoRun("foreground-0.4-still-paper", "client-foreground", 0.4, "still", paper=True),
+PAPER_RUNS = tuple(
+    r for run in RUNS for r in (run, replace(run, name=f"{run.name}-paper", paper=True))
 )
 # The embedded default: 6 s at 30 fps in 5 intervals of 1.2 s, 320x180 (four runs and a
 # Fig. 1 in 401 s here, the codebooks fitted once for all of them; 690-830 s when every

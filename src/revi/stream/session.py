@@ -132,11 +132,10 @@ class ServerSession:
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
             ("prices", options.prices, PRICES),
+            ("codec", codec, tuple(VIDEO_CODECS)),
         ):  # before seconds of rendering
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-        if codec not in VIDEO_CODECS:
-            raise ValueError(f"codec must be one of {list(VIDEO_CODECS)}, got {codec!r}")
         self.codec = codec
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
         self.full_cloud = full_cloud
