@@ -100,3 +100,45 @@ def test_an_interval_with_no_manifest_keeps_the_last_prediction(pair):
     assert second.interval == 1 and (second.client, second.server) == (first.client, first.server)
     assert second.predicted_kbps == first.predicted_kbps > 0
     assert second.predicted_c == first.predicted_c
+
+
+def test_a_frame_the_link_held_moves_the_rest_of_the_interval(stream_host, stream_server):
+    """Following the link with a server that takes moves: a frame that waited 3 periods
+    in the link asks, for the rest of the interval streaming now, for a split that fits
+    the rate it came at; the server's move changes the interval's record from its first
+    frame on, and its client time is measured on the frames of that split."""
+    server = stream_server("client-background", StreamOptions(crf=30))
+    welcome = server.welcome().model_copy(update={"moves": True})
+    options = PlayOptions("client-background", realtime=True, follow_link=True)
+    pipe = ClientPipeline(welcome, stream_host.scene, options)
+    try:
+        for chunk in server.model_chunks():
+            pipe.add_model(chunk)
+        _start(server, pipe)  # no bound on the link yet: the full cloud
+        assert pipe.active.client == []
+        period = 1 / welcome.fps
+        for frame in (0, 1):
+            for chunk in server.frame_chunks(frame):
+                record = pipe.on_chunk(chunk)
+            record.due_s = frame * period
+            waited = 3 * period if frame == 1 else 0.0  # the link held frame 1
+            record.arrival_s = record.due_s + record.server_times.send_ms / 1000 + waited
+            move = pipe.on_arrival(record)
+            assert (move is None) == (frame == 0)
+        assert move.move and move.interval == 0 and move.client
+        assert pipe.link.budget < pipe.manifest.full_cloud_kbps
+        assert pipe.on_arrival(record) is None  # one move an interval
+        server.apply(move)
+        moved = server.begin_interval(0).model_copy(update={"start": 2})
+        pipe.on_accepted(moved)
+        for frame in (2, 3):
+            for chunk in server.frame_chunks(frame):
+                pipe.on_chunk(chunk)
+        rec = pipe.intervals[0]
+        assert rec.moved_at == 2 and rec.client == tuple(move.client)
+        assert [f.client for f in pipe.frames] == [(), (), *[tuple(move.client)] * 2]
+        pipe.on_interval_end(0)
+        assert rec.measured_c > 0  # frames 2 and 3 drew; frames 0 and 1 did not
+    finally:
+        server.close()
+        pipe.close()

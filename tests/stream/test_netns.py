@@ -33,11 +33,14 @@ RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # every other interval (3 excursions). That is the open "Bits" issue's (first prices of
 # a set), not the link's; at 2 fps no run here showed it.
 MOST_FPS = {"bandwidth-cut": 2}
-# The bandwidth fault's recovery: the link meter measures the narrower link over the
-# interval it bites, and the next manifest moves the split; the queue the bite left
-# drains over that next interval (measured: 2 late frames in it, then none). Its server
-# probes at each interval's start (tests/fixtures/calibrate.py's PRICED_AT_START).
+# The bandwidth fault's recovery: the first frame the narrower link holds moves the
+# rest of its interval to the client (a move), the server having dropped the frames
+# that would have queued behind it; at worst the interval's end measures the link and
+# the next manifest moves the split.
 RECOVERY_INTERVALS, EXCURSION_INTERVALS = 2, 2
+# Every fault, from its start on: at most this share of the frames late (those the
+# server dropped included), and the frames shown score this VMAF on average.
+LATE_SHARE, VMAF_AFTER = 0.05, 90.0
 
 
 @pytest.fixture(scope="module")
@@ -72,12 +75,14 @@ def test_a_network_fault_is_measured_and_survived(pair, scenes, calibration, tmp
     report = netns.run_fault(pair, scene, tmp_path / "play", fault, at)
     print(f"\n{fault}: {json.dumps(report)}")
     assert report["applied_at_interval"] == at
-    # Before the fault, at the calibrated rate: at most the frame of each interval's
-    # start late (priced there, its pause; beside the frames, none was in any run), none
-    # behind it.
+    # Before the fault, at the calibrated rate: at most a frame an interval late (none
+    # was in any run, priced beside the frames).
     late = report["late_by_interval"]
     base = max(late[1:at])
     assert base <= 1, f"the calibrated rate was not kept before the fault: {report}"
+    after = report["frames_after_fault"]
+    assert report["late_frames_after_fault"] <= LATE_SHARE * after, report
+    assert report["vmaf_after_fault"] >= VMAF_AFTER, report
     if fault == "bandwidth-cut":
         # The narrower link bit (at the first interval whose stream it could not carry:
         # the split the client had may fit it), the link meter measured it over that

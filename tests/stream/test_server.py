@@ -11,6 +11,7 @@ from aiohttp import web
 from revi.stream.manifest import ErrorMessage, Hello, Welcome, parse_control
 from revi.stream.server import Server, ServerConfig
 from revi.stream.session import StreamOptions
+from revi.stream.wire import ChunkType
 from tests.fixtures.attack import ws_frame
 
 
@@ -293,3 +294,60 @@ def test_a_client_that_stops_reading_loses_its_session_at_the_send_timeout(strea
     ended = [r.getMessage() for r in caplog.records if " ended: " in r.getMessage()]
     assert ended and ended[-1].endswith("client stopped reading"), ended
     assert held < 5.0, held
+
+
+async def _moved(scene_dir) -> tuple[Welcome, list]:
+    """A realtime session priced beside its frames, on the full cloud, whose client asks
+    after frame 1 to move everything to itself for the rest of interval 0."""
+    from revi.control.split import MODE_ORDER
+    from revi.stream.manifest import Accepted, Bye, Manifest, Request
+    from revi.stream.wire import unpack
+
+    options = StreamOptions(rate="scene", prices="live", live_pricing=True)
+    order = MODE_ORDER["client-background"]
+    seen: list = []  # ("accepted", start, client) and ("frame", frame, chunk kinds)
+    async with _serving(scene_dir, options) as (_, url), aiohttp.ClientSession() as http:
+        ws = await http.ws_connect(url, max_msg_size=0)
+        await ws.send_str(Hello(mode="client-background", realtime=True, pace=4).model_dump_json())
+        welcome, _ = await _first_message(ws)
+        ids, kinds = [a.id for a in welcome.assets], set()
+        while True:
+            msg = await ws.receive(timeout=300)
+            if msg.type == aiohttp.WSMsgType.BINARY:
+                chunk = unpack(msg.data)
+                if chunk.type == ChunkType.END:
+                    seen.append(("frame", chunk.frame, kinds))
+                    kinds = set()
+                    if chunk.frame == 1:
+                        everything = Request(
+                            interval=0, client=ids, server=[], order=order, move=True
+                        )
+                        await ws.send_str(everything.model_dump_json())
+                elif chunk.type != ChunkType.MODEL:
+                    kinds.add(chunk.type)
+                continue
+            message = parse_control(msg.data)
+            if isinstance(message, Manifest):  # the full cloud, every interval
+                cloud = Request(interval=message.interval, client=[], server=ids, order=order)
+                await ws.send_str(cloud.model_dump_json())
+            elif isinstance(message, Accepted):
+                seen.append(("accepted", message.start, message.client))
+            elif isinstance(message, Bye):
+                break
+        await ws.close()
+    return welcome, seen
+
+
+def test_a_move_takes_the_rest_of_the_interval_from_the_next_frame(stream_scene):
+    """A move (a request for the rest of the interval streaming now) is taken at the
+    next frame the server makes: an accepted message names that frame, and from it on
+    the server sends no video, everything being on the client."""
+    welcome, seen = _run(_moved(stream_scene))
+    assert welcome.moves
+    starts = [(i, s) for i, (kind, s, client) in enumerate(seen) if kind == "accepted" and s]
+    assert len(starts) == 1, seen
+    at, start = starts[0]
+    assert 2 <= start < welcome.interval and seen[at][2] == [a.id for a in welcome.assets]
+    frames = {f: kinds for kind, f, kinds in seen if kind == "frame"}
+    video = {f for f, kinds in frames.items() if ChunkType.VIDEO in kinds}
+    assert {0, 1} <= video and not video & set(range(start, welcome.interval)), seen

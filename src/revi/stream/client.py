@@ -93,6 +93,7 @@ class IntervalRecord:
     rate_encodes: int = 0
     rate_ms: float = 0.0
     link_kbps: float = 0.0  # follow_link: the budget after this interval (0: unbounded)
+    moved_at: int | None = None  # a move: the first frame on the split it moved to
 
 
 class ClientPipeline:
@@ -142,6 +143,8 @@ class ClientPipeline:
         self.bye: Bye | None = None  # the server's last word: its CPU, its drops
         self._pending: list[Chunk] = []
         self._last: dict[ChunkType, object] = {}  # the video and map last received
+        self.moved: int | None = None  # the interval of the last move asked for
+        self._move_prediction = (0.0, 0.0)  # its client time and kbps, as priced
 
     def resume(self, welcome: Welcome) -> None:
         """The session goes on at `welcome.resumed_at` after a dropped connection: the
@@ -244,9 +247,53 @@ class ClientPipeline:
         )
         return self.request
 
+    def on_arrival(self, record: FrameRecord) -> Request | None:
+        """Realtime, following the link, with a server that takes moves: a move when
+        `record`'s arrival says the link cannot carry the stream now (`LinkMeter.frame`):
+        the controller decides again at the lower budget, on the latest manifest, for
+        the rest of the interval (one move an interval). Waiting for the interval's end
+        made every frame of it late (the netns bandwidth cut: 8 of 8)."""
+        times, active, m = record.server_times, self.active, self.manifest
+        if self.link is None or not self.welcome.moves or times is None or m is None:
+            return None
+        if record.arrival_s is None or record.due_s is None or self.moved == active.interval:
+            return None
+        on_split = [
+            f
+            for f in self.frames
+            if f.interval == record.interval and f.client == record.client and not f.dropped
+        ]
+        stream = kbps(sum(sum(f.bytes.values()) for f in on_split), len(on_split), self.welcome.fps)
+        before = self.frames[-2] if len(self.frames) > 1 else None
+        budget = self.link.frame(
+            sum(record.bytes.values()),
+            record.arrival_s - record.due_s - times.send_ms / 1000,
+            before is not None and before.dropped and before.interval == record.interval,
+            stream,
+            self.options.pace or self.welcome.fps,
+        )
+        if budget is None:
+            return None
+        self.control.clamp(budget / m.full_cloud_kbps)
+        split = self.control.decide(self._estimates(m), m.full_cloud_kbps, m.c_fixed)
+        if set(split.client_ids) == set(active.client):
+            return None
+        self.moved = active.interval
+        c = set_time(self._estimates(m), split.client_ids, self.control.order, m.c_fixed)
+        self._move_prediction = (c, split.predicted_kbps)
+        return Request(
+            interval=active.interval,
+            client=list(split.client_ids),
+            server=list(split.server_ids),
+            order=split.order,
+            d={a.id: a.d for a in m.assets if a.id in split.client_ids and a.d},
+            move=True,
+        )
+
     def on_accepted(self, accepted: Accepted) -> None:
         """The server's word on the split; a kept split (a refused or late request) is
-        what the frames follow, so the record follows it too."""
+        what the frames follow, so the record follows it too. A move (`start` set)
+        changes the split of the interval streaming now from that frame on."""
         self.active = accepted
         w = self.welcome
         self.view = split_view(
@@ -259,6 +306,13 @@ class ClientPipeline:
             w.static_shadows,
         )
         split = (tuple(accepted.client), tuple(accepted.server))
+        if accepted.start is not None:
+            rec = next((r for r in self.intervals if r.interval == accepted.interval), None)
+            if rec is not None:
+                rec.client, rec.server = split
+                rec.moved_at = accepted.start
+                rec.predicted_c, rec.predicted_kbps = self._move_prediction
+            return
         rec = self.intervals[-1] if self.intervals else None
         if rec is None or rec.interval != accepted.interval:
             m = self.manifest  # None: a full-cloud stream, which has no manifests
@@ -309,7 +363,10 @@ class ClientPipeline:
         rec.measured_kbps = kbps(sum(sum(f.bytes.values()) for f in frames), n, fps)
         if self.welcome.full_cloud:  # nothing to decide: the client draws nothing
             return
-        rec.measured_c = float(np.mean([f.client_ms for f in frames])) / rec.full_render_ms
+        # A moved interval's client time: its frames on the split it moved to, the one
+        # the record names (the adapter learns from what that split cost).
+        drawn = [f for f in frames if rec.moved_at is None or f.frame >= rec.moved_at] or frames
+        rec.measured_c = float(np.mean([f.client_ms for f in drawn])) / rec.full_render_ms
         rec.weights_kbps = kbps(sum(f.bytes.get(ChunkType.WEIGHTS, 0) for f in frames), n, fps)
         if self.link is not None:
             timed = [f for f in frames if f.arrival_s is not None]

@@ -17,6 +17,11 @@ interval start after they are ready. With a manifest every r
 intervals (`revi serve --refresh r`) the pricing of interval i+r starts at i's frames and
 has r intervals to finish. The client therefore decides an interval before it has seen
 all of the one before: its feedback is an interval older than in virtual time.
+
+The send queue is bounded (`revi.stream.backlog`): a frame is not made while the link
+still holds one sent long before. Within an interval the client may ask for a move (a
+request for the rest of it), taken at the next frame made: a narrowed link moves work to
+the client within a few frames, not at the next interval.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import time
 from dataclasses import dataclass
 
 from revi.measure.rate import RateChoice
+from revi.stream.backlog import SendBacklog
 from revi.stream.manifest import Accepted, Request
 from revi.stream.negotiation import RequestedSplit, RequestError
 from revi.stream.probe import Probe
@@ -43,6 +49,7 @@ class _Prepared:
 
     split: RequestedSplit
     rate: RateChoice
+    asked: float  # when its request came (loop time): a move after it supersedes it
 
 
 class Cpu:
@@ -64,13 +71,25 @@ class Cpu:
 
 class LiveStream:
     def __init__(
-        self, server, ws, session: ServerSession, pace: float | None = None, beside: bool = True
+        self,
+        server,
+        ws,
+        session: ServerSession,
+        pace: float | None = None,
+        beside: bool = True,
+        transport=None,
     ):
         """`server`: the `revi.stream.server.Server` whose render thread, pricer and
         sends the stream uses; `pace`: frames per second (default: the scene's fps);
         `beside`: the next interval priced beside the frames (else the server prices it
-        at the interval's start, on the frames' path, and reads nothing during frames)."""
+        at the interval's start, on the frames' path, and reads nothing during frames:
+        no moves either); `transport`: the connection's, whose send queue bounds the
+        frames' (`SendBacklog`)."""
         self.server, self.ws, self.session = server, ws, session
+        self.backlog = SendBacklog(transport)
+        self.move: Request | None = None  # the client's latest move, not yet taken
+        self.moved_at = -float("inf")  # when the last move was taken (loop time)
+        self.moves = 0  # moves taken
         self.beside = beside
         self.loop = asyncio.get_running_loop()
         self.period = 1.0 / (pace or session.fps)
@@ -79,6 +98,7 @@ class LiveStream:
         self.missed = 0  # intervals whose split or CRF was not ready at their first frame
         self.requests: asyncio.Queue = asyncio.Queue()
         self.reader: asyncio.Task | None = None
+        self.watcher: asyncio.Task | None = None
         self.prepared: tuple[int, asyncio.Task] | None = None  # (its interval, its pricing)
         self.priced: tuple[tuple[int, ...], Probe] | None = None  # the last probe: frames, prices
         self.kept = False  # the client's last request asked for the split streaming then
@@ -103,11 +123,31 @@ class LiveStream:
                     log.warning("session %s: pricing failed: %r", self.session.id, task)
                 else:
                     ready = task.result()
+        if self.move is not None and await self._take_move(index):
+            ready = None  # a move that came after the last interval's frames: it stands
+        if ready is not None and ready.asked < self.moved_at:
+            ready = None  # asked for before the client moved: the move stands
         rate = self.session.kept_rate()
         if ready is not None:
             self.session.adopt(ready.split, index)
             rate = ready.rate
         return await self.server.worker.run(self.session.begin_interval, index, rate)
+
+    async def _take_move(self, index: int) -> bool:
+        """The client's pending move, from interval `index` on (the rest of it, or all
+        of it at its start): whether the split changed."""
+        request, self.move = self.move, None
+        try:
+            split = self.session.check(request)
+        except RequestError as err:
+            await self.server.send_error(self.ws, err.code, str(err))
+            return False
+        if split == self.session.split:
+            return False
+        self.session.adopt(split, index)
+        self.moved_at = self.loop.time()
+        self.moves += 1
+        return True
 
     async def frames(self, index: int, first: int, end: int, sent: dict[str, int]) -> None:
         """Interval `index`'s frames at their due times, the next manifest's interval
@@ -115,6 +155,8 @@ class LiveStream:
         intervals, the pricing has r intervals to finish in)."""
         if self.beside and self.reader is None:  # the client's messages read as they come
             self.reader = asyncio.create_task(self._read())
+        if self.watcher is None:  # the link's deliveries, as they come
+            self.watcher = asyncio.create_task(self.backlog.watch())
         late = self.start is not None and self.loop.time() > self._due(first) + self.period
         if self.start is None or (late and not self.beside):
             # The stream's clock starts with its first frame, and an interval start priced
@@ -135,14 +177,25 @@ class LiveStream:
             due = self._due(frame)
             await asyncio.sleep(max(0.0, due - self.loop.time()))
             self._check_reader()
-            if self.loop.time() > due + self.period:  # it cannot be on time
+            # It cannot be on time: it is late already, or the link still holds a frame
+            # sent long ago (it would queue behind it).
+            now = self.loop.time()
+            if now > due + self.period or self.backlog.held(now, self.period):
                 self.dropped += 1
                 continue
             cpu = time.process_time()
+            if self.move is not None and await self._take_move(index):
+                # The rest of the interval on the client's new split, from this frame on:
+                # fresh encoders (the split's first frame is a keyframe), the CRF kept.
+                accepted = await self.server.worker.run(
+                    session.begin_interval, index, session.kept_rate()
+                )
+                await self.server.send(self.ws, accepted.model_copy(update={"start": frame}))
             made = await self.server.worker.run(session.produce, frame)
             self.frames_cpu += time.process_time() - cpu
             for chunk in made.chunks(due, self.loop.time()):
                 await self.server.send_chunk(self.ws, chunk, sent)
+            self.backlog.mark(due, self.loop.time())
 
     async def _prepare(self, index: int, upcoming: int) -> _Prepared | None:
         """Price interval `upcoming` from interval `index`'s first frames (once they have
@@ -171,15 +224,16 @@ class LiveStream:
         except RequestError as err:
             await server.send_error(self.ws, err.code, str(err))
             return None
+        asked = self.loop.time()
         self.kept = split == session.split
         if self.kept:  # the split streaming now: its CRF goes on
-            return _Prepared(split, session.kept_rate())
+            return _Prepared(split, session.kept_rate(), asked)
         view = session.view_of(split)
         job = session.rate_job(view, list(frames), split.d, measured.full_frames)
         rate = job if isinstance(job, RateChoice) else None
         if rate is None:
             rate = await asyncio.wrap_future(server.pricer.submit(job, session.id))
-        return _Prepared(split, rate)
+        return _Prepared(split, rate, asked)
 
     def _within_share(self) -> bool:
         """Whether the pricer's CPU for this session (its jobs answered so far) is within
@@ -208,14 +262,18 @@ class LiveStream:
 
     async def _read(self) -> None:
         """The client's messages as they come: requests (or what failed to parse as one)
-        to the queue; a close or a lost connection ends the reader and, at the next
-        frame, the stream."""
+        to the queue, a move to be taken at the next frame (the latest one: it has seen
+        the most); a close or a lost connection ends the reader and, at the next frame,
+        the stream."""
         while True:
             try:
                 message = await self.server.receive(self.ws, Request, timeout=None)
             except ProtocolError as err:
                 message = err
-            await self.requests.put(message)
+            if isinstance(message, Request) and message.move:
+                self.move = message
+            else:
+                await self.requests.put(message)
 
     def _check_reader(self) -> None:
         if self.reader is not None and self.reader.done() and not self.reader.cancelled():
@@ -233,6 +291,6 @@ class LiveStream:
         return await self.loop.run_in_executor(None, pricer.settle, self.session.id, SETTLE)
 
     def close(self) -> None:
-        for task in (self.reader, self.prepared[1] if self.prepared else None):
+        for task in (self.reader, self.watcher, self.prepared[1] if self.prepared else None):
             if task is not None:
                 task.cancel()

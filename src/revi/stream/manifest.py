@@ -155,6 +155,11 @@ class Welcome(_Message):
         description="whether static assets' shadows fall on dynamic ones in this clip; if "
         "not, a client that draws no static asset does not cast them",
     )
+    moves: bool = Field(
+        False,
+        description="realtime: the server takes a move (a request for the rest of the "
+        "interval streaming now) at its next frame",
+    )
 
 
 class Request(_Message):
@@ -164,6 +169,11 @@ class Request(_Message):
     server: list[str] = Field(description="assets the server renders")
     order: Order
     d: dict[str, int] = Field(default_factory=dict, description="latent size per client asset")
+    move: bool = Field(
+        False,
+        description="realtime: for the rest of `interval`, the one streaming now (a link "
+        "that narrowed within it), not for an interval to come",
+    )
 
 
 class Accepted(_Message):
@@ -176,6 +186,9 @@ class Accepted(_Message):
     crf: int = Field(ge=0, le=51, description="the server layer's CRF this interval")
     rate_encodes: int = Field(0, ge=0, description="encodes the layer's CRF search took")
     rate_ms: float = Field(0.0, ge=0, description="what the CRF search cost the server, ms")
+    start: int | None = Field(
+        None, ge=0, description="a move: the first frame on this split (None: the interval's)"
+    )
 
 
 class Ack(_Message):

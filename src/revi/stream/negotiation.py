@@ -111,8 +111,10 @@ def peer_names(names) -> str:
 
 
 def validate_request(m: Manifest | None, request: Request) -> RequestedSplit:
-    """The request as a checked split; RequestError if it does not fit manifest `m`."""
-    if m is None or request.interval != m.interval:
+    """The request as a checked split; RequestError if it does not fit manifest `m`. A
+    move (the rest of the interval streaming now) is checked against the latest offer,
+    whichever interval it priced: every manifest of a session offers the same assets."""
+    if m is None or (request.interval != m.interval and not request.move):
         raise RequestError(
             "wrong-interval",
             f"request for interval {request.interval}, "

@@ -306,6 +306,8 @@ async def _handle_all(ws, pipe: ClientPipeline, log: MetricsLog, inbox, frames) 
                 )
                 if playout is None:
                     await ws.send_str(Ack(frame=record.frame).model_dump_json())
+                elif (move := pipe.on_arrival(record)) is not None:
+                    await ws.send_str(move.model_dump_json())
             continue
         message = parse_control(msg.data)
         if isinstance(message, Manifest):

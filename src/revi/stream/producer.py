@@ -67,14 +67,21 @@ class FrameProducer:
         self.render_seconds: list[float] = []
         self.view: SplitView | None = None
         self.d: dict[str, int] = {}
+        self.crf: int | None = None
 
-    def start_interval(self, view: SplitView, d: dict[str, int], crf: int) -> None:
+    def start_interval(
+        self, view: SplitView, d: dict[str, int], crf: int, go_on: bool = False
+    ) -> None:
         """The interval's split and the server layer's CRF. The video (and coded mask)
         start on fresh encoders, from a keyframe, as the measurement core's encodes of
         the interval do (`revi.measure.rate.CompositeFrames.shown`), so the stream is the
         one whose composite the server scored; the decoder takes the keyframe's headers
-        as a clean restart."""
-        self.view, self.d = view, d
+        as a clean restart. `go_on`: a split and CRF the same as the last interval's go
+        on in the same encoders, without a keyframe (a live stream's)."""
+        if go_on and (view, crf) == (self.view, self.crf):
+            self.d = d
+            return
+        self.view, self.d, self.crf = view, d, crf
         w, h = self.renderer.size
         fps = self.host.scene.fps
         self.encoders[ChunkType.VIDEO] = VideoEncoder(w, h, fps, self.recipe.with_crf(crf))

@@ -232,7 +232,7 @@ class Server:
                 self.admitted += 1
                 admitted, name = True, f"s{next(self._ids)}"
                 session = await self._set_up(ws, hello, name)
-            await self._run(ws, session, hello, progress, cpu)
+            await self._run(ws, session, hello, progress, cpu, request.transport)
         except _Gone:
             reason = "client left before its welcome"
         except _Closed:
@@ -297,6 +297,7 @@ class Server:
                 hello.full_cloud,
                 self.memo,
                 hello.codecs[0],  # this server encodes every codec a hello may name
+                hello.realtime,
             )
 
         self.setting_up += 1
@@ -349,7 +350,9 @@ class Server:
         self.sessions.pop(session.id, None)
         await self.worker.run(session.close)
 
-    async def _run(self, ws, session: ServerSession, hello: Hello, progress, cpu: Cpu) -> None:
+    async def _run(
+        self, ws, session: ServerSession, hello: Hello, progress, cpu: Cpu, transport=None
+    ) -> None:
         """Stream the session from interval `progress.interval` (0, or where a resumed one
         goes on: the welcome again, no models, every encoder restarted on a keyframe);
         `progress.interval` follows the interval being sent. Every welcome carries a new
@@ -359,6 +362,9 @@ class Server:
         welcome = session.welcome().model_copy(
             update={"resume_token": token, "grace": self.config.grace}
         )
+        # Live pricing reads the client's messages beside the frames: a move among them.
+        beside = hello.realtime and session.options.live_pricing and not session.full_cloud
+        welcome = welcome.model_copy(update={"moves": beside})
         if first_interval:
             welcome = welcome.model_copy(update={"resumed_at": first_interval})
             await self.worker.run(session.restart_streams)
@@ -369,8 +375,7 @@ class Server:
                 await self.send_bytes(ws, chunk.pack())
         stream = None
         if hello.realtime:
-            beside = session.options.live_pricing and not session.full_cloud
-            stream = LiveStream(self, ws, session, hello.pace, beside)
+            stream = LiveStream(self, ws, session, hello.pace, beside, transport)
         if stream is not None and self.pricer is not None:  # part of the setup, not live
             await asyncio.get_running_loop().run_in_executor(
                 None, self.pricer.ready.wait, PRICER_START

@@ -55,6 +55,16 @@ __all__ = ["RequestError", "ServerSession", "StreamOptions"]
 SERVER_RATES = ("composite", "scene")
 
 
+# A live stream's keyframes come every this many intervals (a virtual-time session's
+# every interval, where each interval's CRF search scores it from one): a keyframe is
+# about 3x a P-frame (4,010 against 1,200-1,500 bytes on the netns scene), and the netns
+# bandwidth cut, made at an interval's start, met one: 3 s on its 1.3 KB/s link, six frame
+# periods, so five frames late before any reaction could help. Game streamers send
+# keyframes on demand only; a resumed session, a new split or a new CRF still starts
+# from one.
+LIVE_GOP_INTERVALS = 8
+
+
 @dataclass
 class StreamOptions:
     target_vmaf: float = 95.0
@@ -120,6 +130,7 @@ class ServerSession:
         full_cloud: bool = False,
         memo: SetupMemo | None = None,
         codec: str = "hevc",
+        realtime: bool = False,
     ):
         """The session's setup: seconds of rendering and encoding (run it off the event
         loop: revi.stream.server does). `renderers`: a pool to borrow the renderer from
@@ -127,7 +138,9 @@ class ServerSession:
         stream, the baseline (everything at the visually-lossless CRF; no probe, no
         manifests). `memo`: the server's `SetupMemo`, so that what every session of
         the scene measures alike at its setup is measured once. `codec`: the video's, as the
-        hello chose it (`revi.codec.video.VIDEO_CODECS`)."""
+        hello chose it (`revi.codec.video.VIDEO_CODECS`). `realtime`: a live stream, whose
+        keyframes come every `LIVE_GOP_INTERVALS` intervals, not every interval, and whose
+        encoders go on across intervals that keep the split and CRF."""
         for name, value, allowed in (
             ("mask", options.mask, MASK_METHODS),
             ("rate", options.rate, SERVER_RATES),
@@ -136,7 +149,7 @@ class ServerSession:
         ):  # before seconds of rendering
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
-        self.codec = codec
+        self.codec, self.realtime = codec, realtime
         self.host, self.id, self.mode, self.options = host, session_id, mode, options
         self.full_cloud = full_cloud
         self.fps = host.scene.fps
@@ -157,7 +170,8 @@ class ServerSession:
             ("shadows",), lambda: static_shadows_reach(host, self.renderer)
         )
         first = probe_frames(*host.intervals()[0])
-        recipe = Recipe(VIDEO_CODECS[self.codec], options.preset, gop=host.scene.spec.interval)
+        gop = host.scene.spec.interval * (LIVE_GOP_INTERVALS if self.realtime else 1)
+        recipe = Recipe(VIDEO_CODECS[self.codec], options.preset, gop=gop)
         crf = options.crf
         if crf is None:  # visually lossless on the whole scene's first frames
             target = options.target_vmaf + options.vmaf_margin
@@ -358,7 +372,7 @@ class ServerSession:
             choice = self.layer_rate(view, probe_frames(int(frames[0]), int(frames[-1]) + 1))
         self.layer_crf = choice.crf
         self.rate_log.append(choice)
-        self.producer.start_interval(view, split.d, choice.crf)
+        self.producer.start_interval(view, split.d, choice.crf, go_on=self.realtime)
         return Accepted(
             interval=index,
             client=list(split.client),
