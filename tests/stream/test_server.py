@@ -91,7 +91,7 @@ def test_a_message_larger_than_the_protocol_needs_closes_the_connection(stream_s
 
 
 async def _reset_mid_session(scene_dir, monkeypatch) -> None:
-    async def reset(self, ws, session, hello, progress, cpu):
+    async def reset(self, ws, session, hello, progress, cpu, transport=None):
         progress.token = "its-token"  # its welcome went out: it can be resumed
         raise ConnectionResetError("Cannot write to closing transport")
 

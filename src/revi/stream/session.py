@@ -82,9 +82,8 @@ class StreamOptions:
     # or "alone" (each asset alone on grey, the paper's).
     prices: str = "marginal"  # or "live": marginal, refreshed a few sets an interval
     # Realtime: price the next interval beside the frames, in the pricer process, so that
-    # no interval starts with a pause. Off by default: the "live" prices it implies would
-    # price virtual-time sessions too, and under a bandwidth cut its manifest queues
-    # behind the frames (README, "Streaming your own scene").
+    # no interval starts with a pause, and take the client's moves. Off by default: the
+    # "live" prices it implies would price virtual-time sessions too.
     live_pricing: bool = False
     # Priced beside the frames, the next manifest's pricing starts only while the
     # pricer's CPU for the session is at most this share of the frames' (the server's
