@@ -1,8 +1,9 @@
 """`revi serve`: the REVI server over WebSocket (aiohttp).
 
-One route, GET /session (a WebSocket). The handshake must carry
-`Authorization: Bearer TOKEN` when the server has a token; otherwise it answers HTTP 401
-and never upgrades. Each connection is a session with its own renderer, encoders and
+GET /session is the session (a WebSocket); the browser page and the scene's files are
+served beside it (`revi.stream.page`). The handshake must carry `Authorization: Bearer
+TOKEN` when the server has a token (a browser: the subprotocol `revi.token.TOKEN`);
+otherwise it answers HTTP 401 and never upgrades. Each connection is a session with its own renderer, encoders and
 split. The sessions' blocking work (setup: renderer, CRF search, probe; manifests and
 frames) runs on one render thread, so the event loop stays free: a client that connects
 while another session is being set up is answered at once. One thread, not one per
@@ -36,6 +37,7 @@ from revi.render.pool import RendererPool
 from revi.scene.errors import printable
 from revi.stream.live import Cpu, LiveStream
 from revi.stream.manifest import Ack, Bye, ErrorMessage, Hello, IntervalEnd, Request, parse_control
+from revi.stream.page import Page
 from revi.stream.pricer import Pricer
 from revi.stream.session import RequestError, ServerSession, SetupMemo, StreamOptions
 from revi.stream.wire import HEARTBEAT, Chunk, ProtocolError
@@ -62,6 +64,7 @@ MAX_SETUPS = 4
 REFUSAL_DELAY, REFUSAL_MAX, REFUSAL_WINDOW = 0.05, 2.0, 60.0  # seconds
 REFUSAL_PEERS = 10_000  # addresses remembered, at most
 PRICER_START = 120.0  # seconds a live session waits for the pricer to load, at most
+TOKEN_PROTOCOL = "revi.token."  # a browser's token, as a WebSocket subprotocol
 log = logging.getLogger("revi.stream.server")
 
 
@@ -187,6 +190,7 @@ class Server:
     def app(self) -> web.Application:
         app = web.Application()
         app.router.add_get("/session", self.handle)
+        Page(self.config.scene_dir, self._authorised, self.refusals.refuse).add_routes(app)
         return app
 
     def runner(self) -> web.AppRunner:
@@ -196,15 +200,24 @@ class Server:
         )
 
     def _authorised(self, request: web.Request) -> bool:
+        """Whether `request` carries the token: `Authorization: Bearer TOKEN`, or (a
+        browser's WebSocket, which cannot set headers) the subprotocol
+        `revi.token.TOKEN` beside `revi`."""
         if self.config.token is None:
             return True
         given = request.headers.get("Authorization", "")
-        return hmac.compare_digest(given.encode(), f"Bearer {self.config.token}".encode())
+        if hmac.compare_digest(given.encode(), f"Bearer {self.config.token}".encode()):
+            return True
+        expected = f"{TOKEN_PROTOCOL}{self.config.token}".encode()
+        offered = request.headers.get("Sec-WebSocket-Protocol", "").split(",")
+        return any(hmac.compare_digest(p.strip().encode(), expected) for p in offered)
 
     async def handle(self, request: web.Request) -> web.StreamResponse:
         if not self._authorised(request):
             return await self.refusals.refuse(request, "missing or wrong session token")
-        ws = web.WebSocketResponse(max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=self.config.heartbeat)
+        ws = web.WebSocketResponse(
+            max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=self.config.heartbeat, protocols=("revi",)
+        )
         await ws.prepare(request)
         cpu = Cpu()
         session, name, admitted, lost = None, "-", False, False
@@ -570,10 +583,14 @@ def serve(config: ServerConfig) -> None:
         )
         port = listening.sockets[0].getsockname()[1]
         scheme = "wss" if tls else "ws"
+        # The page a person opens in a browser (its fragment carries the token, which
+        # the browser never sends to the server: add `#token=...` when there is one).
+        page = f"{'https' if tls else 'http'}://{config.host}:{port}/"
         print(
             json.dumps(
                 {
                     "listening": f"{scheme}://{config.host}:{port}/session",
+                    "page": page + ("#token=TOKEN" if config.token else ""),
                     "scene": server.host.scene.spec.name,
                 }
             ),

@@ -1,0 +1,108 @@
+// The REVI page: a session with `revi serve` from the browser. For now the plain full
+// cloud over H.264 (the whole frame as video, decoded by WebCodecs and drawn on the
+// canvas), in real time; the page's split (three.js drawing the client's set) is next.
+// The token comes in the URL's fragment (#token=...), which the browser never sends to a
+// server; the WebSocket carries it as a subprotocol. What the page measured goes into
+// #result as JSON, and the title becomes "done" (or "error") at the end: what a test
+// waits on.
+
+import { ChunkType, unpack } from "./wire.js";
+import { VideoStream } from "./video.js";
+
+const token = new URLSearchParams(location.hash.slice(1)).get("token");
+// ?pace=N: frames a second (default: the scene's), for a machine that cannot draw at it.
+const pace = Number(new URLSearchParams(location.search).get("pace")) || null;
+const canvas = document.getElementById("view");
+const context = canvas.getContext("2d");
+const hud = document.getElementById("hud");
+const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], stalls: 0, errors: [] };
+
+function median(values) {
+  if (!values.length) return 0;
+  const sorted = [...values].sort((a, b) => a - b);
+  return sorted[Math.floor(sorted.length / 2)];
+}
+
+function showHud(welcome) {
+  const seconds = Math.max(result.frames, 1) / (pace || welcome.fps);
+  const streamed = Object.entries(result.bytes).filter(([kind]) => kind !== "model");
+  const rows = streamed.map(
+    ([kind, bytes]) => `<tr><td>${kind}</td><td class="n">${((8 * bytes) / 1000 / seconds).toFixed(1)} kbps</td></tr>`,
+  );
+  hud.innerHTML = `<b>${welcome.scene}</b> ${welcome.width}x${welcome.height}, ${welcome.fps} fps<br>
+    full cloud, ${welcome.video.codec}<br>
+    <table>${rows.join("")}
+    <tr><td>frames</td><td class="n">${result.frames} / ${welcome.frames} at ${pace || welcome.fps} fps</td></tr>
+    <tr><td>stalls over 2 periods</td><td class="n">${result.stalls}</td></tr>
+    <tr><td>decode</td><td class="n">${median(result.decode_ms).toFixed(2)} ms</td></tr></table>`;
+}
+
+function finish(title) {
+  document.getElementById("result").textContent = JSON.stringify(result);
+  document.title = title;
+}
+
+function run() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  const protocols = token ? ["revi", `revi.token.${token}`] : ["revi"];
+  const ws = new WebSocket(`${scheme}://${location.host}/session`, protocols);
+  ws.binaryType = "arraybuffer";
+  let welcome = null;
+  let video = null;
+  let last = performance.now();
+  ws.onopen = () => {
+    const hello = { type: "hello", mode: "client-background", realtime: true, full_cloud: true, codecs: ["h264"] };
+    if (pace) hello.pace = pace;
+    ws.send(JSON.stringify(hello));
+  };
+  ws.onmessage = async (event) => {
+    try {
+      if (typeof event.data === "string") {
+        const message = JSON.parse(event.data);
+        if (message.type === "welcome") {
+          welcome = message;
+          result.welcome = { frames: message.frames, fps: message.fps, width: message.width, height: message.height };
+          canvas.width = message.width;
+          canvas.height = message.height;
+          video = new VideoStream(message.fps, (frame, picture, ms) => {
+            context.drawImage(picture, 0, 0);
+            picture.close();
+            result.decode_ms.push(ms);
+            result.drawn += 1;
+          }, (err) => result.errors.push(String(err)));
+        } else if (message.type === "error") {
+          result.errors.push(`${message.code}: ${message.message}`);
+          if (message.fatal) finish("error");
+        } else if (message.type === "bye") {
+          await video.close();
+          result.bye = message;
+          showHud(welcome);
+          finish("done");
+          ws.close();
+        }
+        return;
+      }
+      const chunk = unpack(new Uint8Array(event.data));
+      const kind = Object.keys(ChunkType).find((k) => ChunkType[k] === chunk.type).toLowerCase();
+      result.bytes[kind] = (result.bytes[kind] || 0) + chunk.payload.length;
+      if (chunk.type === ChunkType.VIDEO) video.decode(chunk.frame, chunk.payload.slice());
+      if (chunk.type === ChunkType.END) {
+        result.frames += 1;
+        const now = performance.now();
+        if (result.frames > 1 && now - last > 2000 / (pace || welcome.fps)) result.stalls += 1;
+        last = now;
+        showHud(welcome);
+      }
+    } catch (err) {
+      result.errors.push(String(err));
+      finish("error");
+      ws.close();
+    }
+  };
+  ws.onerror = () => {
+    result.errors.push("the connection failed (a wrong token is refused before it opens)");
+    finish("error");
+  };
+}
+
+run();

@@ -1,0 +1,81 @@
+"""`revi serve`'s browser routes (revi.stream.page), on a real server in this process:
+the page and its modules to anyone, the scene's own files to a token holder only, never a
+file the scene does not name, and the browser's token as a WebSocket subprotocol."""
+
+import asyncio
+import contextlib
+import shutil
+
+import aiohttp
+from aiohttp import web
+
+from revi.scene.scene import Scene
+from revi.stream.server import Server, ServerConfig
+from revi.stream.session import StreamOptions
+
+TOKEN = "page-test-token_1"
+
+
+@contextlib.asynccontextmanager
+async def _serving(scene_dir):
+    server = Server(ServerConfig(scene_dir, token=TOKEN, options=StreamOptions(crf=30)))
+    runner = server.runner()
+    await runner.setup()
+    site = web.TCPSite(runner, "127.0.0.1", 0)
+    await site.start()
+    try:
+        yield f"http://127.0.0.1:{runner.addresses[0][1]}"
+    finally:
+        await runner.cleanup()
+        server.worker.close()
+
+
+async def _get(http, url: str, token: str | None = None) -> tuple[int, bytes, str]:
+    headers = {"Authorization": f"Bearer {token}"} if token else {}
+    async with http.get(url, headers=headers) as response:
+        return response.status, await response.read(), response.content_type
+
+
+async def _routes(scene_dir, asset: str) -> dict:
+    async with _serving(scene_dir) as base, aiohttp.ClientSession() as http:
+        got = {
+            name: await _get(http, base + path, token)
+            for name, path, token in [
+                ("page", "/", None),
+                ("module", "/web/app.js", None),
+                ("no module", "/web/secret.js", None),
+                ("json untokened", "/scene/scene.json", None),
+                ("json wrong token", "/scene/scene.json", "wrong"),
+                ("json", "/scene/scene.json", TOKEN),
+                ("asset", f"/scene/{asset}", TOKEN),
+                ("unlisted", "/scene/unlisted.glb", TOKEN),
+                ("outside", "/scene/%2E%2E/%2E%2E/etc/passwd", TOKEN),
+                ("outside plain", "/scene/../../etc/passwd", TOKEN),
+            ]
+        }
+        for name, protocols in [("ws", ["revi", f"revi.token.{TOKEN}"]), ("ws wrong", ["revi"])]:
+            try:
+                ws = await http.ws_connect(base + "/session", protocols=protocols)
+                got[name] = ws.protocol
+                await ws.close()
+            except aiohttp.WSServerHandshakeError as err:
+                got[name] = err.status
+    return got
+
+
+def test_the_page_is_public_and_the_scene_only_to_a_token_holder(stream_scene, tmp_path):
+    scene = tmp_path / "scene"
+    shutil.copytree(stream_scene, scene)
+    (scene / "unlisted.glb").write_bytes(b"not the scene's")  # in the folder, not named
+    asset = Scene.load(scene).spec.assets[0].source
+    got = asyncio.run(_routes(scene, asset))
+    assert got["page"][0] == 200 and b"/web/app.js" in got["page"][1]
+    assert got["module"][0] == 200 and got["module"][2] == "text/javascript"
+    assert got["no module"][0] == 404
+    assert got["json untokened"][0] == 401 and got["json wrong token"][0] == 401
+    assert got["json"][0] == 200 and got["json"][1] == (scene / "scene.json").read_bytes()
+    assert got["asset"][0] == 200 and got["asset"][1] == (scene / asset).read_bytes()
+    for name in ("unlisted", "outside", "outside plain"):
+        assert got[name][0] == 404 and b"root:" not in got[name][1], name
+    assert got["ws"] == "revi"  # the token as a subprotocol, and `revi` chosen
+    assert got["ws wrong"] == 401
