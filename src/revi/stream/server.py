@@ -6,11 +6,12 @@ TOKEN` when the server has a token (a browser: the subprotocol `revi.token.TOKEN
 otherwise it answers HTTP 401 and never upgrades. Each connection is a session with its
 own renderer, encoders and split. The sessions' blocking work (setup: renderer, CRF
 search, probe; manifests and frames) runs on one render thread, so the event loop stays
-free: a client that connects while another session is being set up is answered at once. One thread, not one per
-session: pygfx shares one wgpu device, and two sessions rendering on two threads at once
-corrupted each other's frames (a composite's VMAF fell from 99 to 86). A live session's
-pricing runs beside its frames in the pricer process (`revi.stream.live`,
-`revi.stream.pricer`), started with the server's first live session.
+free: a client that connects while another session is being set up is answered at once.
+One thread, not one per session: pygfx shares one wgpu device, and two sessions
+rendering on two threads at once corrupted each other's frames (a composite's VMAF fell
+from 99 to 86). A live session's pricing runs beside its frames in the pricer process
+(`revi.stream.live`, `revi.stream.pricer`), started with the server's first live
+session.
 """
 
 from __future__ import annotations
