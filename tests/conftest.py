@@ -105,6 +105,7 @@ SERIAL = {
     "test_e2e.py::test_real_time_paces_and_counts_late_frames",
     "test_live.py::test_live_pricing_runs_beside_the_frames",
     "test_live.py::test_frames_the_server_dropped_are_late_and_keep_the_last_picture",
+    "test_page_browser.py",  # a real-time stream into a browser: no stall, no drop
     # Not timed, but Ray forks its processes with Python code run before exec, which
     # hung in an xdist worker (its threads' locks copied held).
     "test_profile.py::test_ray_and_local_give_the_same_trace",

@@ -128,6 +128,8 @@ def figures(summary: dict, fps: int) -> dict:
     return {
         "late_fraction": round(summary["late_fraction"], 4),
         "dropped_frames": summary["dropped_frames"],
+        "held_frames": summary["held_frames"],
+        "moves": summary["moves"],
         "stall_max_ms": round(summary["stall_max_ms"], 1),
         "latency_ms": {k: round(v, 1) for k, v in summary["latency_ms"].items()},
         "stage_ms": {k: round(v, 2) for k, v in summary["stage_ms"].items()},

@@ -58,6 +58,8 @@ class RunSummary:
     full_cloud: bool = False  # the plain full-cloud stream (--full-cloud), the baseline
     late_fraction: float = 0.0  # frames not drawn in time (late or dropped) / frames
     dropped_frames: int = 0  # of those, dropped by the server (never sent)
+    held_frames: int = 0  # of those, dropped because the link still held an older frame
+    moves: int = 0  # the client's moves (the rest of an interval on a new split) taken
     stall_max_ms: float | None = None  # the longest gap between two displayed frames
     latency_ms: dict[str, float] | None = None  # due to display: p50, p95, p99
     stage_ms: dict[str, float] | None = None  # median ms per stage of the pipeline
@@ -152,6 +154,8 @@ def _live_figures(pipe: ClientPipeline) -> dict:
         "full_cloud": pipe.welcome.full_cloud,
         "late_fraction": sum(f.late for f in frames) / len(frames),
         "dropped_frames": sum(f.dropped for f in frames),
+        "held_frames": bye.held_frames if bye else 0,
+        "moves": bye.moves if bye else 0,
         "server_cpu_s": bye.server_cpu_s if bye else None,
         "server_setup_cpu_s": bye.server_setup_cpu_s if bye else None,
         "pricing_cpu_s": bye.pricing_cpu_s if bye else None,

@@ -95,6 +95,7 @@ class LiveStream:
         self.period = 1.0 / (pace or session.fps)
         self.start: float | None = None  # frame f is due at start + f * period
         self.dropped = 0  # frames that could not start within a period of their due time
+        self.held = 0  # of those, frames dropped because the link still held an older one
         self.missed = 0  # intervals whose split or CRF was not ready at their first frame
         self.requests: asyncio.Queue = asyncio.Queue()
         self.reader: asyncio.Task | None = None
@@ -180,8 +181,10 @@ class LiveStream:
             # It cannot be on time: it is late already, or the link still holds a frame
             # sent long ago (it would queue behind it).
             now = self.loop.time()
-            if now > due + self.period or self.backlog.held(now, self.period):
+            held = now <= due + self.period and self.backlog.held(now, self.period)
+            if now > due + self.period or held:
                 self.dropped += 1
+                self.held += held
                 continue
             cpu = time.process_time()
             if self.move is not None and await self._take_move(index):

@@ -232,6 +232,10 @@ class Bye(_Message):
     dropped_frames: int = Field(
         0, ge=0, description="realtime: frames the server dropped (they could not be on time)"
     )
+    held_frames: int = Field(
+        0, ge=0, description="of those, dropped because the link still held an older frame"
+    )
+    moves: int = Field(0, ge=0, description="realtime: the client's moves the server took")
     prices_missed: int = Field(
         0,
         ge=0,

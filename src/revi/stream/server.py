@@ -399,8 +399,9 @@ class Server:
         finally:
             if stream is not None:
                 stream.close()
-        dropped, missed, unpriced = (
-            (stream.dropped, stream.missed, stream.unpriced) if stream else (0, 0, 0)
+        counts = ("dropped", "held", "moves", "missed", "unpriced")
+        dropped, held, moves, missed, unpriced = (
+            (getattr(stream, name) for name in counts) if stream else (0,) * len(counts)
         )
         pricing = await stream.finish() if stream else 0.0
         await self.send(
@@ -411,6 +412,8 @@ class Server:
                 pricing_cpu_s=pricing,
                 server_setup_cpu_s=cpu.setup,
                 dropped_frames=dropped,
+                held_frames=held,
+                moves=moves,
                 prices_missed=missed,
                 unpriced=unpriced,
             ),
