@@ -7,6 +7,7 @@ import pytest
 
 from revi.experiments.stream_report import plot_timing
 from revi.stream.client import ClientPipeline, PlayOptions
+from revi.stream.negotiation import RequestedSplit
 from revi.stream.pricer import Pricer, PricerError
 from revi.stream.pricing import ProbeJob
 from revi.stream.session import ServerSession, StreamOptions
@@ -103,3 +104,27 @@ def test_live_pricing_runs_beside_the_frames(calibration, tmp_path, share):
         assert summary.unpriced == 0
     else:
         assert summary.unpriced >= 1 and summary.unpriced + summary.prices_missed <= 2
+
+
+def test_a_live_stream_goes_on_in_its_encoders_while_its_split_stays(stream_server):
+    """A live session keeps its video encoder across an interval that keeps the split and
+    CRF (a keyframe every LIVE_GOP_INTERVALS intervals, not every interval); a new split
+    starts a fresh one, from a keyframe. A virtual-time session starts each interval on
+    a fresh one, as its CRF search scores it."""
+    from revi.stream.session import LIVE_GOP_INTERVALS
+
+    for realtime in (True, False):
+        session = stream_server("client-background", StreamOptions(crf=30), realtime=realtime)
+        try:
+            interval = session.host.scene.spec.interval
+            assert session.recipe.gop == interval * (LIVE_GOP_INTERVALS if realtime else 1)
+            session.begin_interval(0)
+            first = session.producer.encoders[ChunkType.VIDEO]
+            session.begin_interval(1)
+            assert (session.producer.encoders[ChunkType.VIDEO] is first) == realtime
+            ids = session.host.ids
+            session.adopt(RequestedSplit((ids[0],), tuple(ids[1:]), {}), 1)
+            session.begin_interval(1)
+            assert session.producer.encoders[ChunkType.VIDEO] is not first
+        finally:
+            session.close()
