@@ -1,7 +1,8 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
 encoders write here (so they never go stale): the exact map's and the pose stream's
 decoders, the state stream's (camera, lights), the codebook that turns latents into an
-asset's weights, and the chunks they arrive in."""
+asset's weights, the chunks they arrive in, and the H.264 access units' keyframes and
+codec string."""
 
 from __future__ import annotations
 
@@ -153,6 +154,30 @@ def vectors() -> dict:
     return {"streams": [_stream("moving", moving), _stream("noise", noise)]}
 
 
+def video_vectors() -> dict:
+    """Eight frames of the server's H.264 (libx264, the low-latency recipe, a keyframe
+    every 4), each access unit with whether x264 made it a keyframe, and the codec string
+    a browser must configure, from the profile and level PyAV reads from the stream."""
+    import av
+
+    from revi.codec.video import LowLatencyEncoder, Recipe
+
+    rng = np.random.default_rng(3)
+    base = rng.integers(0, 256, (36, 64, 3), dtype=np.uint8)
+    encoder = LowLatencyEncoder(64, 36, 30, Recipe("libx264", gop=4, crf=30))
+    units = [encoder.encode(np.roll(base, f, axis=1)) for f in range(8)]
+    decoder = av.CodecContext.create("h264", "r")
+    for unit in units:
+        decoder.decode(av.Packet(unit.data))
+    profile = {"Baseline": 0x42, "Constrained Baseline": 0x42, "Main": 0x4D, "High": 0x64}
+    return {
+        "units": [_b64(u.data) for u in units],
+        "keys": [u.is_key for u in units],
+        "profile": profile[decoder.profile],
+        "level": decoder.level,
+    }
+
+
 @pytest.mark.skipif(NODE is None, reason="Node.js is not installed")
 def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "map.json").write_text(json.dumps(vectors()))
@@ -160,7 +185,9 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "codebook.json").write_text(json.dumps(codebook_vectors()))
     (tmp_path / "state.json").write_text(json.dumps(state_vectors()))
     (tmp_path / "wire.json").write_text(json.dumps(wire_vectors()))
-    tests = [str(HERE / f"{n}.test.mjs") for n in ("map", "weights", "codebook", "wire")]
+    (tmp_path / "video.json").write_text(json.dumps(video_vectors()))
+    names = ("map", "weights", "codebook", "wire", "video")
+    tests = [str(HERE / f"{n}.test.mjs") for n in names]
     run = subprocess.run(
         [NODE, "--test", *tests],
         env={"REVI_VECTORS": str(tmp_path), "PATH": "/usr/bin:/bin"},
@@ -169,4 +196,4 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# pass 8" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 9" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
