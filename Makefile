@@ -9,6 +9,9 @@ SYSTEM_STAMP := $(VENV)/.system-checked
 # that need it skip when Node.js is missing.
 VALIDATOR := $(VENV)/node/node_modules/gltf-validator
 VALIDATOR_VERSION := 2.0.0-dev.3.10
+# three.js (npm) draws the browser page's assets; `revi serve` serves it from here.
+THREE := $(VENV)/node/node_modules/three
+THREE_VERSION := 0.187.0
 TORCH := torch==2.13.0
 # `make test` runs the tests on every core (pytest-xdist, a module per worker), then the
 # ones judged by wall-clock time (marked serial) alone.
@@ -39,7 +42,7 @@ lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/ruff format --check src tests benchmarks
 
-setup: $(SYSTEM_STAMP) $(STAMP) $(VALIDATOR)
+setup: $(SYSTEM_STAMP) $(STAMP) $(VALIDATOR) $(THREE)
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -59,6 +62,11 @@ $(VALIDATOR): | $(PY)
 	@if command -v npm >/dev/null; then \
 		npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@$(VALIDATOR_VERSION); \
 	else echo "npm not found: glTF validator tests will be skipped"; fi
+
+$(THREE): | $(PY)
+	@if command -v npm >/dev/null; then \
+		npm install --silent --no-audit --no-fund --prefix $(VENV)/node three@$(THREE_VERSION); \
+	else echo "npm not found: the browser page will draw no assets"; fi
 
 # Optional: Blender (bpy pins numpy<2) in its own environment, for `--backend blender`.
 blender: .venv-blender/bin/python

@@ -1,7 +1,8 @@
 """The browser page in headless Chromium (Selenium, Debian's chromium-driver) against a
 real `revi serve` process: the page comes from the server, takes its token from the URL's
 fragment, streams the plain full cloud over H.264 in real time, decodes it with WebCodecs
-and draws it; the last frame on its canvas is the server's render of it. Skipped, with the
+and draws it (the last frame on its canvas is the server's render of it), and loads the
+scene's assets into three.js from the server's files. Skipped, with the
 reason, where Chromium or its driver is missing."""
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import pytest
 from PIL import Image
 
 from revi.experiments import realtime
+from revi.stream.page import three_dir
 
 CHROMIUM = Path("/usr/lib/chromium/chromium")
 DRIVER = shutil.which("chromedriver")
@@ -26,6 +28,8 @@ REASON = (
     if not CHROMIUM.exists()
     else "chromedriver is not installed"
     if DRIVER is None
+    else "three.js is not installed (make setup installs it with npm)"
+    if not three_dir().is_dir()
     else None
 )
 pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
@@ -86,6 +90,13 @@ def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tm
     assert result["frames"] == frames and result["drawn"] == frames, result
     assert set(result["bytes"]) == {"model", "state", "video", "end"} and "libx264" in hud
     assert result["stalls"] == 0 and result["bye"]["dropped_frames"] == 0, result
+    # three.js loaded every asset from the server's scene files, with the token: each
+    # skinned one with its skin's joints, as the control layout counts them.
+    assets = stream_host.scene.assets
+    assert set(result["assets"]) == set(assets), result.get("assets_error")
+    for name, asset in assets.items():
+        joints = asset.layout.skin_joint_count
+        assert result["assets"][name]["joints"][:1] == ([joints] if joints else []), name
     from revi import render
 
     renderer = render.open(stream_host.scene)

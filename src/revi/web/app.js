@@ -77,6 +77,7 @@ function run() {
           await video.close();
           result.bye = message;
           showHud(welcome);
+          await loaded;
           finish("done");
           ws.close();
         }
@@ -105,4 +106,19 @@ function run() {
   };
 }
 
+// The scene's assets through three.js, beside the stream (the split's client layer will
+// draw them); what loaded goes into the result.
+async function load() {
+  try {
+    const { loadScene } = await import("./scene.js");
+    const scene = await loadScene(token);
+    result.assets = Object.fromEntries(
+      Object.entries(scene.assets).map(([id, a]) => [id, { joints: a.joints, morphs: a.morphs }]),
+    );
+  } catch (err) {
+    result.assets_error = String(err);
+  }
+}
+
+const loaded = load();
 run();
