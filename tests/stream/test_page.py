@@ -4,12 +4,16 @@ file the scene does not name, and the browser's token as a WebSocket subprotocol
 
 import asyncio
 import contextlib
+import json
 import shutil
 
 import aiohttp
+import numpy as np
 from aiohttp import web
 
+from revi.scene.proxy import shadow_extent, shadow_proxy
 from revi.scene.scene import Scene
+from revi.stream.page import stage_of
 from revi.stream.server import Server, ServerConfig
 from revi.stream.session import StreamOptions
 
@@ -47,6 +51,8 @@ async def _routes(scene_dir, asset: str) -> dict:
                 ("json untokened", "/scene/scene.json", None),
                 ("json wrong token", "/scene/scene.json", "wrong"),
                 ("json", "/scene/scene.json", TOKEN),
+                ("stage untokened", "/scene/stage.json", None),
+                ("stage", "/scene/stage.json", TOKEN),
                 ("asset", f"/scene/{asset}", TOKEN),
                 ("unlisted", "/scene/unlisted.glb", TOKEN),
                 ("outside", "/scene/%2E%2E/%2E%2E/etc/passwd", TOKEN),
@@ -79,3 +85,24 @@ def test_the_page_is_public_and_the_scene_only_to_a_token_holder(stream_scene, t
         assert got[name][0] == 404 and b"root:" not in got[name][1], name
     assert got["ws"] == "revi"  # the token as a subprotocol, and `revi` chosen
     assert got["ws wrong"] == 401
+    assert got["stage untokened"][0] == 401
+
+
+def test_the_stage_gives_each_asset_its_layout_and_shadow_proxy(stream_scene):
+    """stage.json: what the page draws by beside the glTF files, as the server's renderer
+    has it: the nodes the weights pose and the boxes each character casts its shadow by
+    (in its joints' bind spaces), and the sun's shadow extent."""
+    scene = Scene.load(stream_scene)
+    stage = json.loads(json.dumps(stage_of(scene)))
+    assert stage["shadow_extent"] == shadow_extent(scene) and len(stage["box_triangles"]) == 12
+    for entry in scene.spec.assets:
+        asset, got = scene.assets[entry.id], stage["assets"][entry.id]
+        assert got["nodes"] == list(asset.layout.node_ids)
+        assert got["morph_nodes"] == list(asset.layout.morph_nodes)
+        proxy = shadow_proxy(asset)
+        if proxy is None:
+            assert got["proxy"] is None, entry.id
+            continue
+        assert got["proxy"]["joints"] == proxy.joints.tolist()
+        assert np.allclose(got["proxy"]["corners"], proxy.corners[..., :3], atol=1e-6)
+    assert any(stage["assets"][a.id]["proxy"] for a in scene.spec.assets)

@@ -2,8 +2,9 @@
 real `revi serve` process: the page comes from the server, takes its token from the URL's
 fragment, streams the plain full cloud over H.264 in real time, decodes it with WebCodecs
 and draws it (the last frame on its canvas is the server's render of it), and loads the
-scene's assets into three.js from the server's files. Skipped, with the
-reason, where Chromium or its driver is missing."""
+scene's assets into three.js from the server's files; and the page's own three.js render
+of every frame against the server's (pygfx) render of it. Skipped, with the reason,
+where Chromium or its driver is missing."""
 
 from __future__ import annotations
 
@@ -54,10 +55,45 @@ def _browser():
     return webdriver.Chrome(service=Service(DRIVER), options=options)
 
 
-def _canvas(driver) -> np.ndarray:
-    url = driver.execute_script("return document.getElementById('view').toDataURL('image/png')")
+def _picture(url: str) -> np.ndarray:
     png = base64.b64decode(url.split(",", 1)[1])
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+
+
+def _canvas(driver) -> np.ndarray:
+    return _picture(driver.execute_script("return document.getElementById('view').toDataURL()"))
+
+
+def _session(scene: Path, tmp_path: Path, query: str) -> dict:
+    """The page's #result after a session with a real `revi serve` on `scene`."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    token_file = tmp_path / "token"
+    token_file.write_text(TOKEN)
+    serve = ("--token-file", str(token_file), "--crf", "20")
+    with realtime.serving(scene, *serve, stderr=subprocess.PIPE) as url:
+        page = url.replace("ws://", "http://").removesuffix("/session") + "/"
+        driver = _browser()
+        try:
+            driver.get(f"{page}?{query}#token={TOKEN}")
+            WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
+            result = json.loads(driver.find_element(By.ID, "result").get_attribute("textContent"))
+            result["shown"] = _canvas(driver)
+            result["hud"] = driver.find_element(By.ID, "hud").text
+        finally:
+            driver.quit()
+    return result
+
+
+def _server_renders(host, frames) -> list[np.ndarray]:
+    from revi import render
+
+    renderer = render.open(host.scene)
+    try:
+        return [renderer.render(f).rgb for f in frames]
+    finally:
+        renderer.close()
 
 
 def _psnr(a: np.ndarray, b: np.ndarray) -> float:
@@ -66,23 +102,8 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tmp_path):
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support.ui import WebDriverWait
-
-    token_file = tmp_path / "token"
-    token_file.write_text(TOKEN)
-    serve = ("--token-file", str(token_file), "--crf", "20")
-    with realtime.serving(stream_scene, *serve, stderr=subprocess.PIPE) as url:
-        page = url.replace("ws://", "http://").removesuffix("/session") + "/"
-        driver = _browser()
-        try:
-            driver.get(f"{page}?pace={PACE}#token={TOKEN}")
-            WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
-            result = json.loads(driver.find_element(By.ID, "result").get_attribute("textContent"))
-            shown = _canvas(driver)
-            hud = driver.find_element(By.ID, "hud").text
-        finally:
-            driver.quit()
+    result = _session(stream_scene, tmp_path, f"pace={PACE}")
+    shown, hud = result.pop("shown"), result["hud"]
     print(f"\npage: {json.dumps({k: v for k, v in result.items() if k != 'decode_ms'})}")
     print(f"decode ms median {np.median(result['decode_ms']):.2f}; HUD: {hud!r}")
     frames = stream_host.scene.frames
@@ -97,11 +118,36 @@ def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tm
     for name, asset in assets.items():
         joints = asset.layout.skin_joint_count
         assert result["assets"][name]["joints"][:1] == ([joints] if joints else []), name
-    from revi import render
-
-    renderer = render.open(stream_host.scene)
-    try:
-        full = renderer.render(frames - 1).rgb
-    finally:
-        renderer.close()
+    (full,) = _server_renders(stream_host, [frames - 1])
     assert shown.shape == full.shape and _psnr(shown, full) >= 30.0
+
+
+def test_the_page_draws_each_frame_as_the_server_does(stream_scene, stream_host, tmp_path):
+    """The page's three.js render of the whole scene, from each frame's state stream and
+    the assets' animations, against the server's pygfx render of the same frame: two
+    renderers, so not equal, but the same picture (the camera, the poses and the light
+    follow the frames: a frame's render is nearer its own frame than the next ones)."""
+    from revi.codec.quality import vmaf
+
+    result = _session(stream_scene, tmp_path, f"pace={PACE}&check=full")
+    assert result["errors"] == [] and "assets_error" not in result, result
+    checked = result["checked"]
+    frames = [c["frame"] for c in checked]
+    assert frames == list(range(stream_host.scene.frames)), frames
+    page = [_picture(c["page"]) for c in checked]
+    server = _server_renders(stream_host, frames)
+    Image.fromarray(
+        np.concatenate([np.concatenate(page[::5], 1), np.concatenate(server[::5], 1)])
+    ).save(tmp_path / "page_and_server.png")
+    own = [_psnr(p, s) for p, s in zip(page, server, strict=True)]
+    later = [_psnr(p, s) for p, s in zip(page[:-4], server[4:], strict=True)]
+    score = vmaf(page, server, stream_host.scene.fps)
+    print(
+        f"\npage against server: PSNR {np.median(own):.1f} dB (min {min(own):.1f}; 4 frames on"
+        f" {np.median(later):.1f}),"
+        f" VMAF {score.mean:.1f} (min {score.min:.1f}), page render"
+        f" {np.median(result['render_ms']):.1f} ms; pictures in {tmp_path}"
+    )
+    # Measured here: 36.7 dB median, 4 frames on 20.8; VMAF 96.9 (min 90.9).
+    assert min(own) >= 28.0 and score.mean >= 90.0, (own, score.mean)
+    assert np.median(own) > np.median(later) + 6.0, (own, later)

@@ -29,7 +29,7 @@ from revi.render.layer import DrawRequest, Layer, RenderSession, over_background
 from revi.scene import model
 from revi.scene.asset import Asset
 from revi.scene.model import Material, Primitive, TextureRef, TextureSampler
-from revi.scene.proxy import ShadowProxy, shadow_proxy
+from revi.scene.proxy import ShadowProxy, shadow_extent, shadow_proxy
 from revi.scene.scene import Scene, placement_matrix
 
 # wgpu's Vulkan loader complains on stderr when this is unset on a headless machine.
@@ -277,7 +277,7 @@ class PygfxSession(RenderSession):
             obj = gfx.DirectionalLight(
                 light.color, light.intensity, cast_shadow=light.casts_shadows
             )
-            extent = self._shadow_extent()
+            extent = shadow_extent(self.scene)
             obj.shadow.camera.width = obj.shadow.camera.height = extent
             # The depth range is about the light's own position, which sits some way off.
             obj.shadow.camera.depth_range = (-60.0, 60.0)
@@ -286,20 +286,6 @@ class PygfxSession(RenderSession):
         obj.shadow.bias = SHADOW_BIAS
         self.root.add(obj)
         return obj
-
-    def _shadow_extent(self) -> float:
-        """Width of the sun's shadow map: the characters' play area, not a whole arena,
-        so the 1024-texel map stays sharp where shadows matter."""
-        boxes = [
-            self.scene.assets[a.id].rest_bounds() + np.asarray(a.placement.translation)
-            for a in self.scene.spec.assets
-            if a.kind != "background"
-        ]
-        if not boxes:
-            return 20.0
-        lo = np.min([b[0] for b in boxes], axis=0)
-        hi = np.max([b[1] for b in boxes], axis=0)
-        return float(np.clip(2.5 * np.max(hi - lo), 8.0, 40.0))
 
     def _build(self, asset: Asset, entry, cache: dict) -> list[_Part]:
         import pygfx as gfx

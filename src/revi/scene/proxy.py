@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from revi.scene.asset import Asset
+from revi.scene.scene import Scene
 from revi.scene.transforms import box_corners
 
 MIN_VERTICES = 8  # a joint that dominates fewer vertices gets no box
@@ -79,3 +80,18 @@ def shadow_proxy(asset: Asset) -> ShadowProxy | None:
     n = len(joints)
     indices = (BOX_TRIANGLES[None] + 8 * np.arange(n)[:, None, None]).reshape(-1, 3)
     return ShadowProxy(np.array(joints), np.array(boxes), indices.astype(np.int32))
+
+
+def shadow_extent(scene: Scene) -> float:
+    """Width (metres) of the sun's shadow map: the characters' play area, not a whole
+    arena, so the 1024-texel map stays sharp where shadows matter."""
+    boxes = [
+        scene.assets[a.id].rest_bounds() + np.asarray(a.placement.translation)
+        for a in scene.spec.assets
+        if a.kind != "background"
+    ]
+    if not boxes:
+        return 20.0
+    lo = np.min([b[0] for b in boxes], axis=0)
+    hi = np.max([b[1] for b in boxes], axis=0)
+    return float(np.clip(2.5 * np.max(hi - lo), 8.0, 40.0))

@@ -5,10 +5,11 @@ where the Makefile installs it), and the scene's own files at `/scene/NAME`.
 The page and its modules are code, the same for everyone: served to anyone. The scene's
 files are served only to a holder of the session token (a fetch's `Authorization:
 Bearer`), and only the files the scene names: scene.json, each asset's file and, for a
-`.gltf`, the buffers and images it names. A name is looked up in that list as given and
-never resolved as a path, so no request reaches a file outside it; each file is read by
-the scene's one file rule (`revi.scene.files.read_file`: inside the scene's root, a
-regular file, bounded).
+`.gltf`, the buffers and images it names, and `stage.json` (`stage_of`: what the page
+needs beside them to draw the scene as the server's renderer does). A name is looked up
+in that list as given and never resolved as a path, so no request reaches a file outside
+it; each file is read by the scene's one file rule (`revi.scene.files.read_file`: inside
+the scene's root, a regular file, bounded).
 """
 
 from __future__ import annotations
@@ -19,13 +20,16 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
 from aiohttp import web
 
 from revi.scene.errors import FileRuleError
 from revi.scene.files import read_file, scene_root
+from revi.scene.proxy import BOX_TRIANGLES, shadow_extent, shadow_proxy
 from revi.scene.scene import SCENE_FILE, Scene
 
 PAGE_DIR = Path(__file__).parents[1] / "web"
+STAGE_FILE = "stage.json"
 MAX_SCENE_FILE = 256 << 20  # bytes: an asset's file, its buffers or images
 CONTENT_TYPES = {
     ".html": "text/html",
@@ -45,10 +49,10 @@ def three_dir() -> Path:
     return Path(sys.prefix) / "node" / "node_modules" / "three"
 
 
-def scene_files(folder: Path) -> dict[str, Path]:
+def scene_files(scene: Scene, folder: Path) -> dict[str, Path]:
     """The files a page may fetch, by the name it fetches them under (relative to the
     scene folder, as scene.json and the glTF files name them)."""
-    scene, root = Scene.load(folder), scene_root(folder)
+    root = scene_root(folder)
     files = {SCENE_FILE: folder / SCENE_FILE}
     for entry in scene.spec.assets:
         files[entry.source] = folder / entry.source
@@ -69,12 +73,40 @@ def _gltf_files(folder: Path, source: str, root: Path) -> dict[str, Path]:
     }
 
 
+def stage_of(scene: Scene) -> dict:
+    """What the page needs beside scene.json and the glTF files to draw the scene as the
+    server's renderer does: each asset's control layout by glTF node index (the nodes
+    its weights pose, 7 numbers each, then the meshes its morph weights drive), its
+    shadow proxy (a box per joint, 8 corners in the joint's bind space: both sides cast a
+    character's shadow from it) and the sun's shadow extent."""
+    assets = {}
+    for entry in scene.spec.assets:
+        asset = scene.assets[entry.id]
+        proxy = shadow_proxy(asset)
+        boxes = None
+        if proxy is not None:
+            corners = np.round(proxy.corners[..., :3], 6).tolist()
+            boxes = {"joints": proxy.joints.tolist(), "corners": corners}
+        assets[entry.id] = {
+            "nodes": list(asset.layout.node_ids),
+            "morph_nodes": list(asset.layout.morph_nodes),
+            "proxy": boxes,
+        }
+    return {
+        "shadow_extent": shadow_extent(scene),
+        "box_triangles": BOX_TRIANGLES.tolist(),
+        "assets": assets,
+    }
+
+
 class Page:
     def __init__(self, folder: Path, authorised: Callable, refuse: Callable):
         """`authorised(request)`: whether it carries the token; `refuse(request, why)`:
         the server's answer to one that does not (HTTP 401, slower each time)."""
         self.folder, self.root = folder, scene_root(folder)
-        self.files = scene_files(folder)
+        scene = Scene.load(folder)
+        self.files = scene_files(scene, folder)
+        self.stage = json.dumps(stage_of(scene)).encode()
         self.authorised, self.refuse = authorised, refuse
         self.modules = {p.name for p in PAGE_DIR.glob("*.js")}
 
@@ -97,6 +129,8 @@ class Page:
     async def scene_file(self, request: web.Request) -> web.Response:
         if not self.authorised(request):
             return await self.refuse(request, "missing or wrong session token")
+        if request.match_info["name"] == STAGE_FILE:
+            return web.Response(body=self.stage, content_type="application/json")
         path = self.files.get(request.match_info["name"])
         if path is None:
             raise web.HTTPNotFound(text="not one of the scene's files\n")
