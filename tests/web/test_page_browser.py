@@ -61,17 +61,21 @@ def _picture(url: str) -> np.ndarray:
 
 
 def _canvas(driver) -> np.ndarray:
-    return _picture(driver.execute_script("return document.getElementById('view').toDataURL()"))
+    """What the page shows: the stage's canvas (three.js), or the video's without it."""
+    script = """const stage = document.getElementById('stage');
+        const shown = stage.style.display === 'block' ? stage : document.getElementById('view');
+        return shown.toDataURL();"""
+    return _picture(driver.execute_script(script))
 
 
-def _session(scene: Path, tmp_path: Path, query: str) -> dict:
+def _session(scene: Path, tmp_path: Path, query: str, *serve_args: str) -> dict:
     """The page's #result after a session with a real `revi serve` on `scene`."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
     token_file = tmp_path / "token"
     token_file.write_text(TOKEN)
-    serve = ("--token-file", str(token_file), "--crf", "20")
+    serve = ("--token-file", str(token_file), *(serve_args or ("--crf", "20")))
     with realtime.serving(scene, *serve, stderr=subprocess.PIPE) as url:
         page = url.replace("ws://", "http://").removesuffix("/session") + "/"
         driver = _browser()
@@ -79,7 +83,7 @@ def _session(scene: Path, tmp_path: Path, query: str) -> dict:
             driver.get(f"{page}?{query}#token={TOKEN}")
             WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
             result = json.loads(driver.find_element(By.ID, "result").get_attribute("textContent"))
-            result["shown"] = _canvas(driver)
+            result["picture"] = _canvas(driver)
             result["hud"] = driver.find_element(By.ID, "hud").text
         finally:
             driver.quit()
@@ -102,8 +106,8 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tmp_path):
-    result = _session(stream_scene, tmp_path, f"pace={PACE}")
-    shown, hud = result.pop("shown"), result["hud"]
+    result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1")
+    shown, hud = result.pop("picture"), result["hud"]
     print(f"\npage: {json.dumps({k: v for k, v in result.items() if k != 'decode_ms'})}")
     print(f"decode ms median {np.median(result['decode_ms']):.2f}; HUD: {hud!r}")
     frames = stream_host.scene.frames
@@ -129,12 +133,12 @@ def test_the_page_draws_each_frame_as_the_server_does(stream_scene, stream_host,
     follow the frames: a frame's render is nearer its own frame than the next ones)."""
     from revi.codec.quality import vmaf
 
-    result = _session(stream_scene, tmp_path, f"pace={PACE}&check=full")
+    result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1&check=full")
     assert result["errors"] == [] and "assets_error" not in result, result
-    checked = result["checked"]
+    checked = result["shown"]
     frames = [c["frame"] for c in checked]
     assert frames == list(range(stream_host.scene.frames)), frames
-    page = [_picture(c["page"]) for c in checked]
+    page = [_picture(c["full"]) for c in checked]
     server = _server_renders(stream_host, frames)
     Image.fromarray(
         np.concatenate([np.concatenate(page[::5], 1), np.concatenate(server[::5], 1)])
@@ -146,8 +150,97 @@ def test_the_page_draws_each_frame_as_the_server_does(stream_scene, stream_host,
         f"\npage against server: PSNR {np.median(own):.1f} dB (min {min(own):.1f}; 4 frames on"
         f" {np.median(later):.1f}),"
         f" VMAF {score.mean:.1f} (min {score.min:.1f}), page render"
-        f" {np.median(result['render_ms']):.1f} ms; pictures in {tmp_path}"
+        f" {result['full_ms']:.1f} ms; pictures in {tmp_path}"
     )
     # Measured here: 36.7 dB median, 4 frames on 20.8; VMAF 96.9 (min 90.9).
     assert min(own) >= 28.0 and score.mean >= 90.0, (own, score.mean)
     assert np.median(own) > np.median(later) + 6.0, (own, later)
+
+
+SPLIT_SERVE = ("--crf", "20", "--live-pricing")  # a fixed CRF: the same video each run
+
+
+@pytest.fixture(scope="module")
+def split_scene(tmp_path_factory):
+    """The streaming test scene for 3 s at 160x90 (90 frames, intervals of 15): at 96x54
+    the page's draws are its fixed costs alone (2-3 ms, the shadow map's most of it), so
+    its sets' times would not tell them apart."""
+    from revi.scene.scenarios import write_scene
+    from tests.conftest import STREAM_CLIP
+
+    update = {"seconds": 3.0, "interval": 15, "width": 160, "height": 90}
+    folder = tmp_path_factory.mktemp("split") / "scene"
+    write_scene(STREAM_CLIP.model_copy(update=update), folder, glb=False)
+    return folder
+
+
+def _full_cloud_bytes(scene: Path, crf: int) -> int:
+    """The plain full cloud of the scene in H.264 at the session's CRF: the server's
+    render of every frame through the session's encoder."""
+    from revi.codec.video import LowLatencyEncoder, Recipe
+    from revi.compaction.codebook import default_cache, load_host
+
+    host = load_host(scene, default_cache())
+    spec = host.scene.spec
+    encoder = LowLatencyEncoder(
+        spec.width, spec.height, spec.fps, Recipe("libx264", gop=spec.interval, crf=crf)
+    )
+    frames = _server_renders(host, range(spec.frames))
+    return sum(encoder.encode(f).size for f in frames)
+
+
+def _assets_taken(result: dict) -> float:
+    """The page's client set's size, on average over its intervals."""
+    return float(np.mean([len(i["client"]) for i in result["intervals"]]))
+
+
+def _streamed(result: dict) -> int:
+    """What REVI sent for the frames (its codebooks, sent once, and END chunks apart)."""
+    return sum(b for kind, b in result["bytes"].items() if kind not in ("model", "end"))
+
+
+def test_the_page_streams_a_split_and_composes_it_by_the_map(split_scene, tmp_path):
+    """Client-background at Θ = 0.5 over H.264: the page decides each interval's split,
+    draws its set with three.js from the poses it decodes, and composes it with the
+    server's video by the map; its composite against its own full render of the same
+    frames (three.js drawing everything), and its kbps against the full cloud's."""
+    from revi.codec.quality import vmaf
+
+    result = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.5&check=full", *SPLIT_SERVE)
+    assert result["errors"] == [] and "assets_error" not in result, result["errors"]
+    shown, frames = result["shown"], result["welcome"]["frames"]
+    assert [s["frame"] for s in shown] == list(range(frames)) and result["bye"]["frames"] == frames
+    composite = [_picture(s["composite"]) for s in shown]
+    full = [_picture(s["full"]) for s in shown]
+    Image.fromarray(
+        np.concatenate([np.concatenate(composite[::15], 1), np.concatenate(full[::15], 1)])
+    ).save(tmp_path / "composite_and_full.png")
+    score = vmaf(composite, full, result["welcome"]["fps"])
+    saving = 1 - _streamed(result) / _full_cloud_bytes(split_scene, 20)
+    splits = [i["client"] for i in result["intervals"]]
+    print(
+        f"\npage split: VMAF {score.mean:.1f} (min {score.min:.1f}) against its full render,"
+        f" saving {saving:.1%}, client sets {splits}, client ms median"
+        f" {np.median(result['client_ms']):.1f} (full {result['full_ms']:.1f}), stalls"
+        f" {result['stalls']} (with the check's draws); HUD {result['hud']!r}; in {tmp_path}"
+    )
+    assert any(splits), splits  # the page drew a set of its own
+    # Measured here (5 runs): VMAF 94.7-96.4, min 85-94 (the full cloud's frames: two
+    # renderers and the codec), saving 53-66%.
+    assert score.mean >= 93.0 and saving > 0.30, (score.mean, saving)
+
+
+def test_the_page_takes_more_assets_for_a_higher_target(split_scene, tmp_path):
+    """The page's client time tracks Θ: at 0.2 it takes fewer assets than at 0.8, and
+    the stream plays without a stall over two frame periods (no check draws here)."""
+    low = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.2", *SPLIT_SERVE)
+    high = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.8", *SPLIT_SERVE)
+    for result in (low, high):
+        assert result["errors"] == [] and result["drawn"] == result["welcome"]["frames"]
+    times = {t: [i["measured_c"] for i in r["intervals"]] for t, r in ((0.2, low), (0.8, high))}
+    print(
+        f"\nassets taken: {_assets_taken(low):.2f} at 0.2, {_assets_taken(high):.2f} at 0.8;"
+        f" client time by interval {times}; stalls {low['stalls']}, {high['stalls']}"
+    )
+    assert _assets_taken(low) < _assets_taken(high)
+    assert low["stalls"] == 0 and high["stalls"] == 0, (low["stalls"], high["stalls"])

@@ -1,8 +1,8 @@
 """The browser client's JavaScript under `node --test`, against vectors the Python
 encoders write here (so they never go stale): the exact map's and the pose stream's
 decoders, the state stream's (camera, lights), the codebook that turns latents into an
-asset's weights, the chunks they arrive in, and the H.264 access units' keyframes and
-codec string."""
+asset's weights, the chunks they arrive in, the H.264 access units' keyframes and codec
+string, and the page's decision loop against the Python Controller's on one trace."""
 
 from __future__ import annotations
 
@@ -17,6 +17,8 @@ import pytest
 
 from revi.codec.mask import MapState, encode_shown
 from revi.codec.weights import FrameDecoder, FrameEncoder
+from revi.control import Controller
+from revi.control.split import MODE_ORDER, AssetEstimate, set_time
 
 NODE = shutil.which("node")
 HERE = Path(__file__).parent
@@ -178,6 +180,43 @@ def video_vectors() -> dict:
     }
 
 
+def control_vectors() -> dict:
+    """Forty intervals of manifests and measured client times, and what the Python
+    Controller (as `revi play` runs it: AIMD with the ceiling, the moving average, the
+    adapter, water-filling over the prefixes) decided in each: the page's port must
+    decide the same."""
+    rng = np.random.default_rng(7)
+    mode, target, fixed = "client-background", 0.5, 0.04
+    control = Controller(MODE_ORDER[mode], target, ceiling=True)
+    intervals = []
+    for i in range(40):
+        estimates = [
+            AssetEstimate(
+                a,
+                distance=100.0 if a == "bg" else float(rng.uniform(1, 20)),
+                c=float(rng.uniform(0.03, 0.35)),
+                b_vid=float(rng.uniform(50, 900)),
+                b_enc=float(rng.uniform(1, 20)),
+                background=a == "bg",
+            )
+            for a in ("bg", "ann", "bob", "cy", "dee")
+        ]
+        split = control.decide(estimates, 2000.0, fixed)
+        predicted = set_time(estimates, split.client_ids, control.order, fixed)
+        # A slower device for a while, then a faster one: the adapter has work to do.
+        measured = predicted * float(rng.uniform(0.6, 1.6)) * (1.8 if 10 <= i < 20 else 1.0)
+        theta = control.observe(measured, target, predicted, measured)
+        intervals.append(
+            {
+                "estimates": [e.__dict__ for e in estimates],
+                "client": list(split.client_ids),
+                "measured": measured,
+                "theta": theta,
+            }
+        )
+    return {"mode": mode, "target": target, "fixed": fixed, "intervals": intervals}
+
+
 @pytest.mark.skipif(NODE is None, reason="Node.js is not installed")
 def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "map.json").write_text(json.dumps(vectors()))
@@ -186,7 +225,8 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
     (tmp_path / "state.json").write_text(json.dumps(state_vectors()))
     (tmp_path / "wire.json").write_text(json.dumps(wire_vectors()))
     (tmp_path / "video.json").write_text(json.dumps(video_vectors()))
-    names = ("map", "weights", "codebook", "wire", "video")
+    (tmp_path / "control.json").write_text(json.dumps(control_vectors()))
+    names = ("map", "weights", "codebook", "wire", "video", "control")
     tests = [str(HERE / f"{n}.test.mjs") for n in names]
     run = subprocess.run(
         [NODE, "--test", *tests],
@@ -196,4 +236,4 @@ def test_the_browser_decoders_agree_with_the_python_encoders(tmp_path):
         timeout=120,
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-2000:]
-    assert "# pass 9" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]
+    assert "# pass 10" in run.stdout and "# skipped 0" in run.stdout, run.stdout[-2000:]

@@ -1,30 +1,32 @@
-// The REVI page: a session with `revi serve` from the browser. For now the plain full
-// cloud over H.264 (the whole frame as video, decoded by WebCodecs and drawn on the
-// canvas), in real time; the page's split (three.js drawing the client's set) is next.
-// With ?check=full the page also draws the whole scene itself in three.js for every
-// frame, from the frame's state stream (camera, lights) and each asset's animation, and
-// keeps both pictures in #result: how far its renderer is from the server's.
+// The REVI page: a session with `revi serve` from the browser, in real time. By default
+// a REVI split (client-background at Θ = 0.5): the server streams its set as H.264
+// (decoded by WebCodecs), the page draws its own set with three.js from the poses it
+// receives and composes the two by the map (client.js). ?full=1 asks for the plain full
+// cloud instead (the baseline); ?mode=client-foreground and ?theta=0.3 choose the split's
+// mode and target; ?pace=N streams at N frames a second (for a machine that cannot draw
+// at the scene's rate); ?check=full also draws the whole scene in three.js every frame
+// and keeps both pictures in #result, for scoring.
+//
 // The token comes in the URL's fragment (#token=...), which the browser never sends to a
 // server; the WebSocket carries it as a subprotocol. What the page measured goes into
 // #result as JSON, and the title becomes "done" (or "error") at the end: what a test
 // waits on.
 
 import { ChunkType, unpack } from "./wire.js";
-import { VideoStream } from "./video.js";
-import { WeightDecoder, stateFromVector } from "./weights.js";
+import { PageClient } from "./client.js";
 
 const token = new URLSearchParams(location.hash.slice(1)).get("token");
-// ?pace=N: frames a second (default: the scene's), for a machine that cannot draw at it.
 const query = new URLSearchParams(location.search);
 const pace = Number(query.get("pace")) || null;
+const full = query.get("full") === "1";
+const mode = query.get("mode") || "client-background";
+const theta = Number(query.get("theta")) || 0.5;
 const check = query.get("check") === "full";
 const canvas = document.getElementById("view");
 const context = canvas.getContext("2d");
 const hud = document.getElementById("hud");
-const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], stalls: 0, errors: [] };
-if (check) Object.assign(result, { checked: [], render_ms: [] });
-const states = new Map(); // frame -> its view (camera, lights), from the state stream
-let stage = null; // the page's three.js scene (scene.js), once loaded
+const KINDS = Object.fromEntries(Object.entries(ChunkType).map(([k, v]) => [v, k.toLowerCase()]));
+const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], client_ms: [], stalls: 0, errors: [], shown: [] };
 
 function median(values) {
   if (!values.length) return 0;
@@ -32,18 +34,34 @@ function median(values) {
   return sorted[Math.floor(sorted.length / 2)];
 }
 
-function showHud(welcome) {
-  const seconds = Math.max(result.frames, 1) / (pace || welcome.fps);
+function kbps(bytes, frames, fps) {
+  return (8 * bytes) / 1000 / (Math.max(frames, 1) / fps);
+}
+
+function showHud(welcome, client) {
+  const fps = welcome.fps;
   const streamed = Object.entries(result.bytes).filter(([kind]) => kind !== "model");
-  const rows = streamed.map(
-    ([kind, bytes]) => `<tr><td>${kind}</td><td class="n">${((8 * bytes) / 1000 / seconds).toFixed(1)} kbps</td></tr>`,
-  );
-  hud.innerHTML = `<b>${welcome.scene}</b> ${welcome.width}x${welcome.height}, ${welcome.fps} fps<br>
-    full cloud, ${welcome.video.codec}<br>
+  const total = streamed.reduce((s, [, b]) => s + b, 0);
+  const rows = streamed.map(([kind, bytes]) => `<tr><td>${kind}</td><td class="n">${kbps(bytes, result.frames, fps).toFixed(1)} kbps</td></tr>`);
+  const manifest = client?.manifest;
+  const against = manifest ? ` of ${manifest.full_cloud_kbps.toFixed(0)} full cloud` : "";
+  const view = client?.view;
+  const split = full
+    ? "full cloud"
+    : view
+      ? `page draws ${view.client.join(", ") || "nothing"}; server ${view.server.join(", ") || "nothing"}`
+      : "waiting for the first split";
+  const last = [...(client?.records.values() ?? [])].filter((r) => r.measuredC !== undefined).pop();
+  const time = last ? `${last.measuredC.toFixed(2)} against Θ ${theta} (θ ${last.thetaAfter.toFixed(2)})` : "-";
+  hud.innerHTML = `<b>${welcome.scene}</b> ${welcome.width}x${welcome.height}, ${fps} fps, ${welcome.video.codec}<br>
+    ${full ? "full cloud" : `${welcome.mode}, Θ ${theta}`}<br>${split}<br>
     <table>${rows.join("")}
-    <tr><td>frames</td><td class="n">${result.frames} / ${welcome.frames} at ${pace || welcome.fps} fps</td></tr>
+    <tr><td>all</td><td class="n">${kbps(total, result.frames, fps).toFixed(1)} kbps${against}</td></tr>
+    <tr><td>client time</td><td class="n">${time}</td></tr>
+    <tr><td>frames</td><td class="n">${result.frames} / ${welcome.frames} at ${pace || fps} fps</td></tr>
+    <tr><td>late (server dropped)</td><td class="n">${result.bye ? result.bye.dropped_frames : "-"}</td></tr>
     <tr><td>stalls over 2 periods</td><td class="n">${result.stalls}</td></tr>
-    <tr><td>decode</td><td class="n">${median(result.decode_ms).toFixed(2)} ms</td></tr></table>`;
+    <tr><td>decode, render</td><td class="n">${median(result.decode_ms).toFixed(2)}, ${median(result.client_ms).toFixed(2)} ms</td></tr></table>`;
 }
 
 function finish(title) {
@@ -51,113 +69,114 @@ function finish(title) {
   document.title = title;
 }
 
-function run() {
+function fail(err) {
+  result.errors.push(String(err?.stack || err));
+  finish("error");
+}
+
+/** A frame as the page shows it: its composite on the canvas, and what it measured. */
+function shown(record, welcome, client) {
+  if (!client.stage && record.video) {  // no three.js: the video alone, on the 2D canvas
+    context.putImageData(new ImageData(record.video, welcome.width, welcome.height), 0, 0);
+  }
+  result.drawn += 1;
+  if (record.decodeMs !== null) result.decode_ms.push(record.decodeMs);
+  if (record.client.length) result.client_ms.push(record.clientMs);
+  if (check) {
+    const { frame, composite, full } = record;
+    result.shown.push({ frame, composite, full, client: record.client });
+  }
+  showHud(welcome, client);
+}
+
+function run(stage) {
   const scheme = location.protocol === "https:" ? "wss" : "ws";
   const protocols = token ? ["revi", `revi.token.${token}`] : ["revi"];
   const ws = new WebSocket(`${scheme}://${location.host}/session`, protocols);
   ws.binaryType = "arraybuffer";
   let welcome = null;
-  let video = null;
-  let stateDecoder = null;
+  let client = null;
   let last = performance.now();
   ws.onopen = () => {
-    const hello = { type: "hello", mode: "client-background", realtime: true, full_cloud: true, codecs: ["h264"] };
+    const hello = { type: "hello", mode, realtime: true, full_cloud: full, codecs: ["h264"] };
     if (pace) hello.pace = pace;
     ws.send(JSON.stringify(hello));
   };
   ws.onmessage = async (event) => {
     try {
-      if (typeof event.data === "string") {
-        const message = JSON.parse(event.data);
-        if (message.type === "welcome") {
-          welcome = message;
-          result.welcome = { frames: message.frames, fps: message.fps, width: message.width, height: message.height };
-          canvas.width = message.width;
-          canvas.height = message.height;
-          stateDecoder = new WeightDecoder();
-          const staging = check ? await loaded : null;
-          if (staging) stage = staging(message.width, message.height);
-          video = new VideoStream(message.fps, (frame, picture, ms) => {
-            context.drawImage(picture, 0, 0);
-            picture.close();
-            result.decode_ms.push(ms);
-            result.drawn += 1;
-            if (check) checkFrame(frame);
-          }, (err) => result.errors.push(String(err)));
-        } else if (message.type === "error") {
-          result.errors.push(`${message.code}: ${message.message}`);
-          if (message.fatal) finish("error");
-        } else if (message.type === "bye") {
-          await video.close();
-          result.bye = message;
-          showHud(welcome);
-          await loaded;
-          finish("done");
-          ws.close();
-        }
+      if (typeof event.data !== "string") {
+        const chunk = unpack(new Uint8Array(event.data));
+        const kind = KINDS[chunk.type];
+        result.bytes[kind] = (result.bytes[kind] || 0) + chunk.payload.length;
+        if (chunk.type === ChunkType.MODEL) client.addModel(chunk);
+        else if (chunk.type === ChunkType.END) {
+          result.frames += 1;
+          const now = performance.now();
+          if (result.frames > 1 && now - last > 2000 / (pace || welcome.fps)) result.stalls += 1;
+          last = now;
+          client.onChunk(chunk).catch(fail);
+        } else client.onChunk(chunk);
         return;
       }
-      const chunk = unpack(new Uint8Array(event.data));
-      const kind = Object.keys(ChunkType).find((k) => ChunkType[k] === chunk.type).toLowerCase();
-      result.bytes[kind] = (result.bytes[kind] || 0) + chunk.payload.length;
-      if (chunk.type === ChunkType.VIDEO) video.decode(chunk.frame, chunk.payload.slice());
-      if (chunk.type === ChunkType.STATE) {
-        const { values, frame } = stateDecoder.decode(chunk.payload);
-        states.set(frame, stateFromVector(values, welcome.lights.length));
-      }
-      if (chunk.type === ChunkType.END) {
-        result.frames += 1;
-        const now = performance.now();
-        if (result.frames > 1 && now - last > 2000 / (pace || welcome.fps)) result.stalls += 1;
-        last = now;
-        showHud(welcome);
+      const message = JSON.parse(event.data);
+      if (message.type === "welcome") {
+        welcome = message;
+        const { frames, fps, width, height, video } = message;
+        result.welcome = { frames, fps, width, height, video, mode: message.mode };
+        [canvas.width, canvas.height] = [message.width, message.height];
+        const onFrame = (record) => shown(record, welcome, client);
+        client = new PageClient(message, stage ? stage(message.width, message.height) : null, { theta, check, onFrame, onError: fail });
+      } else if (message.type === "manifest") {
+        ws.send(JSON.stringify(client.onManifest(message)));
+      } else if (message.type === "accepted") {
+        client.onAccepted(message);
+      } else if (message.type === "error") {
+        result.errors.push(`${message.code}: ${message.message}`);
+        if (message.fatal) finish("error");
+      } else if (message.type === "bye") {
+        result.bye = message;
+        await client.close();
+        result.intervals = [...client.records.values()].map((r) => ({
+          interval: r.interval, theta: r.theta, client: r.client, predicted_c: r.predictedC, measured_c: r.measuredC ?? null, crf: r.crf ?? null,
+        }));
+        result.full_ms = client.stage ? client.fullMs : null;
+        showHud(welcome, client);
+        finish("done");
+        ws.close();
       }
     } catch (err) {
-      result.errors.push(String(err));
-      finish("error");
+      fail(err);
       ws.close();
     }
   };
-  ws.onerror = () => {
-    result.errors.push("the connection failed (a wrong token is refused before it opens)");
-    finish("error");
-  };
+  ws.onerror = () => fail("the connection failed (a wrong token is refused before it opens)");
 }
 
-// The page's own full render of `frame` beside the video's picture of it, both kept.
-function checkFrame(frame) {
-  const state = states.get(frame);
-  states.delete(frame);
-  if (!stage || !state) return;
-  const all = new Set(Object.keys(stage.assets));
-  stage.show(state);
-  stage.poseClip(frame);
-  result.render_ms.push(stage.draw(all, all));
-  const own = document.getElementById("stage").toDataURL("image/png");
-  result.checked.push({ frame, video: canvas.toDataURL("image/png"), page: own });
-}
-
-// The scene's assets through three.js, beside the stream (the split's client layer will
-// draw them); what loaded goes into the result.
+// The scene's assets through three.js, before the session starts (building the stage
+// compiles and times its draws: seconds the stream must not wait for). What loaded goes
+// into the result; a split needs it to draw its set, a plain full cloud streams without.
 async function load() {
   try {
     const [{ loadScene }, { Stage }] = await Promise.all([import("./scene.js"), import("./stage.js")]);
     const scene = await loadScene(token);
-    result.assets = Object.fromEntries(
-      Object.entries(scene.assets).map(([id, a]) => [id, { joints: a.joints, morphs: a.morphs }]),
-    );
-    return (width, height) => {
-      const own = document.getElementById("stage");
+    result.assets = Object.fromEntries(Object.entries(scene.assets).map(([id, a]) => [id, { joints: a.joints, morphs: a.morphs }]));
+    const own = document.getElementById("stage");
+    const build = (width, height) => {
       [own.width, own.height] = [width, height];
       return new Stage(scene, width, height, own);
     };
+    let stage = build(scene.spec.width, scene.spec.height);
+    return (width, height) => {
+      if (stage.size.width !== width || stage.size.height !== height) stage = build(width, height);
+      own.style.display = "block"; // the stage's canvas is the view
+      canvas.style.display = "none";
+      return stage;
+    };
   } catch (err) {
     result.assets_error = String(err);
+    if (!full) fail(err);
     return null;
   }
 }
 
-// A check needs the scene before the first frame; the plain stream does not wait.
-const loaded = load();
-if (check) loaded.then(run);
-else run();
+load().then(run);

@@ -15,7 +15,8 @@ import * as THREE from "three";
 const SHADOW_MAP = 1024; // texels, as pygfx's default
 const SHADOW_DEPTH = 60; // the sun's shadow camera spans this far either side of it
 const SHADOW_BIAS = -0.002; // three.js subtracts what pygfx's bias of 0.002 adds
-const JOINT_WIDTH = 7; // a control node's numbers: quaternion x, y, z, w, translation
+const JOINT_WIDTH = 7;
+const CALIBRATION_DRAWS = 15; // a control node's numbers: quaternion x, y, z, w, translation
 
 function srgb([r, g, b]) {
   return new THREE.Color().setRGB(r, g, b, THREE.SRGBColorSpace);
@@ -164,6 +165,35 @@ class StagedAsset {
   }
 }
 
+/** A full-screen quad that lays the video over the canvas, through the map. */
+function makeComposer({ width, height }) {
+  const texture = (data, format) => {
+    const t = new THREE.DataTexture(data, width, height, format, THREE.UnsignedByteType);
+    t.minFilter = t.magFilter = THREE.NearestFilter;
+    t.unpackAlignment = 1;
+    t.needsUpdate = true;
+    return t;
+  };
+  const video = texture(new Uint8Array(4 * width * height), THREE.RGBAFormat);
+  const map = texture(new Uint8Array(width * height), THREE.RedFormat);
+  const material = new THREE.ShaderMaterial({
+    uniforms: { video: { value: video }, map: { value: map }, masked: { value: false } },
+    vertexShader: "varying vec2 at; void main() { at = vec2(uv.x, 1.0 - uv.y); gl_Position = vec4(position.xy, 0.0, 1.0); }",
+    fragmentShader: `uniform sampler2D video; uniform sampler2D map; uniform bool masked; varying vec2 at;
+      void main() {
+        if (masked && texture2D(map, at).r < 0.5 / 255.0) discard;
+        gl_FragColor = vec4(texture2D(video, at).rgb, 1.0);
+      }`,
+    depthTest: false,
+    depthWrite: false,
+  });
+  const scene = new THREE.Scene();
+  const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), material);
+  quad.frustumCulled = false;
+  scene.add(quad);
+  return { scene, camera: new THREE.OrthographicCamera(), video, map, material };
+}
+
 export class Stage {
   /** `loaded`: loadScene's {spec, assets: {id: {gltf}}, stage}; the view's size. */
   constructor(loaded, width, height, canvas) {
@@ -185,11 +215,30 @@ export class Stage {
       this.assets[entry.id] = asset;
       this.scene.add(asset.group);
     }
+    this.canvas = canvas;
+    this.size = { width, height };
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
     this.renderer.setPixelRatio(1);
     this.renderer.setSize(width, height, false);
     this.renderer.shadowMap.enabled = true;
     this.renderer.shadowMap.type = THREE.PCFShadowMap;
+    this.warmUp();
+  }
+
+  /** Every program the page will draw with, compiled now (a first draw that compiles
+   * took 8x the page's full render, and it was the first interval's client time), and
+   * the page's full render timed: the median of `CALIBRATION_DRAWS` (`fullMs`). */
+  warmUp() {
+    const all = new Set(Object.keys(this.assets));
+    this.draw(all, new Set(), "clear");
+    const { width, height } = this.size;
+    this.overlay(new Uint8Array(4 * width * height), new Uint8Array(width * height));
+    this.overlay(new Uint8Array(4 * width * height));
+    const times = [];
+    for (let i = 0; i <= CALIBRATION_DRAWS; i++) times.push(this.draw(all, all, "sky"));
+    times.shift(); // the first compiled
+    times.sort((a, b) => a - b);
+    this.fullMs = times[Math.floor(times.length / 2)];
   }
 
   light(light, extent) {
@@ -225,16 +274,37 @@ export class Stage {
     for (const asset of Object.values(this.assets)) asset.poseClip(frame, this.spec.fps);
   }
 
-  /** Draw the assets in `drawn` and cast the shadows of those in `casters`; the sky
-   * behind them where `sky` (else transparent, for a layer composed with the video).
-   * Returns the milliseconds it took, read back included. */
-  draw(drawn, casters, sky = true) {
+  /** Draw the assets in `drawn` and cast the shadows of those in `casters`, over
+   * `backdrop`: "sky" (the scene's), "clear" (transparent) or "kept" (what the canvas
+   * holds: the server's video, from `overlay`). Returns the milliseconds it took. */
+  draw(drawn, casters, backdrop = "sky") {
     const started = performance.now();
     for (const [id, asset] of Object.entries(this.assets)) asset.show(drawn.has(id), casters.has(id));
-    this.scene.background = sky ? this.sky : null;
+    this.scene.background = backdrop === "sky" ? this.sky : null;
     this.renderer.setClearColor(0x000000, 0);
+    this.renderer.autoClear = backdrop !== "kept";
+    if (backdrop === "kept") this.renderer.clearDepth();
     this.renderer.render(this.scene, this.camera);
+    this.renderer.autoClear = true;
     this.renderer.getContext().finish();
     return performance.now() - started;
+  }
+
+  /** The server's video (RGBA bytes, top row first) onto the canvas: everywhere, or
+   * where the exact map (h*w bytes, 1: the video shows) says. The bytes go through as
+   * they are: no colour conversion, so the video's pixels are the server's. */
+  overlay(video, map = null) {
+    if (!this.composer) this.composer = makeComposer(this.size);
+    const c = this.composer;
+    c.video.image.data.set(video);
+    c.video.needsUpdate = true;
+    c.material.uniforms.masked.value = map !== null;
+    if (map !== null) {
+      c.map.image.data.set(map);
+      c.map.needsUpdate = true;
+    }
+    this.renderer.autoClear = false;
+    this.renderer.render(c.scene, c.camera);
+    this.renderer.autoClear = true;
   }
 }
