@@ -1,9 +1,18 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from revi.stream.manifest import Hello, Manifest, Request, manifest_schema, parse_control
+from revi.stream.live import camera_matrix
+from revi.stream.manifest import (
+    CameraMessage,
+    Hello,
+    Manifest,
+    Request,
+    manifest_schema,
+    parse_control,
+)
 from revi.stream.wire import ProtocolError
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -40,6 +49,25 @@ def test_messages_round_trip_by_type():
 def test_invalid_messages_name_the_field(text, where):
     with pytest.raises(ProtocolError, match=f"invalid control message: {where}"):
         parse_control(text)
+
+
+def test_a_viewers_camera_is_a_unit_rotation_somewhere_near(tmp_path):
+    """The page's camera message: a position and a unit quaternion, as the renderer takes
+    them (camera-to-world); NaNs, a rotation that is not one and a camera 20 km out are
+    refused, naming what is wrong."""
+    text = '{"type": "camera", "position": [1, 2, 3], "quaternion": [0, 0.6, 0, 0.8]}'
+    camera = parse_control(text)
+    assert isinstance(camera, CameraMessage)
+    m = camera_matrix(camera)
+    assert np.allclose(m[:3, 3], [1, 2, 3]) and np.allclose(m[:3, :3] @ m[:3, :3].T, np.eye(3))
+    for position, quaternion, why in [
+        ("[1, 2, NaN]", "[0, 0, 0, 1]", "finite"),
+        ("[1, 2, 3]", "[0, 0, 0, 2]", "unit quaternion"),
+        ("[20000, 0, 0]", "[0, 0, 0, 1]", "m out"),
+    ]:
+        bad = f'{{"type": "camera", "position": {position}, "quaternion": {quaternion}}}'
+        with pytest.raises(ProtocolError, match=why):
+            parse_control(bad)
 
 
 def test_manifest_rejects_negative_bitrates(stream_server):

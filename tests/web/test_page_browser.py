@@ -68,8 +68,9 @@ def _canvas(driver) -> np.ndarray:
     return _picture(driver.execute_script(script))
 
 
-def _session(scene: Path, tmp_path: Path, query: str, *serve_args: str) -> dict:
-    """The page's #result after a session with a real `revi serve` on `scene`."""
+def _session(scene: Path, tmp_path: Path, query: str, *serve_args: str, during=None) -> dict:
+    """The page's #result after a session with a real `revi serve` on `scene`;
+    `during(driver)`: what a person does while it plays."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
@@ -81,6 +82,8 @@ def _session(scene: Path, tmp_path: Path, query: str, *serve_args: str) -> dict:
         driver = _browser()
         try:
             driver.get(f"{page}?{query}#token={TOKEN}")
+            if during is not None:
+                during(driver)
             WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
             result = json.loads(driver.find_element(By.ID, "result").get_attribute("textContent"))
             result["picture"] = _canvas(driver)
@@ -174,9 +177,9 @@ def split_scene(tmp_path_factory):
     return folder
 
 
-def _full_cloud_bytes(scene: Path, crf: int) -> int:
-    """The plain full cloud of the scene in H.264 at the session's CRF: the server's
-    render of every frame through the session's encoder."""
+def _full_cloud_bytes(scene: Path, crf: int, frames: int) -> int:
+    """The plain full cloud of the scene's first `frames` in H.264 at the session's CRF:
+    the server's render of each through the session's encoder."""
     from revi.codec.video import LowLatencyEncoder, Recipe
     from revi.compaction.codebook import default_cache, load_host
 
@@ -185,8 +188,7 @@ def _full_cloud_bytes(scene: Path, crf: int) -> int:
     encoder = LowLatencyEncoder(
         spec.width, spec.height, spec.fps, Recipe("libx264", gop=spec.interval, crf=crf)
     )
-    frames = _server_renders(host, range(spec.frames))
-    return sum(encoder.encode(f).size for f in frames)
+    return sum(encoder.encode(f).size for f in _server_renders(host, range(frames)))
 
 
 def _assets_taken(result: dict) -> float:
@@ -194,40 +196,97 @@ def _assets_taken(result: dict) -> float:
     return float(np.mean([len(i["client"]) for i in result["intervals"]]))
 
 
-def _streamed(result: dict) -> int:
-    """What REVI sent for the frames (its codebooks, sent once, and END chunks apart)."""
-    return sum(b for kind, b in result["bytes"].items() if kind not in ("model", "end"))
+def _drag(driver) -> None:
+    """A person's drag on the view, two seconds into the stream: to the right and a
+    little down, in steps, as a mouse moves."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    def playing(d) -> bool:
+        text = d.find_element(By.ID, "hud").text
+        return "frames " in text and int(text.split("frames ")[1].split(" ")[0]) >= 60
+
+    WebDriverWait(driver, 120).until(playing)
+    view = driver.find_element(By.ID, "stage")
+    actions = ActionChains(driver).move_to_element(view).click_and_hold()
+    for _ in range(8):
+        actions.move_by_offset(15, 3).pause(0.05)
+    actions.release().perform()
 
 
-def test_the_page_streams_a_split_and_composes_it_by_the_map(split_scene, tmp_path):
-    """Client-background at Θ = 0.5 over H.264: the page decides each interval's split,
-    draws its set with three.js from the poses it decodes, and composes it with the
-    server's video by the map; its composite against its own full render of the same
-    frames (three.js drawing everything), and its kbps against the full cloud's."""
-    from revi.codec.quality import vmaf
+@pytest.fixture(scope="module")
+def split_run(split_scene, tmp_path_factory) -> dict:
+    """One split session, client-background at Θ = 0.5 over H.264, every frame beside
+    the page's full render of it (?check=full), dragged two seconds in; the frames'
+    pictures, and which frames came from the page's camera."""
+    from revi.compaction.codebook import default_cache, load_host
 
-    result = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.5&check=full", *SPLIT_SERVE)
-    assert result["errors"] == [] and "assets_error" not in result, result["errors"]
-    shown, frames = result["shown"], result["welcome"]["frames"]
-    assert [s["frame"] for s in shown] == list(range(frames)) and result["bye"]["frames"] == frames
+    folder = tmp_path_factory.mktemp("split_run")
+    query = f"pace={PACE}&theta=0.5&check=full"
+    result = _session(split_scene, folder, query, *SPLIT_SERVE, during=_drag)
+    shown = result["shown"]
+    clip = load_host(split_scene, default_cache()).state.camera[:, :3, 3]
+    off = [float(np.linalg.norm(np.array(s["camera"]) - clip[s["frame"]])) for s in shown]
     composite = [_picture(s["composite"]) for s in shown]
     full = [_picture(s["full"]) for s in shown]
     Image.fromarray(
         np.concatenate([np.concatenate(composite[::15], 1), np.concatenate(full[::15], 1)])
-    ).save(tmp_path / "composite_and_full.png")
-    score = vmaf(composite, full, result["welcome"]["fps"])
-    saving = 1 - _streamed(result) / _full_cloud_bytes(split_scene, 20)
+    ).save(folder / "composite_and_full.png")
+    return {"result": result, "off": off, "composite": composite, "full": full, "dir": folder}
+
+
+def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_scene):
+    """The page decides each interval's split, draws its set with three.js from the poses
+    it decodes, and composes it with the server's video by the map: its composite against
+    its own full render of the same frames (three.js drawing everything), and its kbps
+    against the full cloud's over the frames before the drag."""
+    from revi.codec.quality import vmaf
+
+    result, off = split_run["result"], split_run["off"]
+    assert result["errors"] == [] and "assets_error" not in result, result["errors"]
+    shown, frames = result["shown"], result["welcome"]["frames"]
+    assert [s["frame"] for s in shown] == list(range(frames)) and result["bye"]["frames"] == frames
+    score = vmaf(split_run["composite"], split_run["full"], result["welcome"]["fps"])
+    before = next(f for f, d in enumerate(off) if d > 0.01)  # the clip's camera until then
+    streamed = sum(s["bytes"] for s in shown[:before])
+    saving = 1 - streamed / _full_cloud_bytes(split_scene, 20, before)
     splits = [i["client"] for i in result["intervals"]]
     print(
         f"\npage split: VMAF {score.mean:.1f} (min {score.min:.1f}) against its full render,"
-        f" saving {saving:.1%}, client sets {splits}, client ms median"
-        f" {np.median(result['client_ms']):.1f} (full {result['full_ms']:.1f}), stalls"
-        f" {result['stalls']} (with the check's draws); HUD {result['hud']!r}; in {tmp_path}"
+        f" saving {saving:.1%} over frames 0-{before - 1}, client sets {splits}, client ms"
+        f" median {np.median(result['client_ms']):.1f} (full {result['full_ms']:.1f}),"
+        f" stalls {result['stalls']} (with the check's draws); HUD {result['hud']!r};"
+        f" in {split_run['dir']}"
     )
     assert any(splits), splits  # the page drew a set of its own
     # Measured here (5 runs): VMAF 94.7-96.4, min 85-94 (the full cloud's frames: two
     # renderers and the codec), saving 53-66%.
     assert score.mean >= 93.0 and saving > 0.30, (score.mean, saving)
+
+
+def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
+    """The page sends its camera as the drag goes; the server draws from it and stamps
+    each frame with it, and the page draws its set from each frame's stamped camera: the
+    composite still matches the page's full render from that camera."""
+    from revi.codec.quality import vmaf
+
+    result, off = split_run["result"], split_run["off"]
+    assert result.get("camera_messages", 0) >= 1, result.get("camera_messages")
+    moved = [f for f, d in enumerate(off) if d > 0.3]
+    assert moved and off[0] < 0.01, off  # the clip's camera until the drag, then the page's
+    composite = [split_run["composite"][f] for f in moved]
+    score = vmaf(composite, [split_run["full"][f] for f in moved], result["welcome"]["fps"])
+    last = moved[-1]
+    Image.fromarray(np.concatenate([composite[-1], split_run["full"][last]], 1)).save(
+        split_run["dir"] / "dragged.png"
+    )
+    print(
+        f"\ndragged: {len(moved)} frames from the page's camera (up to {max(off):.2f} m off"
+        f" the clip's), {result['camera_messages']} camera messages; VMAF {score.mean:.1f}"
+        f" (min {score.min:.1f}) on them against the page's full render"
+    )
+    assert score.mean >= 93.0, score.mean
 
 
 def test_the_page_takes_more_assets_for_a_higher_target(split_scene, tmp_path):

@@ -170,15 +170,22 @@ class Composite:
     client: Layer | None
 
 
-def draw_server(session: RenderSession, frame: int, view: SplitView) -> ServerFrame:
+def draw_server(
+    session: RenderSession, frame: int, view: SplitView, camera: np.ndarray | None = None
+) -> ServerFrame:
     """`SplitView.server_frame` drawn by the renderer at `frame` (the live server's
-    path)."""
+    path), from `camera` (camera-to-world; default the clip's)."""
 
     def draw(visible, background, holdouts=()):
-        return session.render(frame, visible=visible, background=background, holdouts=holdouts)
+        return session.render(
+            frame, visible=visible, background=background, holdouts=holdouts, camera=camera
+        )
 
     def cover(visible):  # only the coverage counts: no shadow pass
-        return session.render(frame, visible=visible, shadow_casters=(), background=None).mask
+        layer = session.render(
+            frame, visible=visible, shadow_casters=(), background=None, camera=camera
+        )
+        return layer.mask
 
     return view.server_frame(draw, cover)
 

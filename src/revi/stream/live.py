@@ -31,9 +31,12 @@ import logging
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from revi.measure.rate import RateChoice
+from revi.scene.transforms import trs_matrices
 from revi.stream.backlog import SendBacklog
-from revi.stream.manifest import Accepted, Request
+from revi.stream.manifest import Accepted, CameraMessage, Request
 from revi.stream.negotiation import RequestedSplit, RequestError
 from revi.stream.probe import Probe
 from revi.stream.session import ServerSession
@@ -266,14 +269,16 @@ class LiveStream:
     async def _read(self) -> None:
         """The client's messages as they come: requests (or what failed to parse as one)
         to the queue, a move to be taken at the next frame (the latest one: it has seen
-        the most); a close or a lost connection ends the reader and, at the next frame,
-        the stream."""
+        the most), a viewer's camera for the next frame on; a close or a lost connection
+        ends the reader and, at the next frame, the stream."""
         while True:
             try:
-                message = await self.server.receive(self.ws, Request, timeout=None)
+                message = await self.server.receive(self.ws, (Request, CameraMessage), None)
             except ProtocolError as err:
                 message = err
-            if isinstance(message, Request) and message.move:
+            if isinstance(message, CameraMessage):
+                self.session.producer.camera = camera_matrix(message)
+            elif isinstance(message, Request) and message.move:
                 self.move = message
             else:
                 await self.requests.put(message)
@@ -297,3 +302,8 @@ class LiveStream:
         for task in (self.reader, self.watcher, self.prepared[1] if self.prepared else None):
             if task is not None:
                 task.cancel()
+
+
+def camera_matrix(message: CameraMessage) -> np.ndarray:
+    """A viewer's camera as the renderer takes it: camera-to-world, 4x4."""
+    return trs_matrices(np.array(message.position), np.array(message.quaternion), np.ones(3))

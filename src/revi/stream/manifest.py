@@ -10,10 +10,11 @@ whole exchange.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
 
 from revi.codec.video import VIDEO_CODECS
 from revi.control.split import MODES, ORDERS
@@ -191,6 +192,32 @@ class Accepted(_Message):
     )
 
 
+CAMERA_REACH = 1e4  # metres: a viewer's camera this far out is a mistake, not a view
+
+
+class CameraMessage(_Message):
+    """Realtime: the viewer's camera from now on (a page's drag or wheel): the server
+    draws the frames from the latest one it has and stamps each frame's state with it,
+    so the client draws its own set from the camera the frame was made with."""
+
+    type: Literal["camera"] = "camera"
+    position: tuple[float, float, float] = Field(description="camera position, metres")
+    quaternion: tuple[float, float, float, float] = Field(
+        description="camera-to-world rotation, x, y, z, w (a unit quaternion)"
+    )
+
+    @model_validator(mode="after")
+    def _a_view(self) -> CameraMessage:
+        numbers = (*self.position, *self.quaternion)
+        if not all(math.isfinite(x) for x in numbers):
+            raise ValueError("the camera's numbers must be finite")
+        if math.hypot(*self.position) > CAMERA_REACH:
+            raise ValueError(f"the camera is more than {CAMERA_REACH:g} m out")
+        if abs(math.hypot(*self.quaternion) - 1) > 1e-3:
+            raise ValueError("the camera's quaternion is not a unit quaternion")
+        return self
+
+
 class Ack(_Message):
     """Virtual time: the client has shown `frame`; the server sends the next one only then,
     so the two never render at once and each one's timings are its own."""
@@ -251,7 +278,16 @@ class Bye(_Message):
 
 
 ControlMessage = Annotated[
-    Manifest | Hello | Welcome | Request | Accepted | Ack | IntervalEnd | ErrorMessage | Bye,
+    Manifest
+    | Hello
+    | Welcome
+    | Request
+    | Accepted
+    | CameraMessage
+    | Ack
+    | IntervalEnd
+    | ErrorMessage
+    | Bye,
     Field(discriminator="type"),
 ]
 _CONTROL = TypeAdapter(ControlMessage)

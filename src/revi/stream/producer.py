@@ -9,6 +9,8 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from revi.codec.state import state_vector
 from revi.codec.streams import (
     CodedMaskEncoder,
@@ -68,6 +70,9 @@ class FrameProducer:
         self.view: SplitView | None = None
         self.d: dict[str, int] = {}
         self.crf: int | None = None
+        # A viewer's camera (camera-to-world), set by a realtime client: every frame from
+        # then on is drawn from it and its state stamped with it; None: the clip's.
+        self.camera: np.ndarray | None = None
 
     def start_interval(
         self, view: SplitView, d: dict[str, int], crf: int, go_on: bool = False
@@ -107,11 +112,10 @@ class FrameProducer:
         """What each stream carries at `frame` (a stream with nothing is absent)."""
         view, host = self.view, self.host
         lights = [host.state.lights[light.id][frame] for light in host.scene.spec.lights]
-        values: dict[ChunkType, object] = {
-            ChunkType.STATE: state_vector(host.state.camera[frame], lights)
-        }
+        camera = host.state.camera[frame] if self.camera is None else self.camera
+        values: dict[ChunkType, object] = {ChunkType.STATE: state_vector(camera, lights)}
         if view.server:
-            part = draw_server(self.renderer, frame, view)
+            part = draw_server(self.renderer, frame, view, self.camera)
             self.render_seconds.append(part.layer.seconds)
             values[ChunkType.VIDEO] = part.video
             if view.masked:

@@ -20,12 +20,13 @@ const query = new URLSearchParams(location.search);
 const pace = Number(query.get("pace")) || null;
 const full = query.get("full") === "1";
 const mode = query.get("mode") || "client-background";
-const theta = Number(query.get("theta")) || 0.5;
+let theta = Number(query.get("theta")) || 0.5;
 const check = query.get("check") === "full";
 const canvas = document.getElementById("view");
 const context = canvas.getContext("2d");
 const hud = document.getElementById("hud");
 const KINDS = Object.fromEntries(Object.entries(ChunkType).map(([k, v]) => [v, k.toLowerCase()]));
+let staging = null; // stage.js, once three.js has loaded (a page without it streams video)
 const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], client_ms: [], stalls: 0, errors: [], shown: [] };
 
 function median(values) {
@@ -83,8 +84,9 @@ function shown(record, welcome, client) {
   if (record.decodeMs !== null) result.decode_ms.push(record.decodeMs);
   if (record.client.length) result.client_ms.push(record.clientMs);
   if (check) {
-    const { frame, composite, full } = record;
-    result.shown.push({ frame, composite, full, client: record.client });
+    const { frame, composite, full, camera } = record;
+    const bytes = Object.values(record.bytes).reduce((sum, b) => sum + b, 0);
+    result.shown.push({ frame, composite, full, camera, bytes, client: record.client });
   }
   showHud(welcome, client);
 }
@@ -150,6 +152,67 @@ function run(stage) {
     }
   };
   ws.onerror = () => fail("the connection failed (a wrong token is refused before it opens)");
+  steer(ws, () => client);
+  slider(() => client);
+}
+
+// The Θ slider: the target the page's decisions aim at from the next interval on.
+function slider(current) {
+  const input = document.getElementById("theta");
+  const shown = document.getElementById("theta-value");
+  if (full) document.getElementById("target").style.display = "none";
+  input.value = shown.textContent = theta;
+  input.addEventListener("input", () => {
+    theta = Number(input.value);
+    shown.textContent = theta;
+    const client = current();
+    if (client) client.theta = theta;
+  });
+}
+
+// The interactive camera: dragging orbits the scene's camera target, the wheel zooms.
+// The page sends its camera to the server (one message a frame at most), which draws
+// from it and stamps each frame with it; the page draws its set from each frame's
+// stamped camera, so the layers line up. Without input the clip's camera plays.
+function steer(ws, current) {
+  const view = document.getElementById("stage");
+  let orbit = null;
+  let dragging = false;
+  let queued = false;
+  const begin = () => {
+    const client = current();
+    if (!client?.lastState || !client.stage || !staging) return false;
+    if (!orbit) orbit = staging.orbitOf(client.lastState.position, client.stage.spec.camera?.target ?? [0, 1, 0]);
+    return true;
+  };
+  const send = () => {
+    if (queued) return;
+    queued = true;
+    requestAnimationFrame(() => {
+      queued = false;
+      if (ws.readyState !== WebSocket.OPEN) return;
+      const target = current().stage.spec.camera?.target ?? [0, 1, 0];
+      ws.send(JSON.stringify({ type: "camera", ...staging.orbitView(target, orbit) }));
+      result.camera_messages = (result.camera_messages || 0) + 1;
+    });
+  };
+  view.addEventListener("pointerdown", (event) => {
+    dragging = begin();
+    if (dragging) view.setPointerCapture(event.pointerId);
+  });
+  view.addEventListener("pointerup", () => (dragging = false));
+  view.addEventListener("pointermove", (event) => {
+    if (!dragging) return;
+    orbit.azimuth -= 0.01 * event.movementX;
+    orbit.elevation = Math.min(Math.max(orbit.elevation + 0.01 * event.movementY, -0.2), 1.4);
+    send();
+  });
+  view.addEventListener("wheel", (event) => {
+    event.preventDefault();
+    if (!begin()) return;
+    orbit.radius = Math.min(Math.max(orbit.radius * Math.exp(0.001 * event.deltaY), 0.5), 100);
+    send();
+  }, { passive: false });
 }
 
 // The scene's assets through three.js, before the session starts (building the stage
@@ -157,7 +220,8 @@ function run(stage) {
 // into the result; a split needs it to draw its set, a plain full cloud streams without.
 async function load() {
   try {
-    const [{ loadScene }, { Stage }] = await Promise.all([import("./scene.js"), import("./stage.js")]);
+    const [{ loadScene }, module] = await Promise.all([import("./scene.js"), import("./stage.js")]);
+    const { Stage } = module;
     const scene = await loadScene(token);
     result.assets = Object.fromEntries(Object.entries(scene.assets).map(([id, a]) => [id, { joints: a.joints, morphs: a.morphs }]));
     const own = document.getElementById("stage");
@@ -166,6 +230,7 @@ async function load() {
       return new Stage(scene, width, height, own);
     };
     let stage = build(scene.spec.width, scene.spec.height);
+    staging = module;
     return (width, height) => {
       if (stage.size.width !== width || stage.size.height !== height) stage = build(width, height);
       own.style.display = "block"; // the stage's canvas is the view

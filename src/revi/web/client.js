@@ -158,6 +158,8 @@ export class PageClient {
     }
     const view = got.view;
     const record = { frame, interval, bytes: got.bytes, decodeMs, clientMs: 0, client: view ? view.client : [] };
+    this.lastState = got.state;
+    record.camera = got.state.position;
     if (this.stage) {
       if (frame % this.welcome.interval === 0) this.timeFullRender(frame, got.state);
       record.clientMs = this.compose(frame, got, view);

@@ -308,3 +308,25 @@ export class Stage {
     this.renderer.autoClear = true;
   }
 }
+
+/** A camera orbiting `target`: its position and rotation (x, y, z, w) at `radius`
+ * metres, `azimuth` about +Y from +Z and `elevation` above the horizon (radians),
+ * looking at the target. */
+export function orbitView(target, { radius, azimuth, elevation }) {
+  const [tx, ty, tz] = target;
+  const position = new THREE.Vector3(
+    tx + radius * Math.cos(elevation) * Math.sin(azimuth),
+    ty + radius * Math.sin(elevation),
+    tz + radius * Math.cos(elevation) * Math.cos(azimuth),
+  );
+  const look = new THREE.Matrix4().lookAt(position, new THREE.Vector3(tx, ty, tz), new THREE.Vector3(0, 1, 0));
+  const quaternion = new THREE.Quaternion().setFromRotationMatrix(look);
+  return { position: position.toArray(), quaternion: quaternion.toArray() };
+}
+
+/** The orbit (radius, azimuth, elevation) a camera at `position` has about `target`. */
+export function orbitOf(position, target) {
+  const [dx, dy, dz] = position.map((p, i) => p - target[i]);
+  const radius = Math.max(Math.hypot(dx, dy, dz), 1e-3);
+  return { radius, azimuth: Math.atan2(dx, dz), elevation: Math.asin(dy / radius) };
+}
