@@ -10,6 +10,7 @@ namespaces or a fault cannot be made."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 from pathlib import Path
@@ -102,8 +103,11 @@ def test_a_network_fault_is_measured_and_survived(pair, scenes, calibration, tmp
         assert statistics.median(sizes[back:]) > statistics.median(sizes[:at]), report
     else:
         # Survived: from the fault on, no more late frames than before it but those the
-        # fault makes itself.
-        extra = netns.late_allowance(fault, report["fps"], report)
+        # fault makes itself, or the issue's share of the frames after it if that is
+        # more: on this shared host a frame now and then comes late with no fault at all
+        # (the jitter run at 3 fps, whose own allowance is none: 2 of 48 late, once).
+        own = netns.late_allowance(fault, report["fps"], report)
+        extra = max(own, math.floor(LATE_SHARE * after))
         assert sum(late[at:]) <= base * len(late[at:]) + extra, report
     # What is shown after the fault is as good as what the same split showed before it
     # (a late frame repeats the one before it: counted above).

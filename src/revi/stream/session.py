@@ -257,6 +257,11 @@ class ServerSession:
         )
 
     def model_chunks(self) -> list[Chunk]:
+        """Each dynamic asset's codebook, for the client to decode its poses with; none
+        for the plain full cloud, which sends no poses (726 KB on the test scene that its
+        client never used)."""
+        if self.full_cloud:
+            return []
         return [
             Chunk(ChunkType.MODEL, self.host.ids.index(a), 0, cb.to_bytes())
             for a, cb in self.host.codebooks.items()

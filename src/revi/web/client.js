@@ -11,7 +11,7 @@
 // server's prices to what the page measures, as the Python client's does.
 
 import { ChunkType } from "./wire.js";
-import { VideoStream } from "./video.js";
+import { WorkerVideo } from "./video.js";
 import { FrameDecoder, WeightDecoder, stateFromVector } from "./weights.js";
 import { MapDecoder } from "./map.js";
 import { Codebook } from "./codebook.js";
@@ -43,7 +43,8 @@ export class PageClient {
     this.states = new WeightDecoder();
     this.maps = new MapDecoder(welcome.height, welcome.width);
     this.poses = new Map(); // chunk type -> FrameDecoder, once the models are in
-    this.video = new VideoStream(welcome.fps, (frame, picture, ms) => this.picture(frame, picture, ms), onError);
+    const { fps, width, height } = welcome;
+    this.video = new WorkerVideo(fps, width, height, (frame, rgba, ms) => this.picture(frame, rgba, ms), onError);
     this.waiting = new Map(); // frame -> resolve(its decoded picture)
     this.records = new Map(); // interval -> its decision and what it cost
     this.manifest = null;
@@ -53,8 +54,6 @@ export class PageClient {
     this.lastVideo = null; // RGBA bytes of the server's last picture
     this.lastMap = null;
     this.fullSamples = stage ? [stage.fullMs] : [];
-    const { width, height } = welcome;
-    this.scratch = new OffscreenCanvas(width, height).getContext("2d", { willReadFrequently: true });
   }
 
   addModel(chunk) {
@@ -124,7 +123,7 @@ export class PageClient {
         got.map = this.maps.decode(c.payload).map; // shown in order: decoding runs ahead
       } else if (c.type === ChunkType.VIDEO) {
         got.video = new Promise((resolve) => this.waiting.set(frame, resolve));
-        this.video.decode(frame, c.payload.slice());
+        this.video.decode(frame, c.payload);
       } else if (POSES.includes(c.type)) {
         const decoder = this.poses.get(c.type);
         if (!decoder) throw new Error(`pose chunk of frame ${frame} before any model`);
@@ -137,13 +136,11 @@ export class PageClient {
     return got;
   }
 
-  /** A decoded picture, as RGBA bytes (the VideoFrame is closed at once). */
-  picture(frame, picture, ms) {
-    this.scratch.drawImage(picture, 0, 0);
-    picture.close();
+  /** A decoded picture (RGBA bytes, from the decoding worker) to the frame awaiting it. */
+  picture(frame, rgba, ms) {
     const resolve = this.waiting.get(frame);
     this.waiting.delete(frame);
-    if (resolve) resolve({ rgba: this.scratch.getImageData(0, 0, this.welcome.width, this.welcome.height).data, ms });
+    if (resolve) resolve({ rgba, ms });
   }
 
   async show(frame, got) {

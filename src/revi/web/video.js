@@ -65,3 +65,32 @@ export class VideoStream {
     if (this.decoder !== null && this.decoder.state !== "closed") this.decoder.close();
   }
 }
+
+/** The same stream decoded in a worker (video-worker.js): `decode(frame, unit)`;
+ * `onFrame(frame, rgba, ms)` gets each picture as RGBA bytes (a Uint8ClampedArray). */
+export class WorkerVideo {
+  constructor(fps, width, height, onFrame, onError) {
+    this.setup = { fps, width, height };
+    this.worker = new Worker(new URL("./video-worker.js", import.meta.url), { type: "module" });
+    this.closed = null;
+    this.worker.onmessage = ({ data }) => {
+      if (data.type === "frame") onFrame(data.frame, new Uint8ClampedArray(data.rgba), data.ms);
+      else if (data.type === "error") onError(new VideoError(data.message));
+      else if (data.type === "closed") this.closed();
+    };
+    this.worker.onerror = (event) => onError(new VideoError(event.message || "the video worker failed"));
+  }
+
+  decode(frame, unit) {
+    const copy = unit.slice().buffer;
+    this.worker.postMessage({ type: "decode", ...this.setup, frame, unit: copy }, [copy]);
+  }
+
+  async close() {
+    await new Promise((resolve) => {
+      this.closed = resolve;
+      this.worker.postMessage({ type: "close" });
+    });
+    this.worker.terminate();
+  }
+}
