@@ -7,8 +7,8 @@
 // Its client time is normalised by its own full render, not the server's: a browser's
 // GPU is not the server's, and Θ is the share of what drawing everything costs this
 // page. The page times that once an interval (the running median of those draws and the
-// stage's first ones), under the same load as its set's draws. The adapter learns the ratio of the
-// server's prices to what the page measures, as the Python client's does.
+// stage's first ones), under the same load as its set's draws. The adapter learns the
+// ratio of the server's prices to what the page measures, as the Python client's does.
 
 import { ChunkType } from "./wire.js";
 import { WorkerVideo } from "./video.js";
@@ -161,8 +161,8 @@ export class PageClient {
       if (frame % this.welcome.interval === 0) this.timeFullRender(frame, got.state);
       record.clientMs = this.compose(frame, got, view);
       if (view && view.client.length) this.records.get(interval)?.clientMs.push(record.clientMs);
-      if (this.check) record.composite = this.stage.canvas.toDataURL("image/png");
-      if (this.check) {
+      if (this.check) {  // the composite, then the page's full render beside it
+        record.composite = this.stage.canvas.toDataURL("image/png");
         const all = new Set(this.ids);
         this.stage.poseClip(frame);
         this.stage.draw(all, all, "sky");
