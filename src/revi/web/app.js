@@ -13,7 +13,7 @@
 // waits on.
 
 import { ChunkType, unpack } from "./wire.js";
-import { PageClient } from "./client.js";
+import { PageClient, median } from "./client.js";
 
 const token = new URLSearchParams(location.hash.slice(1)).get("token");
 const query = new URLSearchParams(location.search);
@@ -28,12 +28,6 @@ const hud = document.getElementById("hud");
 const KINDS = Object.fromEntries(Object.entries(ChunkType).map(([k, v]) => [v, k.toLowerCase()]));
 let staging = null; // stage.js, once three.js has loaded (a page without it streams video)
 const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], client_ms: [], stalls: 0, errors: [], shown: [] };
-
-function median(values) {
-  if (!values.length) return 0;
-  const sorted = [...values].sort((a, b) => a - b);
-  return sorted[Math.floor(sorted.length / 2)];
-}
 
 function kbps(bytes, frames, fps) {
   return (8 * bytes) / 1000 / (Math.max(frames, 1) / fps);

@@ -20,7 +20,7 @@ import { splitView } from "./view.js";
 
 const POSES = [ChunkType.WEIGHTS, ChunkType.SHADOW];
 
-function median(values) {
+export function median(values) {
   const sorted = [...values].sort((a, b) => a - b);
   return sorted.length ? sorted[Math.floor(sorted.length / 2)] : 0;
 }
