@@ -70,6 +70,7 @@ class FrameRecord:
     due_s: float | None = None  # real time: when it was due, on the due clock
     display_s: float | None = None  # real time: when it was on screen (drawn frames)
     latency_ms: float | None = None  # real time: display - due
+    vmaf: float | None = None  # the composite against the full render (the evaluation's)
 
 
 @dataclass

@@ -53,6 +53,9 @@ class RunSummary:
     crf: int | None
     wall_seconds: float
     errors: tuple[dict, ...]  # the server's non-fatal error messages
+    # Shares of the frames scoring under 93 and under 90: the floor a mean can hide.
+    vmaf_under_93: float | None = None
+    vmaf_under_90: float | None = None
     # Live runs (--realtime), each frame timed (revi.stream.playout); None in virtual time.
     realtime: bool = False
     full_cloud: bool = False  # the plain full-cloud stream (--full-cloud), the baseline
@@ -100,6 +103,9 @@ def evaluate(
     full_bytes = sum(u.size for u in units)
     revi_bytes = sum(sum(f.bytes.values()) for f in pipe.frames)
     scores = vmaf(pipe.composites, ref_rgb, fps)
+    per_frame = np.asarray(scores.per_frame, float)
+    for f, score in zip(pipe.frames, per_frame, strict=True):
+        f.vmaf = float(score)
     interval = pipe.welcome.interval
     per_interval_full = {}
     for f, u in zip(frames, units, strict=True):
@@ -138,6 +144,8 @@ def evaluate(
         vmaf=scores.mean,
         vmaf_min=scores.min,
         vmaf_worst_frame=frames[worst],
+        vmaf_under_93=float(np.mean(per_frame < 93)),
+        vmaf_under_90=float(np.mean(per_frame < 90)),
         k=tuple(len(i.client) for i in pipe.intervals),
         crf=video.crf,
         wall_seconds=seconds,

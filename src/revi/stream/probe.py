@@ -73,9 +73,10 @@ def probe(
     if rolling:  # the live probe renders the whole scene with its own sets
         live = live_prices(host, session, frames, mode, recipe.with_crf(crf), book, static_shadows)
         c_ms, kbps, fixed_ms, book, full = live.c_ms, live.kbps, live.fixed_ms, live.book, live.full
+        full_ms = live.full_ms
     else:
         full = render_frames(session, frames, host.ids, host.ids)
-    full_ms = full.ms
+        full_ms = full.ms
     if prices in ("marginal", "live") and not rolling:
         chain = marginal_prices(
             host,

@@ -5,7 +5,8 @@ interval streams: a live server then cost more than streaming the full frame).
 
 It keeps what it measured in a `PriceBook` and refreshes it in turn. Each interval, on
 its first frames:
-- the whole scene: its time normalises the client's prices, its frames are the CRF
+- the whole scene: its time normalises the client's prices (their ratios; their scale is
+  the seeding probe's whole-scene time, see `PriceBook.full_ms`), its frames are the CRF
   search's reference, its kbps the server layer's whole (the chain's start);
 - the server's layer without the chain's first asset (in client-background the room,
   the largest step) and without its first k, k in turn: the anchors the book's kbps
@@ -64,6 +65,13 @@ class PriceBook:
     saved: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     points: dict[int, Point] = field(default_factory=dict)  # slot -> its last timed set
     turn: int = 0  # the next slot to refresh
+    # The whole scene's ms per frame as the seeding full probe timed it, at the session's
+    # setup, before any frame streamed: the scale of every live price and of the
+    # manifest's full render. A live probe's renders share the cores with the frames
+    # being streamed and read slower (175 against 110 ms on the demo): scaled by them,
+    # the client's 62 ms read 0.36 of the full render where they were 0.57, and the
+    # client took two assets more than Θ allowed. The live probes measure ratios only.
+    full_ms: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -71,6 +79,7 @@ class LivePrices:
     c_ms: dict[str, float]
     kbps: dict[str, float]
     fixed_ms: float
+    full_ms: float  # the whole scene's ms per frame the prices are scaled to (the book's)
     full: Rendered  # the whole scene on the probe's frames (the CRF search's reference)
     book: PriceBook
 
@@ -105,7 +114,7 @@ def seed_book(host: SceneHost, chain: MarginalPrices, frames: Sequence[int]) -> 
         slot: Point(ms / full_ms, _triangles(host, s), covered, box_pixels(host, s, frames))
         for slot, (s, ms, covered) in enumerate(chain.timed)
     }
-    return PriceBook(saved, points, 0)
+    return PriceBook(saved, points, 0, full_ms)
 
 
 def live_prices(
@@ -156,11 +165,14 @@ def live_prices(
     prefix_boxes = [fill * box_pixels(host, s, timed_frames) for s in slots[:n]]
     triangles = [host.scene.assets[a].triangle_count for a in sequence]
     steps = chain_steps(model, triangles, prefix_boxes)
-    # Normalised to the whole scene's time, as the full probe's prices are to its chain's.
+    # Shares of the whole scene's time, as the full probe's prices are of its chain's,
+    # scaled to the quiet whole-scene time the book keeps.
     total = max(sum(steps), 1e-9)
-    c_ms = {a: full.ms * x / total for a, x in zip(sequence, steps, strict=True)}
+    full_ms = book.full_ms or full.ms
+    c_ms = {a: full_ms * x / total for a, x in zip(sequence, steps, strict=True)}
     turn = (book.turn + STEPS) % len(slots)
-    return LivePrices(c_ms, kbps, full.ms * model[0] / total, full, PriceBook(saved, points, turn))
+    new_book = PriceBook(saved, points, turn, full_ms)
+    return LivePrices(c_ms, kbps, full_ms * model[0] / total, full_ms, full, new_book)
 
 
 def _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors):
