@@ -78,15 +78,19 @@ def reachable_target(
     frames: CompositeFrames,
     floor: float | None = None,
     margin: float = CEILING_MARGIN,
+    optimism: float = 0.0,
 ) -> float:
     """`target`, or less where the client's part already costs quality (its decoded
     poses are a little off): at most `margin` under the composite with the server layer
     uncompressed, but never under `floor` (the nominal target, when `target` carries a
     safety margin). VMAF losses do not add: where the client's part costs 1.3 points, a
     layer that keeps the composite at the full cloud's score must be near-lossless (CRF 10
-    where the full cloud takes 14 on the still camera), and no CRF buys the error back."""
+    where the full cloud takes 14 on the still camera), and no CRF buys the error back.
+    `optimism`: VMAF points the frames searched score above the frames the choice will
+    stream, added to the aim (within what is reachable)."""
     best, _ = frames.quality()
     aim = min(target, max(best - margin, floor) if floor is not None else best - margin)
+    aim += optimism
     # Where even the floor is out of reach (five near characters decoded), aim just under
     # what is reachable: a search for the unreachable ends at CRF 0 (3,999 kbps, against
     # the full cloud's 2,828).
@@ -117,10 +121,12 @@ def layer_crf(
     start: int,
     floor: float | None = None,
     max_encodes: int = MAX_ENCODES,
+    optimism: float = 0.0,
 ) -> RateChoice:
     """The server layer's CRF: the largest at which the composite reaches `target`, or
-    what `reachable_target` lowers it to (not under `floor`), searched from `start`."""
-    aim = reachable_target(target, frames, floor)
+    what `reachable_target` lowers it to (not under `floor`; raised by `optimism`),
+    searched from `start`."""
+    aim = reachable_target(target, frames, floor, optimism=optimism)
     return search_crf(lambda crf: frames.quality(recipe.with_crf(crf)), aim, start, max_encodes)
 
 

@@ -40,7 +40,8 @@ class ProbeJob:
 @dataclass(frozen=True)
 class RateJob:
     """The server layer's CRF for `view` (its client set posed at `d`), searched on
-    `frames` from `start_crf` so that the composite reaches `target`, not under `floor`."""
+    `frames` from `start_crf` so that the composite reaches `target`, not under `floor`,
+    `optimism` points more where `frames` score above what the choice streams."""
 
     view: SplitView
     frames: tuple[int, ...]
@@ -52,6 +53,7 @@ class RateJob:
     # The whole scene's renders of `frames`, when the caller has them (a live probe of
     # the same frames just rendered them): the search then draws only the split.
     reference: tuple[np.ndarray, ...] | None = field(default=None, compare=False)
+    optimism: float = 0.0
 
 
 def run_job(renderer: RenderSession, host: SceneHost, job: ProbeJob | RateJob):
@@ -82,5 +84,7 @@ def layer_rate(renderer: RenderSession, host: SceneHost, job: RateJob) -> RateCh
     parts = [draw_server(renderer, f, view) for f in frames]
     fps = host.scene.fps
     scored, _ = composite_frames(parts, client, view, reference, fps, job.recipe)
-    choice = layer_crf(scored, job.recipe, job.target, job.start_crf, job.floor)
+    choice = layer_crf(
+        scored, job.recipe, job.target, job.start_crf, job.floor, optimism=job.optimism
+    )
     return replace(choice, ms=1000 * (time.perf_counter() - started))

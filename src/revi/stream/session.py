@@ -63,6 +63,13 @@ SERVER_RATES = ("composite", "scene")
 # keyframes on demand only; a resumed session, a new split or a new CRF still starts
 # from one.
 LIVE_GOP_INTERVALS = 8
+# VMAF points more a search aims for when it runs on an earlier interval's frames for a
+# later one (a live stream's next interval). Three frames coded from a keyframe score a
+# whole later interval, coded on from P-frames, high where it matters: at CRF 34 on the
+# demo by +0.8 on average over eight windows (+2.3 on the clip's first frames, which price
+# its second interval), at CRF 32 by +0.1, at CRF 30 by -0.6 (`benchmarks/rate_ahead.py`).
+# The live stream had scored 91-95 on the CRF such a search chose for 96.
+AHEAD_MARGIN = 1.0
 
 
 @dataclass
@@ -399,9 +406,11 @@ class ServerSession:
         frames: list[int],
         d: dict[str, int] | None = None,
         reference: tuple[np.ndarray, ...] | None = None,
+        ahead: bool = False,
     ) -> RateJob | RateChoice:
         """The search for the server layer's CRF on the composite, from the last one, as
-        a job (`reference`: the whole scene's renders of `frames`, when there are some);
+        a job (`reference`: the whole scene's renders of `frames`, when there are some;
+        `ahead`: `frames` are an earlier interval's, `AHEAD_MARGIN` more aimed for);
         or the choice itself where there is nothing to search (a fixed CRF, the "scene"
         rule, nothing on the server, or nothing on the client: the layer is then the
         full cloud): the full scene's."""
@@ -418,6 +427,7 @@ class ServerSession:
             self.options.target_vmaf,
             self.layer_crf,
             reference,
+            AHEAD_MARGIN if ahead else 0.0,
         )
 
     def kept_rate(self) -> RateChoice:
