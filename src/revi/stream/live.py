@@ -172,15 +172,11 @@ class LiveStream:
         upcoming = (index // refresh + 1) * refresh  # the next interval with a manifest
         offered = upcoming < len(session.host.intervals()) and not session.full_cloud
         if offered and self.beside and self.prepared is None:
-            # Over the pricing share, the last prices are offered again, unprobed: the
-            # client still decides every interval on its latest measurements. With no
-            # manifest at all, a client whose time had gone over Θ kept its split for two
-            # more intervals (0.55-0.65 for Θ 0.5, theta already down to 0.37).
-            priced = self._within_share()
-            if priced or self.priced is not None:
-                task = asyncio.create_task(self._prepare(index, upcoming, priced))
+            if self._within_share():
+                task = asyncio.create_task(self._prepare(index, upcoming))
                 self.prepared = (upcoming, task)
-            self.unpriced += not priced
+            else:
+                self.unpriced += 1
         for frame in range(first, end):
             due = self._due(frame)
             await asyncio.sleep(max(0.0, due - self.loop.time()))
@@ -207,15 +203,12 @@ class LiveStream:
                 await self.server.send_chunk(self.ws, chunk, sent)
             self.backlog.mark(due, self.loop.time())
 
-    async def _prepare(self, index: int, upcoming: int, fresh: bool = True) -> _Prepared | None:
+    async def _prepare(self, index: int, upcoming: int) -> _Prepared | None:
         """Price interval `upcoming` from interval `index`'s first frames (once they have
         played: a live game has no later state), offer it, take the client's request
-        and search its CRF. `fresh` False: the last prices offered again, unprobed.
-        None: no valid request (the last split goes on)."""
+        and search its CRF. None: no valid request (the last split goes on)."""
         session, server = self.session, self.server
-        if not fresh:
-            frames, measured = self.priced
-        elif self.kept and not self.rested and self.priced is not None:
+        if self.kept and not self.rested and self.priced is not None:
             # The client kept its split: offered the same prices once more, unprobed.
             frames, measured = self.priced
             self.rested = True
