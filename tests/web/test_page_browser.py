@@ -103,21 +103,34 @@ def _server_renders(host, frames) -> list[np.ndarray]:
         renderer.close()
 
 
+SERIES = ("decode_ms", "shown")  # a page result's per-frame lists: not printed
+
+
 def _psnr(a: np.ndarray, b: np.ndarray) -> float:
     mse = float(np.mean((a.astype(float) - b.astype(float)) ** 2))
     return 99.0 if mse == 0 else 10 * np.log10(255**2 / mse)
 
 
-def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tmp_path):
-    result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1")
+def test_the_page_streams_the_full_cloud_and_draws_each_frame_as_the_server_does(
+    stream_scene, stream_host, tmp_path
+):
+    """The full cloud over H.264 into the page, every asset loaded by three.js; and the
+    page's three.js render of the whole scene, from each frame's state stream and the
+    assets' animations, against the server's pygfx render of the same frame: two
+    renderers, so not equal, but the same picture (the camera, the poses and the light
+    follow the frames: a frame's render is nearer its own frame than the next ones). One
+    session for both (a browser session is 10 s of the serial tests): its check draws
+    cost stalls, so "no stall" is the split's tests' to assert."""
+    from revi.codec.quality import vmaf
+
+    result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1&check=full")
     shown, hud = result.pop("picture"), result["hud"]
-    print(f"\npage: {json.dumps({k: v for k, v in result.items() if k != 'decode_ms'})}")
+    print(f"\npage: {json.dumps({k: v for k, v in result.items() if k not in SERIES})}")
     print(f"decode ms median {np.median(result['decode_ms']):.2f}; HUD: {hud!r}")
-    frames = stream_host.scene.frames
-    assert result["errors"] == [] and result["bye"]["frames"] == frames, result
-    assert result["frames"] == frames and result["drawn"] == frames, result
+    count = stream_host.scene.frames
+    assert result["errors"] == [] and result["bye"]["frames"] == count, result
+    assert result["frames"] == count and result["drawn"] == count, result
     assert set(result["bytes"]) == {"state", "video", "end"} and "libx264" in hud
-    assert result["stalls"] == 0 and result["bye"]["dropped_frames"] == 0, result
     # three.js loaded every asset from the server's scene files, with the token: each
     # skinned one with its skin's joints, as the control layout counts them.
     assets = stream_host.scene.assets
@@ -125,19 +138,8 @@ def test_the_page_streams_the_full_cloud_over_h264(stream_scene, stream_host, tm
     for name, asset in assets.items():
         joints = asset.layout.skin_joint_count
         assert result["assets"][name]["joints"][:1] == ([joints] if joints else []), name
-    (full,) = _server_renders(stream_host, [frames - 1])
+    (full,) = _server_renders(stream_host, [count - 1])
     assert shown.shape == full.shape and _psnr(shown, full) >= 30.0
-
-
-def test_the_page_draws_each_frame_as_the_server_does(stream_scene, stream_host, tmp_path):
-    """The page's three.js render of the whole scene, from each frame's state stream and
-    the assets' animations, against the server's pygfx render of the same frame: two
-    renderers, so not equal, but the same picture (the camera, the poses and the light
-    follow the frames: a frame's render is nearer its own frame than the next ones)."""
-    from revi.codec.quality import vmaf
-
-    result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1&check=full")
-    assert result["errors"] == [] and "assets_error" not in result, result
     checked = result["shown"]
     frames = [c["frame"] for c in checked]
     assert frames == list(range(stream_host.scene.frames)), frames
