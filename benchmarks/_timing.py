@@ -1,4 +1,5 @@
-"""Timing helpers for benchmarks: medians over repeated runs (this machine is noisy)."""
+"""Helpers for benchmarks: medians over repeated runs (this machine is noisy), the
+figures printed, and the scene a benchmark runs on."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import json
 import statistics
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 
 def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) -> float:
@@ -22,3 +24,15 @@ def median_seconds(fn: Callable[[], object], repeats: int = 5, warmup: int = 1) 
 def print_figures(figures: dict) -> None:
     """Benchmarks print their figures as one JSON object, for scripts to read."""
     print(json.dumps(figures, indent=2))
+
+
+def scene_or_demo(scene: Path | None, folder: Path) -> Path:
+    """`scene` (a `--scene DIR`), or the demo's scene written into `folder`."""
+    if scene is not None:
+        return scene
+    from revi.experiments.demo import DEMO
+    from revi.scene.scenarios import write_scene
+
+    scene = Path(folder) / "scene"
+    write_scene(DEMO.clip, scene, glb=False)
+    return scene

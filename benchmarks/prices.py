@@ -22,14 +22,12 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parents[1]))
 
-from _timing import print_figures  # noqa: E402
+from _timing import print_figures, scene_or_demo  # noqa: E402
 
 from revi.compaction.codebook import default_cache, load_host  # noqa: E402
 from revi.control.split import MODE_ORDER, order_ids  # noqa: E402
-from revi.experiments.demo import DEMO  # noqa: E402
 from revi.measure.layers import render_frames  # noqa: E402
 from revi.measure.split import host_view, render_client, server_set_kbps  # noqa: E402
-from revi.scene.scenarios import write_scene  # noqa: E402
 from revi.stream.probe import LIVE_PROBE_FRAMES, PROBE_FRAMES, probe, probe_frames  # noqa: E402
 from revi.stream.session import ServerSession, StreamOptions  # noqa: E402
 
@@ -74,11 +72,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=8, help="frames each split is measured on")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        scene = args.scene
-        if scene is None:
-            scene = Path(tmp) / "scene"
-            write_scene(DEMO.clip, scene, glb=False)
-        host = load_host(scene, default_cache())
+        host = load_host(scene_or_demo(args.scene, Path(tmp)), default_cache())
         session = ServerSession(host, "prices", args.mode, StreamOptions(prices="live"))
         try:
             figures = run(session, args.mode, args.frames)

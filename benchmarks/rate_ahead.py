@@ -20,16 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).parent))
 sys.path.insert(0, str(Path(__file__).parents[1]))
+
+from _timing import scene_or_demo  # noqa: E402
 
 from revi import render  # noqa: E402
 from revi.codec.quality import vmaf  # noqa: E402
 from revi.codec.video import VIDEO_CODECS, Recipe  # noqa: E402
-from revi.experiments.demo import DEMO  # noqa: E402
 from revi.measure.split import composite_frames, host_view, render_client  # noqa: E402
 from revi.render.view import draw_server  # noqa: E402
 from revi.scene.host import SceneHost  # noqa: E402
-from revi.scene.scenarios import write_scene  # noqa: E402
 from revi.stream.probe import LIVE_PROBE_FRAMES  # noqa: E402
 from revi.stream.session import LIVE_GOP_INTERVALS  # noqa: E402
 
@@ -43,11 +44,7 @@ def main() -> None:
     parser.add_argument("--client", nargs="+", default=list(CLIENT), help="the client's set")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        scene = args.scene
-        if scene is None:
-            scene = Path(tmp) / "scene"
-            write_scene(DEMO.clip, scene, glb=False)
-        host = SceneHost.load(scene)
+        host = SceneHost.load(scene_or_demo(args.scene, Path(tmp)))
         table = bias_table(host, tuple(args.client))
     print("crf  window        vmaf   minus the intervals' mean")
     for crf, rows in table.items():
