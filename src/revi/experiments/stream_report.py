@@ -119,6 +119,13 @@ def headline(s: RunSummary) -> str:
     )
 
 
+def _under(s: RunSummary) -> str:
+    """The shares of frames under VMAF 93 and 90 ("-" for a summary from before them)."""
+    if s.vmaf_under_93 is None or s.vmaf_under_90 is None:
+        return "-"
+    return f"{100 * s.vmaf_under_93:.1f}% / {100 * s.vmaf_under_90:.1f}%"
+
+
 def _timing_section(s: RunSummary, rel: Path, name: str) -> str:
     """A live run's timing: its figures and timing.png."""
     if not s.realtime:
@@ -238,6 +245,7 @@ as stars (whole clip). The numbers: <a href="{csv_rel}">{csv_rel.name}</a>.</p>
                     f"{s.mean_client_time:.2f}",
                     f"{s.vmaf:.1f}",
                     f"{s.vmaf_min:.1f}",
+                    _under(s),
                     s.late_frames,
                     " ".join(map(str, s.k)),
                 )
@@ -256,7 +264,8 @@ as stars (whole clip). The numbers: <a href="{csv_rel}">{csv_rel.name}</a>.</p>
 <img src="{rel}/worst.png" alt="worst frame of {html.escape(name)}" width="100%">""")
     head = (
         "<tr><th>run</th><th>mode</th><th>target</th><th>kbps</th><th>full cloud</th>"
-        "<th>saving</th><th>client time</th><th>VMAF</th><th>min</th><th>late</th>"
+        "<th>saving</th><th>client time</th><th>VMAF</th><th>min</th>"
+        "<th>frames &lt; 93 / &lt; 90</th><th>late</th>"
         "<th>k per interval</th></tr>"
     )
     page = f"""<!doctype html>
