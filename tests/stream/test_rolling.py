@@ -56,8 +56,10 @@ def test_a_live_probe_prices_every_asset_in_a_few_renders(stream_host, renderer,
     assert renderer.renders < full_renders / 2
     assert set(live.c_ms) == set(live.kbps_at_crf) == set(host.ids)
     assert min(live.c_ms.values()) >= 0 and min(live.kbps_at_crf.values()) >= 0
-    # Normalised as the full probe is: the whole scene costs the client its full render.
+    # Normalised as the full probe is: the whole scene costs the client its full render,
+    # at the seeding probe's scale (a live probe, timed beside the frames, measures ratios).
     assert sum(live.c_ms.values()) == pytest.approx(live.full_ms)
+    assert live.full_ms == seeded.full_ms == seeded.book.full_ms == live.book.full_ms
     assert live.book.turn == STEPS % (n + len(calibration_sets(host, host.ids)))
 
 
