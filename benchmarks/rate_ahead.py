@@ -28,9 +28,9 @@ from _timing import scene_or_demo  # noqa: E402
 from revi import render  # noqa: E402
 from revi.codec.quality import vmaf  # noqa: E402
 from revi.codec.video import VIDEO_CODECS, Recipe  # noqa: E402
-from revi.measure.split import composite_frames, host_view, render_client  # noqa: E402
-from revi.render.view import draw_server  # noqa: E402
+from revi.measure.split import host_view  # noqa: E402
 from revi.scene.host import SceneHost  # noqa: E402
+from revi.stream.pricing import split_frames  # noqa: E402
 from revi.stream.probe import LIVE_PROBE_FRAMES  # noqa: E402
 from revi.stream.session import LIVE_GOP_INTERVALS  # noqa: E402
 
@@ -70,13 +70,10 @@ def bias_table(host: SceneHost, client: tuple[str, ...]) -> dict[int, list[tuple
             windows[f"{at}-{at + LIVE_PROBE_FRAMES - 1}"] = range(at, at + LIVE_PROBE_FRAMES)
     for start, stop in spans[1:3]:
         windows[f"interval {start}"] = range(start, stop)
-    scored = {}
-    for name, frames in windows.items():
-        frames = list(frames)
-        reference = [renderer.render(f).rgb for f in frames]
-        drawn = [render_client(renderer, f, view, host, {}) for f in frames]
-        parts = [draw_server(renderer, f, view) for f in frames]
-        scored[name], _ = composite_frames(parts, drawn, view, reference, host.scene.fps, recipe)
+    scored = {
+        name: split_frames(renderer, host, view, list(frames), {}, recipe)
+        for name, frames in windows.items()
+    }
     table = {}
     for crf in CRFS:
         rows = []

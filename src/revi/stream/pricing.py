@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from revi.codec.video import Recipe
-from revi.measure.rate import RateChoice, layer_crf
+from revi.measure.rate import CompositeFrames, RateChoice, layer_crf
 from revi.measure.split import composite_frames, render_client
 from revi.render.layer import RenderSession
 from revi.render.view import SplitView, draw_server
@@ -74,17 +74,29 @@ def run_job(renderer: RenderSession, host: SceneHost, job: ProbeJob | RateJob):
 
 
 def layer_rate(renderer: RenderSession, host: SceneHost, job: RateJob) -> RateChoice:
-    """The rate search: the full render, the client's part as the client draws it (posed
-    from the decoded weights) and the server's, composed and scored at each CRF tried."""
+    """The rate search: `split_frames` composed and scored at each CRF tried."""
     started = time.perf_counter()
-    frames: Sequence[int] = job.frames
-    view = job.view
-    reference = job.reference or [renderer.render(f).rgb for f in frames]
-    client = [render_client(renderer, f, view, host, job.d) for f in frames]
-    parts = [draw_server(renderer, f, view) for f in frames]
-    fps = host.scene.fps
-    scored, _ = composite_frames(parts, client, view, reference, fps, job.recipe)
+    scored = split_frames(renderer, host, job.view, job.frames, job.d, job.recipe, job.reference)
     choice = layer_crf(
         scored, job.recipe, job.target, job.start_crf, job.floor, optimism=job.optimism
     )
     return replace(choice, ms=1000 * (time.perf_counter() - started))
+
+
+def split_frames(
+    renderer: RenderSession,
+    host: SceneHost,
+    view: SplitView,
+    frames: Sequence[int],
+    d: dict[str, int],
+    recipe: Recipe,
+    reference: Sequence[np.ndarray] | None = None,
+) -> CompositeFrames:
+    """`view`'s frames as the rate search scores them: the full render (`reference`, when
+    the caller has it), the client's part as the client draws it (posed from the decoded
+    weights) and the server's."""
+    reference = reference or [renderer.render(f).rgb for f in frames]
+    client = [render_client(renderer, f, view, host, d) for f in frames]
+    parts = [draw_server(renderer, f, view) for f in frames]
+    scored, _ = composite_frames(parts, client, view, reference, host.scene.fps, recipe)
+    return scored
