@@ -112,8 +112,23 @@ SERIAL = {
 }
 
 
+# The longest modules (a minute or more each), handed out first: pytest-xdist gives a
+# worker a module at a time in collection order, and one of these started last ran on
+# alone while the other core idled (the demo's test, 80 s, came near the end).
+LONGEST_FIRST = (
+    "test_faults.py",
+    "test_demo.py",
+    "test_reproduce.py",
+    "test_session.py",
+    "test_e2e.py",
+    "test_benchmarks.py",
+)
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         name = item.path.name
         if name in SERIAL or f"{name}::{item.originalname}" in SERIAL:
             item.add_marker(pytest.mark.serial)
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: else as found

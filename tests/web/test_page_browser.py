@@ -71,26 +71,36 @@ def _canvas(driver) -> np.ndarray:
 def _session(scene: Path, tmp_path: Path, query: str, *serve_args: str, during=None) -> dict:
     """The page's #result after a session with a real `revi serve` on `scene`;
     `during(driver)`: what a person does while it plays."""
+    return _sessions(scene, tmp_path, [query], *serve_args, during=during)[0]
+
+
+def _sessions(scene: Path, tmp_path: Path, queries, *serve_args: str, during=None) -> list:
+    """One page session per query, one after another on one `revi serve` and one browser
+    (what a second session costs the server is its own, the scene's set-up done once)."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
     token_file = tmp_path / "token"
     token_file.write_text(TOKEN)
     serve = ("--token-file", str(token_file), *(serve_args or ("--crf", "20")))
+    results = []
     with realtime.serving(scene, *serve, stderr=subprocess.PIPE) as url:
         page = url.replace("ws://", "http://").removesuffix("/session") + "/"
         driver = _browser()
         try:
-            driver.get(f"{page}?{query}#token={TOKEN}")
-            if during is not None:
-                during(driver)
-            WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
-            result = json.loads(driver.find_element(By.ID, "result").get_attribute("textContent"))
-            result["picture"] = _canvas(driver)
-            result["hud"] = driver.find_element(By.ID, "hud").text
+            for query in queries:
+                driver.get(f"{page}?{query}#token={TOKEN}")
+                if during is not None:
+                    during(driver)
+                WebDriverWait(driver, 180).until(lambda d: d.title in ("done", "error"))
+                found = driver.find_element(By.ID, "result").get_attribute("textContent")
+                result = json.loads(found)
+                result["picture"] = _canvas(driver)
+                result["hud"] = driver.find_element(By.ID, "hud").text
+                results.append(result)
         finally:
             driver.quit()
-    return result
+    return results
 
 
 def _server_renders(host, frames) -> list[np.ndarray]:
@@ -165,18 +175,22 @@ def test_the_page_streams_the_full_cloud_and_draws_each_frame_as_the_server_does
 SPLIT_SERVE = ("--crf", "20", "--live-pricing")  # a fixed CRF: the same video each run
 
 
-@pytest.fixture(scope="module")
-def split_scene(tmp_path_factory):
-    """The streaming test scene for 3 s at 160x90 (90 frames, intervals of 15): at 96x54
+def _split_scene(folder: Path, seconds: float) -> Path:
+    """The streaming test scene for `seconds` at 160x90 (intervals of 15 frames): at 96x54
     the page's draws are its fixed costs alone (2-3 ms, the shadow map's most of it), so
     its sets' times would not tell them apart."""
     from revi.scene.scenarios import write_scene
     from tests.conftest import STREAM_CLIP
 
-    update = {"seconds": 3.0, "interval": 15, "width": 160, "height": 90}
-    folder = tmp_path_factory.mktemp("split") / "scene"
-    write_scene(STREAM_CLIP.model_copy(update=update), folder, glb=False)
-    return folder
+    update = {"seconds": seconds, "interval": 15, "width": 160, "height": 90}
+    write_scene(STREAM_CLIP.model_copy(update=update), folder / "scene", glb=False)
+    return folder / "scene"
+
+
+@pytest.fixture(scope="module")
+def split_scene(tmp_path_factory):
+    """3 s (90 frames): the issue's stream, and two seconds of it before the drag."""
+    return _split_scene(tmp_path_factory.mktemp("split"), 3.0)
 
 
 def _full_cloud_bytes(scene: Path, crf: int, frames: int) -> int:
@@ -293,11 +307,13 @@ def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
     assert score.mean >= 85.0, score.mean
 
 
-def test_the_page_takes_more_assets_for_a_higher_target(split_scene, tmp_path):
+def test_the_page_takes_more_assets_for_a_higher_target(tmp_path):
     """The page's client time tracks Θ: at 0.2 it takes fewer assets than at 0.8, and
-    the stream plays without a stall over two frame periods (no check draws here)."""
-    low = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.2", *SPLIT_SERVE)
-    high = _session(split_scene, tmp_path, f"pace={PACE}&theta=0.8", *SPLIT_SERVE)
+    the stream plays without a stall over two frame periods (no check draws here). Over
+    1.5 s (3 intervals): the targets part at the first decision."""
+    scene = _split_scene(tmp_path, 1.5)
+    queries = [f"pace={PACE}&theta={theta}" for theta in (0.2, 0.8)]
+    low, high = _sessions(scene, tmp_path, queries, *SPLIT_SERVE)
     for result in (low, high):
         assert result["errors"] == [] and result["drawn"] == result["welcome"]["frames"]
     times = {t: [i["measured_c"] for i in r["intervals"]] for t, r in ((0.2, low), (0.8, high))}
