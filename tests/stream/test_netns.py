@@ -26,7 +26,7 @@ pytestmark = pytest.mark.skipif(REASON is not None, reason=REASON or "")
 # (intervals of the clip, the interval the fault begins with): the bandwidth fault needs
 # room for the client to find the narrower link and settle (the first link is set after
 # interval 0); loss and jitter are judged on the intervals they touch.
-RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (6, 2), "jitter-100ms": (6, 2)}
+RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # The bandwidth cut streams at 2 fps at most. At 3 fps (a scene with half again the
 # motion a frame) the prices of a set after an interval all on the client came out 3x
 # under what it streamed (10.0 kbps priced, 32.0 streamed, against a 12.8 kbps link):
