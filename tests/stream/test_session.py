@@ -8,6 +8,7 @@ from revi.codec.quality import vmaf
 from revi.codec.weights import FrameDecoder
 from revi.stream.client import PlayOptions
 from revi.stream.manifest import Request
+from revi.stream.probe import PRICE_MEMORY
 from revi.stream.session import RequestError, StreamOptions
 from revi.stream.wire import ChunkType
 
@@ -42,6 +43,19 @@ def test_manifest_describes_every_asset(session):
     assert (background.b_enc, background.d) == (0.0, 0)
     assert m.full_render_ms > 0 and m.full_cloud_kbps > 0
     assert (m.frame_start, m.frame_end, m.estimator) == (0, 8, "previous-interval (marginal)")
+
+
+def test_a_manifest_averages_each_assets_share_with_the_probes_before(session):
+    """The next manifest's c: each asset's share of the whole scene's time, between the
+    last manifest's and its own probe's (one probe's are noisy); still the whole in sum."""
+    first = {a.id: a.c for a in session.manifest.assets}
+    session.make_manifest(1)
+    probe = session.probe
+    for a in session.manifest.assets:
+        own = probe.c_ms[a.id] / probe.full_ms
+        assert a.c == pytest.approx(PRICE_MEMORY * first[a.id] + (1 - PRICE_MEMORY) * own)
+    assert sum(a.c for a in session.manifest.assets) == pytest.approx(1.0)
+    assert session.manifest.full_render_ms == probe.full_ms
 
 
 @pytest.mark.parametrize(

@@ -34,6 +34,15 @@ PROBE_FRAMES = 8
 CHAIN_FRAMES = 4  # the marginal chain renders every prefix set: on the first 4 frames
 LIVE_PROBE_FRAMES = 3  # the live probe's whole-scene frames (the CRF search's reference)
 PRICES = ("marginal", "alone", "live")
+# The weight of the probes before in an asset's share of the whole scene's time. One
+# probe's shares are noisy (4 frames, a cost model fitted to them): the demo's room, in
+# every client-background set, was priced at 0.29 in one interval and 0.39 in the next,
+# and its client took 5 characters, then 2, then 5 (the least kbps within theta each
+# time): such a mix meets theta on average at more kbps than the sets between (the
+# server's layer costs 3x with 2 characters off it as with 5). Measured on the demo's
+# client-background run at theta 0.5, three runs each: saving 79.1-81.7% without the
+# memory, 81.9-83.1% with this one, client time 0.46-0.50 in both.
+PRICE_MEMORY = 0.5
 
 
 @dataclass(frozen=True)
@@ -99,3 +108,19 @@ def probe(
         c_ms[a], kbps[a] = measured.ms, kbps_at_crf(measured.rgb, fps, recipe)
     full_kbps = kbps_at_crf(full.rgb, fps, recipe)
     return Probe(c_ms, kbps, full_ms, full_kbps, full.rgb, fixed_ms, book)
+
+
+def smoothed_times(
+    p: Probe, past: dict[str, float], memory: float = PRICE_MEMORY
+) -> tuple[dict[str, float], dict[str, float]]:
+    """The probe's client times with each asset's share of the whole scene's time
+    averaged with its `past` share (`memory` its weight; an asset new to the probes
+    takes its own): (client ms per asset, at the probe's whole-scene ms; the shares, for
+    the next probe)."""
+    if p.full_ms <= 0:
+        return dict(p.c_ms), dict(past)
+    shares = {
+        a: memory * past.get(a, ms / p.full_ms) + (1 - memory) * ms / p.full_ms
+        for a, ms in p.c_ms.items()
+    }
+    return {a: share * p.full_ms for a, share in shares.items()}, {**past, **shares}

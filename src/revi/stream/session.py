@@ -47,6 +47,7 @@ from revi.stream.probe import (
     Probe,
     probe,
     probe_frames,
+    smoothed_times,
 )
 from revi.stream.producer import FrameProducer, ProducedFrame
 from revi.stream.wire import Chunk, ChunkType
@@ -190,6 +191,7 @@ class ServerSession:
         self.recipe = recipe.with_crf(crf)
         self.estimator = None
         self._features: dict[str, np.ndarray] = {}
+        self._shares: dict[str, float] = {}  # each asset's c over the whole, smoothed
         if options.estimator:
             from revi.estimate.models import Estimator
 
@@ -342,7 +344,10 @@ class ServerSession:
         the interval (the paper's REVI w/ RF)."""
         if self.estimator is None:
             source = f"previous-interval ({self.options.prices})"
-            return Estimates(p.c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source, p.fixed_ms)
+            c_ms = p.c_ms
+            if self.options.prices != "live":  # a live book keeps its own past
+                c_ms, self._shares = smoothed_times(p, self._shares)
+            return Estimates(c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source, p.fixed_ms)
         from revi.estimate.features import features_at, scene_features
 
         if not self._features:  # per-frame features of the whole clip, once per session
