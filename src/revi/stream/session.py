@@ -345,7 +345,9 @@ class ServerSession:
         if self.estimator is None:
             source = f"previous-interval ({self.options.prices})"
             c_ms = p.c_ms
-            if self.options.prices != "live":  # a live book keeps its own past
+            # Ours only: a live book keeps its own past, and the paper's prices alone
+            # (`--paper`) stay the previous interval's, as its REVI w/o RF.
+            if self.options.prices == "marginal":
                 c_ms, self._shares = smoothed_times(p, self._shares)
             return Estimates(c_ms, p.kbps_at_crf, p.full_ms, p.full_kbps, source, p.fixed_ms)
         from revi.estimate.features import features_at, scene_features
