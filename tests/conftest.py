@@ -112,9 +112,10 @@ SERIAL = {
 }
 
 
-# The longest modules (a minute or more each), handed out first: pytest-xdist gives a
-# worker a module at a time in collection order, and one of these started last ran on
-# alone while the other core idled (the demo's test, 80 s, came near the end).
+# The longest modules (a minute or more each), handed out first in the parallel run:
+# pytest-xdist gives a worker a module at a time in collection order, and one of these
+# started last ran on alone while the other core idled (the demo's test, 80 s, came
+# near the end).
 LONGEST_FIRST = (
     "test_faults.py",
     "test_demo.py",
@@ -130,5 +131,13 @@ def pytest_collection_modifyitems(config, items):
         name = item.path.name
         if name in SERIAL or f"{name}::{item.originalname}" in SERIAL:
             item.add_marker(pytest.mark.serial)
+    # The serial run keeps the collection's order: Ray's test must come before any test
+    # that starts a renderer's threads in this process (it forks; a lock one of them held
+    # stays held in the child: it hung there, after test_e2e moved ahead of it).
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: else as found
+    last = len(rank)
+
+    def place(item) -> int:
+        return last if item.get_closest_marker("serial") else rank.get(item.path.name, last)
+
+    items.sort(key=place)  # stable: else as found
