@@ -119,8 +119,6 @@ def smoothed_times(
     the next probe)."""
     if p.full_ms <= 0:
         return dict(p.c_ms), dict(past)
-    shares = {
-        a: memory * past.get(a, ms / p.full_ms) + (1 - memory) * ms / p.full_ms
-        for a, ms in p.c_ms.items()
-    }
+    own = {a: ms / p.full_ms for a, ms in p.c_ms.items()}
+    shares = {a: memory * past.get(a, x) + (1 - memory) * x for a, x in own.items()}
     return {a: share * p.full_ms for a, share in shares.items()}, {**past, **shares}
