@@ -103,12 +103,8 @@ SERIAL = {
     "test_netns.py",
     "test_admission.py",
     "test_e2e.py::test_real_time_paces_and_counts_late_frames",
-    "test_live.py::test_live_pricing_runs_beside_the_frames",
     "test_live.py::test_frames_the_server_dropped_are_late_and_keep_the_last_picture",
     "test_page_browser.py",  # a real-time stream into a browser: no stall, no drop
-    # Not timed, but Ray forks its processes with Python code run before exec, which
-    # hung in an xdist worker (its threads' locks copied held).
-    "test_profile.py::test_ray_and_local_give_the_same_trace",
 }
 
 
@@ -131,9 +127,7 @@ def pytest_collection_modifyitems(config, items):
         name = item.path.name
         if name in SERIAL or f"{name}::{item.originalname}" in SERIAL:
             item.add_marker(pytest.mark.serial)
-    # The serial run keeps the collection's order: Ray's test must come before any test
-    # that starts a renderer's threads in this process (it forks; a lock one of them held
-    # stays held in the child: it hung there, after test_e2e moved ahead of it).
+    # The serial run keeps the collection's order (its tests share nothing to balance).
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
     last = len(rank)
 

@@ -1,3 +1,7 @@
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -68,9 +72,16 @@ def test_profile_refuses_a_folder_without_scenes(tmp_path):
 
 
 def test_ray_and_local_give_the_same_trace(tiny_dir, tmp_path):
-    """Everything but the measured render times agrees (Ray on 2 local CPUs)."""
+    """Everything but the measured render times agrees (Ray on 2 local CPUs). Ray runs
+    in a process of its own, as a user's `revi profile` does: it forks with Python code
+    run before exec, and a fork from a process whose renderer threads hold a lock (an
+    xdist worker's, after other tests) hung on it."""
     local = profile(tiny_dir, tmp_path / "local", progress=False)
-    ray_run = profile(tiny_dir, tmp_path / "ray", executor="ray", workers=2, progress=False)
+    cli = [sys.executable, "-m", "revi.cli", "profile", str(tiny_dir), "--json"]
+    ray = ["--out", str(tmp_path / "ray"), "--executor", "ray", "--workers", "2"]
+    done = subprocess.run([*cli, *ray], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    ray_run = json.loads(done.stdout)
     assert local["complete"] and ray_run["complete"]
     a, b = Trace.load(tmp_path / "local"), Trace.load(tmp_path / "ray")
     key = lambda r: (r.interval, r.order, r.k)  # noqa: E731

@@ -189,7 +189,7 @@ def _split_scene(folder: Path, seconds: float) -> Path:
 
 @pytest.fixture(scope="module")
 def split_scene(tmp_path_factory):
-    """3 s (90 frames): the issue's stream, and two seconds of it before the drag."""
+    """3 s (90 frames): the issue's stream, and half of it before the drag."""
     return _split_scene(tmp_path_factory.mktemp("split"), 3.0)
 
 
@@ -212,18 +212,24 @@ def _assets_taken(result: dict) -> float:
     return float(np.mean([len(i["client"]) for i in result["intervals"]]))
 
 
+# The frame the drag starts at: half way. A busy browser took up to 7 s (27 frames at
+# PACE) to deliver the drag's first move, and one started at frame 60 of 90 came after
+# the stream's end.
+DRAG_AT = 45
+
+
 def _drag(driver) -> None:
-    """A person's drag on the view, two seconds into the stream: to the right and a
-    little down, in steps, as a mouse moves."""
+    """A person's drag on the view, half way into the stream: to the right and a little
+    down, in steps, as a mouse moves."""
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import WebDriverWait
 
     def playing(d) -> bool:
         text = d.find_element(By.ID, "hud").text
-        return "frames " in text and int(text.split("frames ")[1].split(" ")[0]) >= 60
+        return "frames " in text and int(text.split("frames ")[1].split(" ")[0]) >= DRAG_AT
 
-    WebDriverWait(driver, 120).until(playing)
+    WebDriverWait(driver, 120, poll_frequency=0.1).until(playing)
     view = driver.find_element(By.ID, "stage")
     actions = ActionChains(driver).move_to_element(view).click_and_hold()
     for _ in range(8):
@@ -234,7 +240,7 @@ def _drag(driver) -> None:
 @pytest.fixture(scope="module")
 def split_run(split_scene, tmp_path_factory) -> dict:
     """One split session, client-background at Θ = 0.5 over H.264, every frame beside
-    the page's full render of it (?check=full), dragged two seconds in; the frames'
+    the page's full render of it (?check=full), dragged half way in; the frames'
     pictures, and which frames came from the page's camera."""
     from revi.compaction.codebook import default_cache, load_host
 
@@ -322,4 +328,4 @@ def test_the_page_takes_more_assets_for_a_higher_target(tmp_path):
         f" client time by interval {times}; stalls {low['stalls']}, {high['stalls']}"
     )
     assert _assets_taken(low) < _assets_taken(high)
-    assert low["stalls"] == 0 and high["stalls"] == 0, (low["stalls"], high["stalls"])
+    assert low["stalls"] == 0 and high["stalls"] == 0, (low["stall_gaps"], high["stall_gaps"])

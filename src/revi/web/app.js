@@ -27,7 +27,8 @@ const context = canvas.getContext("2d");
 const hud = document.getElementById("hud");
 const KINDS = Object.fromEntries(Object.entries(ChunkType).map(([k, v]) => [v, k.toLowerCase()]));
 let staging = null; // stage.js, once three.js has loaded (a page without it streams video)
-const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], client_ms: [], stalls: 0, errors: [], shown: [] };
+// stall_gaps: each stall's [frame, ms since the frame before], to tell where they came.
+const result = { frames: 0, drawn: 0, bytes: {}, decode_ms: [], client_ms: [], stalls: 0, stall_gaps: [], errors: [], shown: [] };
 
 function kbps(bytes, frames, fps) {
   return (8 * bytes) / 1000 / (Math.max(frames, 1) / fps);
@@ -108,7 +109,10 @@ function run(stage) {
         else if (chunk.type === ChunkType.END) {
           result.frames += 1;
           const now = performance.now();
-          if (result.frames > 1 && now - last > 2000 / (pace || welcome.fps)) result.stalls += 1;
+          if (result.frames > 1 && now - last > 2000 / (pace || welcome.fps)) {
+            result.stalls += 1;
+            result.stall_gaps.push([result.frames - 1, Math.round(now - last)]);
+          }
           last = now;
           client.onChunk(chunk).catch(fail);
         } else client.onChunk(chunk);
