@@ -118,7 +118,9 @@ LONGEST_FIRST = (
     "test_reproduce.py",
     "test_session.py",
     "test_e2e.py",
+    "test_live.py",
     "test_benchmarks.py",
+    "test_profile.py",
 )
 
 
