@@ -8,8 +8,9 @@ pricing beside the stream), one after the other on one `revi serve --live-pricin
 each `revi play` a process of its own on loopback, as a deployment runs them. It
 prints, for each: late fraction, longest stall, latency p50/p95/p99 (due to display),
 the median ms of each stage of the pipeline, the server's CPU seconds per streamed
-second (its setup apart), bitrate and VMAF; and REVI's ratios to the full cloud,
-measured in the same run.
+second (its setup apart), bitrate and VMAF (mean, least, and least of the frames drawn
+in their slot: a late frame shows the one before it); and REVI's ratios to the full
+cloud, measured in the same run.
 
 The demo scene by default; `--scene DIR` for another; `--quick` a small scene (the
 streaming tests' stage, 96x54) for CI. `--json`: one object of the headline figures.
@@ -78,6 +79,7 @@ def main() -> None:
             "saving": revi["saving"],
             "vmaf": revi["vmaf"],
             "vmaf_min": revi["vmaf_min"],
+            "vmaf_min_on_time": revi["vmaf_min_on_time"],
         }
         print(json.dumps(headline))
         return

@@ -142,6 +142,7 @@ def figures(summary: dict, fps: int) -> dict:
         "saving": round(summary["bitrate_saving"], 4),
         "vmaf": round(summary["vmaf"], 2),
         "vmaf_min": round(summary["vmaf_min"], 2),
+        "vmaf_min_on_time": round(summary["vmaf_min_on_time"], 2),
         "k": summary["k"],
     }
 

@@ -56,6 +56,10 @@ class RunSummary:
     # Shares of the frames scoring under 93 and under 90: the floor a mean can hide.
     vmaf_under_93: float | None = None
     vmaf_under_90: float | None = None
+    # The least VMAF of the frames drawn in their slot: what the composition gives, apart
+    # from the late frames, which show the picture before them (late_fraction counts
+    # them; in virtual time none is late, and this is vmaf_min).
+    vmaf_min_on_time: float | None = None
     # Live runs (--realtime), each frame timed (revi.stream.playout); None in virtual time.
     realtime: bool = False
     full_cloud: bool = False  # the plain full-cloud stream (--full-cloud), the baseline
@@ -146,6 +150,7 @@ def evaluate(
         vmaf_worst_frame=frames[worst],
         vmaf_under_93=float(np.mean(per_frame < 93)),
         vmaf_under_90=float(np.mean(per_frame < 90)),
+        vmaf_min_on_time=min((f.vmaf for f in shown), default=None),
         k=tuple(len(i.client) for i in pipe.intervals),
         crf=video.crf,
         wall_seconds=seconds,
