@@ -5,7 +5,10 @@ timed in process, and the sustained rate is 1000 / its median ms. Both sessions 
 stream at `FRACTION` of that rate (`revi play --realtime --pace`): the plain full cloud
 (`--full-cloud`: no probe, no map, no weights) and REVI (client-background, Theta 0.5,
 pricing beside the stream), one after the other on one `revi serve --live-pricing`,
-each `revi play` a process of its own on loopback, as a deployment runs them. It
+each `revi play` a process of its own on loopback, as a deployment runs them: the
+server (its pricer too) on one half of the cores, the client on the other, two devices
+on one machine (`revi.experiments.realtime.device_cores`; the calibration times the
+server's frame on the server's half). It
 prints, for each: late fraction, longest stall, latency p50/p95/p99 (due to display),
 the median ms of each stage of the pipeline, the server's CPU seconds per streamed
 second (its setup apart), bitrate and VMAF (mean, least, and least of the frames drawn

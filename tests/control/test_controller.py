@@ -175,6 +175,22 @@ def test_an_interval_with_nothing_drawn_stays_out_of_the_tracker():
     assert control.track.value == pytest.approx(0.6) and control.theta == pytest.approx(0.36)
 
 
+def test_an_interval_on_the_last_decisions_split_steps_theta_no_further():
+    """A live client decides only when a manifest comes; the intervals between stream on
+    its split: they feed the tracker and the adapter, and theta waits for the next
+    decision (stepping it again for the same split's overshoot cut 0.5 to 0.365)."""
+    control = Controller("farthest-first", 0.5, ceiling=True)
+    control.observe(0.54, 0.5, 0.5, 0.54)
+    assert control.theta == pytest.approx(0.45)
+    factor = control.adapter.factor
+    for _ in range(2):
+        control.observe(0.54, 0.5, 0.5, 0.54, decided=False)
+    assert control.theta == pytest.approx(0.45) and control.adapter.factor > factor
+    assert control.track.value == pytest.approx(0.54)
+    control.observe(0.3, 0.5, 0.4, 0.3)  # decided: the average of four (0.48) is under
+    assert control.theta == pytest.approx(0.5)
+
+
 def test_any_set_needs_a_time_budget():
     with pytest.raises(ValueError, match="time budget only"):
         Controller("nearest-first", 0.5, budget="kbps", sets="any")

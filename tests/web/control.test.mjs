@@ -17,7 +17,7 @@ test("the page decides every interval as the Python Controller did", { skip: !tr
     const split = control.decide(want.estimates);
     assert.deepEqual(split.client, want.client, `interval ${i}`);
     const predicted = setTime(want.estimates, split.client, control.order, trace.fixed);
-    const theta = control.observe(want.measured, trace.target, predicted, want.measured);
+    const theta = control.observe(want.measured, trace.target, predicted, want.measured, want.decided);
     assert.ok(Math.abs(theta - want.theta) < 1e-9, `interval ${i}: theta ${theta} != ${want.theta}`);
   });
   const sizes = new Set(trace.intervals.map((t) => t.client.length));

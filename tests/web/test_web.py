@@ -205,12 +205,14 @@ def control_vectors() -> dict:
         predicted = set_time(estimates, split.client_ids, control.order, fixed)
         # A slower device for a while, then a faster one: the adapter has work to do.
         measured = predicted * float(rng.uniform(0.6, 1.6)) * (1.8 if 10 <= i < 20 else 1.0)
-        theta = control.observe(measured, target, predicted, measured)
+        decided = i % 3 != 2  # every third on the last decision's split (a live server's)
+        theta = control.observe(measured, target, predicted, measured, decided)
         intervals.append(
             {
                 "estimates": [e.__dict__ for e in estimates],
                 "client": list(split.client_ids),
                 "measured": measured,
+                "decided": decided,
                 "theta": theta,
             }
         )

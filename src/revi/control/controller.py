@@ -131,7 +131,12 @@ class Controller:
         return alone if background and within else split
 
     def observe(
-        self, measured: float, target: float, predicted_c: float = 0.0, measured_c: float = 0.0
+        self,
+        measured: float,
+        target: float,
+        predicted_c: float = 0.0,
+        measured_c: float = 0.0,
+        decided: bool = True,
     ) -> float:
         """Feed back an interval: `measured` and `target` in the budget's unit (normalised
         client time, or kbps over the full cloud's); `predicted_c` is the manifest's
@@ -141,15 +146,23 @@ class Controller:
         under the target does, but stays out of the tracker: it says nothing of what the
         client's renders cost, and a 0 in the moving average kept raising theta for
         three more intervals while the client was over its target (the orbit's run
-        climbed to 0.9 and measured 0.58 against 0.5)."""
+        climbed to 0.9 and measured 0.58 against 0.5).
+
+        `decided`: whether the interval's split was decided at theta (a manifest of its
+        own). One that streamed on the last decision's split (a live server prices a
+        manifest every second or third interval) feeds the tracker and the adapter but
+        steps theta no further: the client could not act on the last step yet. Stepped
+        every interval, a live run's theta fell 0.5 -> 0.405 -> 0.365 over three
+        intervals on one split measured 0.52-0.54, and its next decision took the room
+        alone (972 kbps against 303-372)."""
         if self.ceiling:
             self.aimd.theta_max = max(target, self.aimd.theta_min)
-        if self.budget == "deadline":  # each interval against its own target, untracked
-            self.aimd.update(measured, target)
-        elif self.budget == "time" and measured == 0:
-            self.aimd.update(0.0, target)
-        else:
-            self.aimd.update(self.track.update(measured), target)
+        # The deadline mode takes each interval against its own target; a time of 0 stays
+        # out of the tracker (above).
+        untracked = self.budget == "deadline" or (self.budget == "time" and measured == 0)
+        value = measured if untracked else self.track.update(measured)
+        if decided:
+            self.aimd.update(value, target)
         if self.adapt:
             self.adapter.update(predicted_c, measured_c)
         return self.aimd.theta

@@ -3,16 +3,25 @@ on loopback, and live ones (`--realtime`) at a rate this machine sustains, besid
 plain full cloud (`--full-cloud`) at the same rate, so that every live figure has its
 baseline from the same run. Used by `make demo` and `benchmarks/live.py`.
 
-The rate: the full cloud's server frame (render and encode everything) is timed in
-process, and both sessions stream at `FRACTION` of the rate it sustains: the full cloud
-then has a fifth of each frame in hand for the scheduler's noise, and REVI's client
-(which shares this machine's cores with the server) has what the server saves.
+The rate: the full cloud's server frame (render and encode everything) is timed, and
+both sessions stream at `FRACTION` of the rate it sustains: the full cloud then has a
+fifth of each frame in hand for the scheduler's noise.
+
+Two devices on one machine: the live pair's server (its pricer too) runs on one half of
+this machine's cores and the client on the other (`device_cores`), and the calibration
+times the server's frame on the server's half. Sharing every core, REVI's client drew
+its set (55-80 ms a frame) on the cores the server's frame ran on, and the late share
+went with the moment: 0-1.7% at 6 fps, 17.2% in a run calibrated to 7 fps (the server's
+draw 121 ms of the 143 ms period), where the plain full cloud, whose client only
+decodes, lost 2.8%. A REVI client is a device of its own, with a GPU of its own.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -26,15 +35,32 @@ CALIBRATION_FRAMES = 40
 THETA = 0.5  # REVI's live run: client-background at this target
 
 
-def revi_command(*args) -> list[str]:
-    """`revi ARGS` as this Python runs it."""
-    return [sys.executable, "-m", "revi.cli", *map(str, args)]
+def revi_command(*args, cores: frozenset[int] | None = None) -> list[str]:
+    """`revi ARGS` as this Python runs it; on `cores` only, if given (`taskset`: a
+    fork's own affinity call would run Python between fork and exec, which a renderer
+    thread's held lock can hang)."""
+    cmd = [sys.executable, "-m", "revi.cli", *map(str, args)]
+    if cores is None or shutil.which("taskset") is None:
+        return cmd
+    return ["taskset", "-c", ",".join(map(str, sorted(cores))), *cmd]
 
 
-def start_server(scene_dir: Path, *args, stderr=None) -> tuple[subprocess.Popen, str]:
-    """`revi serve SCENE --port 0 ARGS` in a process: (the process, its ws:// URL);
-    `stderr`: where its log goes (default: this process's)."""
-    cmd = revi_command("serve", scene_dir, "--port", "0", *args)
+def device_cores() -> tuple[frozenset[int], frozenset[int]] | None:
+    """This process's cores split in two, (the server's, the client's), the larger half
+    the server's; None on one core."""
+    cores = sorted(os.sched_getaffinity(0))
+    if len(cores) < 2:
+        return None
+    half = (len(cores) + 1) // 2
+    return frozenset(cores[:half]), frozenset(cores[half:])
+
+
+def start_server(
+    scene_dir: Path, *args, stderr=None, cores: frozenset[int] | None = None
+) -> tuple[subprocess.Popen, str]:
+    """`revi serve SCENE --port 0 ARGS` in a process (on `cores`, if given): (the
+    process, its ws:// URL); `stderr`: where its log goes (default: this process's)."""
+    cmd = revi_command("serve", scene_dir, "--port", "0", *args, cores=cores)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=stderr, text=True)
     line = proc.stdout.readline()
     if not line:
@@ -45,12 +71,13 @@ def start_server(scene_dir: Path, *args, stderr=None) -> tuple[subprocess.Popen,
     return proc, json.loads(line)["listening"]
 
 
-def play(url: str, scene_dir: Path, out: Path, *args) -> dict:
-    """`revi play --json URL` into `out` (replaced): the run's summary as `summary.json`
-    has it."""
+def play(url: str, scene_dir: Path, out: Path, *args, cores: frozenset[int] | None = None) -> dict:
+    """`revi play --json URL` into `out` (replaced; on `cores`, if given): the run's
+    summary as `summary.json` has it."""
     cmd = revi_command(
-        "play", url, "--scene", scene_dir, "--out", out, "--overwrite", "--json", *args
-    )
+        "play", url, "--scene", scene_dir, "--out", out, "--overwrite", "--json", *args,
+        cores=cores,
+    )  # fmt: skip
     played = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if played.returncode:
         raise RuntimeError(f"revi play failed:\n{played.stderr[-2000:]}")
@@ -58,10 +85,12 @@ def play(url: str, scene_dir: Path, out: Path, *args) -> dict:
 
 
 @contextmanager
-def serving(scene_dir: Path, *args, stderr=None) -> Iterator[str]:
+def serving(
+    scene_dir: Path, *args, stderr=None, cores: frozenset[int] | None = None
+) -> Iterator[str]:
     """`revi serve SCENE ARGS` for the block (`start_server`): its ws:// URL; the server
     is stopped however the block ends."""
-    server, url = start_server(scene_dir, *args, stderr=stderr)
+    server, url = start_server(scene_dir, *args, stderr=stderr, cores=cores)
     try:
         yield url
     finally:
@@ -77,8 +106,23 @@ def serve_and_play(scene_dir: Path, out: Path, serve_args=(), play_args=()) -> d
 
 
 def calibrate(scene_dir: Path) -> dict:
-    """The full cloud's server frame, timed in this process: its median ms, the rate it
-    sustains and the rate live runs use (`FRACTION` of it, whole frames a second)."""
+    """The full cloud's server frame, timed in a process on the server's cores (all of
+    them on one core): its median ms, the rate it sustains and the rate live runs use
+    (`FRACTION` of it, whole frames a second)."""
+    split = device_cores()
+    code = "import json, sys; from revi.experiments.realtime import calibrate_here as c; "
+    code += "print(json.dumps(c(sys.argv[1])))"
+    cmd = [sys.executable, "-c", code, str(scene_dir)]
+    if split is not None and shutil.which("taskset"):
+        cmd = ["taskset", "-c", ",".join(map(str, sorted(split[0]))), *cmd]
+    done = subprocess.run(cmd, capture_output=True, text=True, check=False)
+    if done.returncode:
+        raise RuntimeError(f"the calibration failed:\n{done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def calibrate_here(scene_dir: str | Path) -> dict:
+    """`calibrate`'s measurement, in this process, on whatever cores it has."""
     from revi.compaction.codebook import default_cache, load_host
     from revi.stream.session import ServerSession, StreamOptions
 
@@ -113,10 +157,13 @@ def live_pair(
     common = ["--realtime", "--pace", fps, "--target-time", THETA]
     if reference_cache is not None:
         common += ["--reference-cache", reference_cache]
-    with serving(scene_dir, "--live-pricing", *serve_args) as url:
+    server, client = device_cores() or (None, None)
+    with serving(scene_dir, "--live-pricing", *serve_args, cores=server) as url:
         return {
-            "full-cloud": play(url, scene_dir, out / "full-cloud", *common, "--full-cloud"),
-            "revi": play(url, scene_dir, out / "revi", *common),
+            "full-cloud": play(
+                url, scene_dir, out / "full-cloud", *common, "--full-cloud", cores=client
+            ),
+            "revi": play(url, scene_dir, out / "revi", *common, cores=client),
         }
 
 

@@ -200,7 +200,8 @@ def _live_table(live: dict) -> str:
 <h2>Live, against the plain full cloud</h2>
 <p>Both in real time at {live["fps"]} fps (a frame every {period:.0f} ms: 0.8 of the
 {live["calibration"]["sustained_fps"]:.1f} fps the full cloud's server frame sustains
-here), server and client as separate processes. REVI over the full cloud: server CPU
+on the server's cores here), server and client as separate processes, each on its own
+half of this machine's cores. REVI over the full cloud: server CPU
 {over["server_cpu_ratio"]:.2f}x, latency p95 {over["latency_p95_ratio"]:.2f}x.</p>
 <table>{head}{"".join(rows)}</table>"""
 

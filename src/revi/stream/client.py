@@ -95,6 +95,7 @@ class IntervalRecord:
     rate_ms: float = 0.0
     link_kbps: float = 0.0  # follow_link: the budget after this interval (0: unbounded)
     moved_at: int | None = None  # a move: the first frame on the split it moved to
+    decided: bool = True  # its split was decided for it (False: the last one's, kept)
 
 
 class ClientPipeline:
@@ -328,8 +329,8 @@ class ClientPipeline:
                 m.full_cloud_kbps if m else 0.0,
                 m.full_render_ms if m else 0.0,
             )
+            rec.decided = False  # no manifest of its own: the last decision's split
             if last is not None and (last.client, last.server) == split:
-                # An interval with no manifest of its own: the last one's prediction.
                 rec.client, rec.server = split
                 rec.predicted_c, rec.predicted_kbps = last.predicted_c, last.predicted_kbps
             self.intervals.append(rec)
@@ -390,7 +391,7 @@ class ClientPipeline:
         else:
             measured = rec.measured_kbps / rec.full_cloud_kbps
             target = self.options.target_kbps / rec.full_cloud_kbps
-        self.control.observe(measured, target, rec.predicted_c, rec.measured_c)
+        self.control.observe(measured, target, rec.predicted_c, rec.measured_c, rec.decided)
 
     # ---- per frame ----
     def on_chunk(

@@ -85,7 +85,8 @@ export class PageClient {
     this.view = splitView(this.ids, this.background, this.dynamic, a.client, a.server, w.mask === "video", w.static_shadows);
     let rec = this.records.get(a.interval);
     if (!rec) {
-      rec = { interval: a.interval, theta: this.controller?.theta ?? 0, client: [], server: [], predictedC: 0, clientMs: [] };
+      // An interval with no manifest of its own: it streams on the last decision's split.
+      rec = { interval: a.interval, theta: this.controller?.theta ?? 0, client: [], server: [], predictedC: 0, clientMs: [], decided: false };
       this.records.set(a.interval, rec);
     }
     if (String(rec.client) !== String(a.client)) {
@@ -222,7 +223,7 @@ export class PageClient {
       // and then waits 100-800 ms for its GPU process (the set's cost is 2-4 ms).
       const measured = rec.clientMs.length && full > 0 ? median(rec.clientMs) / full : 0;
       rec.measuredC = measured;
-      rec.thetaAfter = this.controller.observe(measured, this.theta, rec.predictedC, measured);
+      rec.thetaAfter = this.controller.observe(measured, this.theta, rec.predictedC, measured, rec.decided !== false);
     }
   }
 

@@ -72,8 +72,11 @@ export class Controller {
     return waterfill(corrected, this.theta, this.order);
   }
 
-  /** An interval's measured client time against the target; returns theta. */
-  observe(measured, target, predictedC, measuredC) {
+  /** An interval's measured client time against the target; returns theta. `decided`:
+   * whether the interval's split was decided at theta (a manifest of its own); one on
+   * the last decision's split feeds the tracker and the adapter, and steps theta no
+   * further (Controller.observe). */
+  observe(measured, target, predictedC, measuredC, decided = true) {
     this.thetaMax = Math.max(target, THETA_MIN);
     let tracked = 0;
     if (measured !== 0) {
@@ -81,7 +84,7 @@ export class Controller {
       if (this.measured.length > WINDOW) this.measured.shift();
       tracked = this.measured.reduce((s, v) => s + v, 0) / this.measured.length;
     }
-    this.theta = tracked < target ? this.theta + ALPHA : this.theta * BETA;
+    if (decided) this.theta = tracked < target ? this.theta + ALPHA : this.theta * BETA;
     this.theta = Math.min(Math.max(this.theta, THETA_MIN), this.thetaMax);
     if (predictedC > 0 && measuredC > 0) this.logFactor += ADAPT_RATE * (Math.log(measuredC / predictedC) - this.logFactor);
     return this.theta;
