@@ -51,14 +51,15 @@ MAX_BITS = 16
 # 0.35 px, and 99.46, 98.46 and 98.15 at 0.25 px, for 2.0, 1.56 and 1.42 kbps a
 # character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. A composite at 96 leaves
 # the layer no room (its search went to CRF 2-8, above the full cloud's bits); the
-# weights cost a few hundred bits a second more. At 0.125 px, on the sets the demo's
-# runs took (the layer's CRF searched on each interval's first 8 frames, no timing in
-# it): the still camera's uncompressed composites 98.0-98.9 against 97.3-98.6 at 0.25,
-# and two of five intervals needed CRF 16-17 where they needed 15 (2,127 -> 1,978 and
-# 2,053 -> 1,753 kbps; another went 17 -> 16, aiming higher); the orbit's client-
-# background one interval CRF 28 -> 30 (514 -> 407 kbps), the others unchanged; for
-# 3.1-3.5 kbps a character alone against 2.5-2.7.
-TOLERANCE_PX = 0.125
+# weights cost a few hundred bits a second more. Tried and reverted: 0.125 px. On the
+# sets the demo's runs took (the layer's CRF searched on each interval's first 8 frames),
+# the still camera's layer needed CRF 16-17 where it needed 15 in two of five intervals
+# (2,127 -> 1,978 and 2,053 -> 1,753 kbps), and three demo runs saved 43.1-46.8% there
+# (30.0-40.0% at 0.25); but the pose packets grew 35% (122 -> 165 bytes a frame for the
+# netns scene's three characters), and under the netns bandwidth cut (1.3 KB/s) the
+# backlog drained a frame too slowly: 4 of 72 frames late after the fault, twice, against
+# the 5% (3 at 0.25). A client on a narrow link should ask for a smaller d.
+TOLERANCE_PX = 0.25
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24
