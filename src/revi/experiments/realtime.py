@@ -35,14 +35,17 @@ CALIBRATION_FRAMES = 40
 THETA = 0.5  # REVI's live run: client-background at this target
 
 
-def revi_command(*args, cores: frozenset[int] | None = None) -> list[str]:
-    """`revi ARGS` as this Python runs it; on `cores` only, if given (`taskset`: a
-    fork's own affinity call would run Python between fork and exec, which a renderer
-    thread's held lock can hang)."""
-    cmd = [sys.executable, "-m", "revi.cli", *map(str, args)]
+def on_cores(cmd: list[str], cores: frozenset[int] | None) -> list[str]:
+    """`cmd` run on `cores` only, if given (`taskset`: a fork's own affinity call would
+    run Python between fork and exec, which a renderer thread's held lock can hang)."""
     if cores is None or shutil.which("taskset") is None:
         return cmd
     return ["taskset", "-c", ",".join(map(str, sorted(cores))), *cmd]
+
+
+def revi_command(*args, cores: frozenset[int] | None = None) -> list[str]:
+    """`revi ARGS` as this Python runs it (on `cores`, if given)."""
+    return on_cores([sys.executable, "-m", "revi.cli", *map(str, args)], cores)
 
 
 def device_cores() -> tuple[frozenset[int], frozenset[int]] | None:
@@ -109,12 +112,10 @@ def calibrate(scene_dir: Path) -> dict:
     """The full cloud's server frame, timed in a process on the server's cores (all of
     them on one core): its median ms, the rate it sustains and the rate live runs use
     (`FRACTION` of it, whole frames a second)."""
-    split = device_cores()
+    server, _ = device_cores() or (None, None)
     code = "import json, sys; from revi.experiments.realtime import calibrate_here as c; "
     code += "print(json.dumps(c(sys.argv[1])))"
-    cmd = [sys.executable, "-c", code, str(scene_dir)]
-    if split is not None and shutil.which("taskset"):
-        cmd = ["taskset", "-c", ",".join(map(str, sorted(split[0]))), *cmd]
+    cmd = on_cores([sys.executable, "-c", code, str(scene_dir)], server)
     done = subprocess.run(cmd, capture_output=True, text=True, check=False)
     if done.returncode:
         raise RuntimeError(f"the calibration failed:\n{done.stderr[-2000:]}")

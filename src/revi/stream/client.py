@@ -95,7 +95,7 @@ class IntervalRecord:
     rate_ms: float = 0.0
     link_kbps: float = 0.0  # follow_link: the budget after this interval (0: unbounded)
     moved_at: int | None = None  # a move: the first frame on the split it moved to
-    decided: bool = True  # its split was decided for it (False: the last one's, kept)
+    decided: bool = True  # decided at theta from its own manifest (False: the last split)
 
 
 class ClientPipeline:
@@ -328,8 +328,8 @@ class ClientPipeline:
                 0.0,
                 m.full_cloud_kbps if m else 0.0,
                 m.full_render_ms if m else 0.0,
+                decided=False,  # no manifest of its own: the last decision's split
             )
-            rec.decided = False  # no manifest of its own: the last decision's split
             if last is not None and (last.client, last.server) == split:
                 rec.client, rec.server = split
                 rec.predicted_c, rec.predicted_kbps = last.predicted_c, last.predicted_kbps
