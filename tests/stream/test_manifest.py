@@ -81,4 +81,10 @@ def test_manifest_rejects_negative_bitrates(stream_server):
     data["assets"][0]["b_vid"] = -1
     with pytest.raises(ProtocolError, match="manifest.assets.0.b_vid"):
         parse_control(json.dumps(data))
-    assert Manifest.model_validate_json(session.manifest.model_dump_json()) == session.manifest
+    # What goes out is what comes back, its measured numbers to four significant digits.
+    sent = session.manifest.model_dump_json()
+    back = Manifest.model_validate_json(sent)
+    assert back.model_dump_json() == sent
+    for ours, theirs in zip(session.manifest.assets, back.assets, strict=True):
+        assert theirs.c == pytest.approx(ours.c, rel=5e-4, abs=1e-12)
+        assert theirs.box == pytest.approx(ours.box, rel=5e-4)

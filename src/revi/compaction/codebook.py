@@ -43,23 +43,23 @@ D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
 BITS_STEP = 0.25
 MAX_BITS = 16
-# A quarter of a pixel at the nearest distance. With all 9 of the demo's characters
+# An eighth of a pixel at the nearest distance. With all 9 of the demo's characters
 # decoded, the orbit's frame scored VMAF 99.5-99.8 against the true poses at 0.5 px,
 # 98.2-99.0 at 1 px and 95.1-96.8 at 2 px. The still camera's characters stand nearer and
 # a client-foreground composite holds several: with the layer uncompressed, 3, 6 and 8 of
 # them decoded scored 98.58, 96.57 and 95.95 at 0.5 px, 99.11, 97.82 and 97.44 at
 # 0.35 px, and 99.46, 98.46 and 98.15 at 0.25 px, for 2.0, 1.56 and 1.42 kbps a
-# character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. A composite at 96 leaves
-# the layer no room (its search went to CRF 2-8, above the full cloud's bits); the
-# weights cost a few hundred bits a second more. Tried and reverted: 0.125 px. On the
-# sets the demo's runs took (the layer's CRF searched on each interval's first 8 frames),
-# the still camera's layer needed CRF 16-17 where it needed 15 in two of five intervals
-# (2,127 -> 1,978 and 2,053 -> 1,753 kbps), and three demo runs saved 43.1-46.8% there
-# (30.0-40.0% at 0.25); but the pose packets grew 35% (122 -> 165 bytes a frame for the
-# netns scene's three characters), and under the netns bandwidth cut (1.3 KB/s) the
-# backlog drained a frame too slowly: 4 of 72 frames late after the fault, twice, against
-# the issue's 5% (3 at 0.25). A client on a narrow link should ask for a smaller d.
-TOLERANCE_PX = 0.25
+# character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. What the client's part
+# costs in VMAF the layer's codec cannot take (its search aims at most 3 points under the
+# uncompressed composite): on the sets the demo's runs took (the layer's CRF searched on
+# each interval's first 8 frames), the still camera's layer needed CRF 16-17 at 0.125 px
+# where it needed 15 at 0.25 in two of five intervals (2,127 -> 1,978 and 2,053 -> 1,753
+# kbps), and three demo runs saved 43.1-46.8% there against 30.0-40.0% at 0.25. The pose
+# packets grow 35% for it (122 -> 165 bytes a frame for the netns scene's three
+# characters), a few hundred bits a second a character; on the netns bandwidth cut
+# (1.1 KB/s) that took the slack a 1.3 KB manifest needed, and a frame after the cut went
+# late, until the manifests were deflated (`revi.stream.wire.COMPRESS`).
+TOLERANCE_PX = 0.125
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24

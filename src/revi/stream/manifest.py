@@ -14,7 +14,15 @@ import math
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    TypeAdapter,
+    ValidationError,
+    model_validator,
+)
 
 from revi.codec.video import VIDEO_CODECS
 from revi.control.split import MODES, ORDERS
@@ -28,6 +36,18 @@ Order = Literal[ORDERS]  # type: ignore[valid-type]
 MASK_METHODS = ("depth", "video")
 MaskMethod = Literal[MASK_METHODS]  # type: ignore[valid-type]
 VideoCodec = Literal[tuple(VIDEO_CODECS)]  # type: ignore[valid-type]
+SIGNIFICANT = 4
+
+
+def _significant(x: float) -> float:
+    return float(f"{x:.{SIGNIFICANT}g}")
+
+
+# A measured number (a price, a distance, a box) goes out to `SIGNIFICANT` digits, more
+# than any of them was measured to: Python's 17 made the netns scene's manifest 1.34 KB
+# (0.97 KB at four), which a narrowed link (1.1 KB/s) carried in front of the next
+# frames every interval.
+Measured = Annotated[float, PlainSerializer(_significant, return_type=float, when_used="json")]
 
 
 class _Message(BaseModel):
@@ -48,18 +68,18 @@ class VideoRepresentation(_Message):
 class AssetOffer(_Message):
     id: str
     kind: str
-    distance: float = Field(description="metres from the camera (mean over the interval)")
+    distance: Measured = Field(description="metres from the camera (mean over the interval)")
     order: int = Field(ge=0, description="rank by distance, nearest first")
-    b_vid: float = Field(
+    b_vid: Measured = Field(
         ge=0,
         description="kbps if the server renders it: what it saves the server's layer along "
         "the mode's chain (marginal prices) or alone on grey (alone prices), over the "
         "previous interval's probe, or an estimator's prediction",
     )
-    b_enc: float = Field(ge=0, description="kbps of its control weights at d")
-    c: float = Field(ge=0, description="client render time, normalised by full_render_ms")
-    c_ms: float = Field(ge=0, description="client render time per frame, ms (estimated)")
-    box: tuple[float, float, float, float] = Field(
+    b_enc: Measured = Field(ge=0, description="kbps of its control weights at d")
+    c: Measured = Field(ge=0, description="client render time, normalised by full_render_ms")
+    c_ms: Measured = Field(ge=0, description="client render time per frame, ms (estimated)")
+    box: tuple[Measured, Measured, Measured, Measured] = Field(
         description="screen box x0, y0, x1, y1 in pixels (union over the interval)"
     )
     d: int = Field(ge=0, description="the latent size offered (0: static, no weights)")
@@ -76,9 +96,9 @@ class Manifest(_Message):
     fps: int = Field(gt=0)
     video: VideoRepresentation
     assets: list[AssetOffer]
-    full_cloud_kbps: float = Field(ge=0, description="kbps of the whole scene as video")
-    full_render_ms: float = Field(gt=0, description="server render time of the whole scene")
-    c_fixed: float = Field(
+    full_cloud_kbps: Measured = Field(ge=0, description="kbps of the whole scene as video")
+    full_render_ms: Measured = Field(gt=0, description="server render time of the whole scene")
+    c_fixed: Measured = Field(
         0.0,
         ge=0,
         description="normalised per-frame cost any client set pays (drawing anything at all); "
