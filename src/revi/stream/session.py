@@ -98,8 +98,13 @@ class StreamOptions:
     # CPU while it made them): a manifest comes as often as that allows, every interval
     # with long intervals, every second or third with the demo's 1.2 s ones (inf: every
     # interval, whatever it costs). Pricing every interval cost the demo's server 1.09x
-    # the plain full cloud (frames 0.77x, pricing 0.32x).
-    pricing_share: float = 0.25
+    # the plain full cloud (frames 0.77x, pricing 0.32x). At 0.25, three pairs of
+    # `benchmarks/live.py` gave 0.936-1.007x (median 0.974, frames 0.80-0.84x, pricing
+    # 0.16-0.17x) and one more 1.041x; at 0.15, 0.89-0.99x (median 0.905, pricing 2.4-2.5 s
+    # a session against 4.0-4.3), saving 78.0-87.3% (median 85.9%, against 80.4%) and
+    # VMAF 97.0 (97.4): the frames' own cost moves 0.81-0.90x from run to run, and the
+    # share must leave room for that.
+    pricing_share: float = 0.15
 
 
 class SetupMemo:
