@@ -212,10 +212,13 @@ def _assets_taken(result: dict) -> float:
     return float(np.mean([len(i["client"]) for i in result["intervals"]]))
 
 
-# The frame the drag starts at: half way. A busy browser took up to 7 s (27 frames at
-# PACE) to deliver the drag's first move, and one started at frame 60 of 90 came after
-# the stream's end.
-DRAG_AT = 45
+# The frame the drag starts at: early. The page falls behind the stream when the host is
+# busy (the browser, the server and its pricer on two cores): the gaps between the
+# frames it takes grow to 2-6 s (`stall_gaps`), and the HUD, which the wait reads,
+# showed frame 90 of 90 when the wait for frame 45 ended (then for 30) in 5 of 12 runs
+# of one session, old code too; the drag then came after the stream's end. The server
+# runs ahead of the page, so a drag made early still reaches it with frames to come.
+DRAG_AT = 10
 
 
 def _drag(driver) -> None:
@@ -270,6 +273,7 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
     shown, frames = result["shown"], result["welcome"]["frames"]
     assert [s["frame"] for s in shown] == list(range(frames)) and result["bye"]["frames"] == frames
     score = vmaf(split_run["composite"], split_run["full"], result["welcome"]["fps"])
+    assert max(off) > 0.01, (result.get("pointer"), result["hud"])  # the drag moved it
     before = next(f for f, d in enumerate(off) if d > 0.01)  # the clip's camera until then
     streamed = sum(s["bytes"] for s in shown[:before])
     saving = 1 - streamed / _full_cloud_bytes(split_scene, 20, before)
@@ -294,7 +298,7 @@ def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
     from revi.codec.quality import vmaf
 
     result, off = split_run["result"], split_run["off"]
-    assert result.get("camera_messages", 0) >= 1, result.get("camera_messages")
+    assert result.get("camera_messages", 0) >= 1, (result.get("pointer"), result["hud"])
     moved = [f for f, d in enumerate(off) if d > 0.3]
     assert moved and off[0] < 0.01, off  # the clip's camera until the drag, then the page's
     composite = [split_run["composite"][f] for f in moved]

@@ -169,14 +169,19 @@ function slider(current) {
 }
 
 // The interactive camera: dragging orbits the scene's camera target, the wheel zooms.
-// The page sends its camera to the server (one message a frame at most), which draws
-// from it and stamps each frame with it; the page draws its set from each frame's
+// The page sends its camera to the server (a message every CAMERA_MS at most), which
+// draws from it and stamps each frame with it; the page draws its set from each frame's
 // stamped camera, so the layers line up. Without input the clip's camera plays.
+// A timer paces the messages, not requestAnimationFrame: on a busy host the browser drew
+// no animation frame for seconds, and a drag's camera went out after the stream's end.
+const CAMERA_MS = 1000 / 30;
+
 function steer(ws, current) {
   const view = document.getElementById("stage");
   let orbit = null;
   let dragging = false;
   let queued = false;
+  let sentAt = -Infinity;
   const begin = () => {
     const client = current();
     if (!client?.lastState || !client.stage || !staging) return false;
@@ -186,21 +191,33 @@ function steer(ws, current) {
   const send = () => {
     if (queued) return;
     queued = true;
-    requestAnimationFrame(() => {
+    setTimeout(() => {
       queued = false;
+      sentAt = performance.now();
       if (ws.readyState !== WebSocket.OPEN) return;
       const target = current().stage.spec.camera?.target ?? [0, 1, 0];
       ws.send(JSON.stringify({ type: "camera", ...staging.orbitView(target, orbit) }));
       result.camera_messages = (result.camera_messages || 0) + 1;
-    });
+    }, Math.max(0, sentAt + CAMERA_MS - performance.now()));
   };
+  // What the pointer did, in the result: a drag that moved nothing says why.
+  const pointer = (result.pointer = { down: 0, moves: 0, unready: 0 });
+  // A press held while the stream is not drawable yet (no frame state, no stage) still
+  // drags from the first move that finds it: a press is one event, and one lost at an
+  // unlucky moment lost the whole drag.
   view.addEventListener("pointerdown", (event) => {
-    dragging = begin();
-    if (dragging) view.setPointerCapture(event.pointerId);
+    pointer.down += 1;
+    dragging = true;
+    view.setPointerCapture(event.pointerId);
   });
   view.addEventListener("pointerup", () => (dragging = false));
   view.addEventListener("pointermove", (event) => {
     if (!dragging) return;
+    pointer.moves += 1;
+    if (!begin()) {
+      pointer.unready += 1;
+      return;
+    }
     orbit.azimuth -= 0.01 * event.movementX;
     orbit.elevation = Math.min(Math.max(orbit.elevation + 0.01 * event.movementY, -0.2), 1.4);
     send();
