@@ -80,6 +80,7 @@ def main() -> None:
             "latency_ms": revi["latency_ms"],
             "server_cpu_ratio": over["server_cpu_ratio"],
             "saving": revi["saving"],
+            "client_time": revi["client_time"],
             "vmaf": revi["vmaf"],
             "vmaf_min": revi["vmaf_min"],
             "vmaf_min_on_time": revi["vmaf_min_on_time"],

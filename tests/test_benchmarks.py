@@ -20,11 +20,12 @@ def test_the_live_benchmark_runs_quick_and_prints_its_headline(tmp_path):
     headline = json.loads(run.stdout.strip().splitlines()[-1])
     assert set(headline) == {
         "fps", "late_fraction", "stall_max_ms", "latency_ms", "server_cpu_ratio", "saving",
-        "vmaf", "vmaf_min", "vmaf_min_on_time",
+        "client_time", "vmaf", "vmaf_min", "vmaf_min_on_time",
     }  # fmt: skip
     assert headline["vmaf_min_on_time"] >= headline["vmaf_min"]
     assert headline["fps"] >= 1 and 0 <= headline["late_fraction"] <= 1
     assert set(headline["latency_ms"]) == {"p50", "p95", "p99"}
     assert headline["server_cpu_ratio"] > 0 and headline["vmaf"] > 0
+    assert headline["client_time"] >= 0
     for run_name in ("full-cloud", "revi"):
         assert (tmp_path / run_name / "summary.json").exists()

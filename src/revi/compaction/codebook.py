@@ -43,23 +43,25 @@ D_MAX = 80
 BITS = 6  # quantisation levels (2^bits over the latents' range), raised as needed
 BITS_STEP = 0.25
 MAX_BITS = 16
-# An eighth of a pixel at the nearest distance. With all 9 of the demo's characters
+# A quarter of a pixel at the nearest distance. With all 9 of the demo's characters
 # decoded, the orbit's frame scored VMAF 99.5-99.8 against the true poses at 0.5 px,
 # 98.2-99.0 at 1 px and 95.1-96.8 at 2 px. The still camera's characters stand nearer and
 # a client-foreground composite holds several: with the layer uncompressed, 3, 6 and 8 of
 # them decoded scored 98.58, 96.57 and 95.95 at 0.5 px, 99.11, 97.82 and 97.44 at
 # 0.35 px, and 99.46, 98.46 and 98.15 at 0.25 px, for 2.0, 1.56 and 1.42 kbps a
-# character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. What the client's part
-# costs in VMAF the layer's codec cannot take (its search aims at most 3 points under the
-# uncompressed composite): on the sets the demo's runs took (the layer's CRF searched on
-# each interval's first 8 frames), the still camera's layer needed CRF 16-17 at 0.125 px
-# where it needed 15 at 0.25 in two of five intervals (2,127 -> 1,978 and 2,053 -> 1,753
-# kbps), and three demo runs saved 43.1-46.8% there against 30.0-40.0% at 0.25. The pose
-# packets grow 35% for it (122 -> 165 bytes a frame for the netns scene's three
-# characters), a few hundred bits a second a character; on the netns bandwidth cut
-# (1.1 KB/s) that took the slack a 1.3 KB manifest needed, and a frame after the cut went
-# late, until the manifests were deflated (`revi.stream.wire.COMPRESS`).
-TOLERANCE_PX = 0.125
+# character at 0.5 px against 2.39, 1.97 and 1.82 at 0.25 px. Tried twice and reverted:
+# 0.125 px. On the sets the demo's runs took (the layer's CRF searched on each interval's
+# first 8 frames), the still camera's layer needed CRF 16-17 where it needed 15 in two of
+# five intervals (2,127 -> 1,978 and 2,053 -> 1,753 kbps), and five demo runs saved
+# 38.4-46.8% there (30.0-40.0% at 0.25); but the pose packets grow 35% (122 -> 165 bytes
+# a frame for the netns scene's three characters), and under the netns bandwidth cut
+# (1.1 KB/s) they took the slack the interval's manifest needed: a frame after the cut
+# was dropped behind it (4 of 72 late, the issue's 5% is 3), even with the manifest at
+# four digits (1.34 -> 0.97 KB). Deflating the wire (permessage-deflate from the Python
+# client) fixed that (3 of 72), but under the netns jitter the link follower then bit in
+# 3 of 4 runs at 3 fps (4-6 of 48 late; without it 0 of 2 here, and none in the last
+# stop's five). A client on a narrow link should ask for a smaller d.
+TOLERANCE_PX = 0.25
 TOLERANCE_M = 1e-3  # without a camera (pixel_m unknown): 1 mm
 METRIC_STEP = 1e-3  # finite-difference step of the vertex metric
 CHECK_FRAMES = 24

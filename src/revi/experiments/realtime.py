@@ -188,6 +188,9 @@ def figures(summary: dict, fps: int) -> dict:
         "unpriced": summary["unpriced"],
         "kbps": round(summary["mean_kbps"], 1),
         "saving": round(summary["bitrate_saving"], 4),
+        # What the saving cost the client: its render time over the full render's (the
+        # target was THETA), without which a saving says little.
+        "client_time": round(summary["mean_client_time"], 3),
         "vmaf": round(summary["vmaf"], 2),
         "vmaf_min": round(summary["vmaf_min"], 2),
         "vmaf_min_on_time": round(summary["vmaf_min_on_time"], 2),

@@ -177,7 +177,7 @@ def _live_table(live: dict) -> str:
     head = (
         "<tr><th>run</th><th>late</th><th>dropped</th><th>longest stall</th>"
         "<th>latency p50 / p95 / p99</th><th>server CPU per streamed s</th><th>kbps</th>"
-        "<th>saving</th><th>VMAF (min; min of the frames on time)</th></tr>"
+        "<th>saving</th><th>client time</th><th>VMAF (min; min of the frames on time)</th></tr>"
     )
     rows = []
     for name, f in live["runs"].items():
@@ -191,6 +191,7 @@ def _live_table(live: dict) -> str:
             f"{f['server_cpu_per_s']:.2f} s",
             f"{f['kbps']:.0f}",
             f"{100 * f['saving']:.1f}%",
+            f"{f['client_time']:.2f}",
             f"{f['vmaf']:.1f} ({f['vmaf_min']:.1f}; on time {f['vmaf_min_on_time']:.1f})",
         )
         rows.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells))

@@ -45,7 +45,7 @@ def _significant(x: float) -> float:
 
 # A measured number (a price, a distance, a box) goes out to `SIGNIFICANT` digits, more
 # than any of them was measured to: Python's 17 made the netns scene's manifest 1.34 KB
-# (0.97 KB at four), which a narrowed link (1.1 KB/s) carried in front of the next
+# (0.97 KB at four), which a narrowed link (1.1 KB/s) carries in front of the next
 # frames every interval.
 Measured = Annotated[float, PlainSerializer(_significant, return_type=float, when_used="json")]
 

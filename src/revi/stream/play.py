@@ -33,7 +33,6 @@ from revi.stream.manifest import (
 )
 from revi.stream.playout import Playout
 from revi.stream.wire import (
-    COMPRESS,
     HEADER,
     HEARTBEAT,
     MAX_CONTROL_TEXT,
@@ -187,7 +186,6 @@ async def _connect(http, url: str, headers: dict, cafile: Path | None):
             headers=headers,
             max_msg_size=HEADER.size + MAX_PAYLOAD,
             heartbeat=HEARTBEAT,
-            compress=COMPRESS,
             ssl=ssl.create_default_context(cafile=cafile) if cafile else True,
         )
     except aiohttp.WSServerHandshakeError as err:

@@ -33,11 +33,6 @@ MAX_CONTROL_TEXT = 1 << 20
 # 1.5 HEARTBEAT, and the session resumes. At 4 s (a 2 s pong) a loaded 2-core machine
 # dropped sound connections: a process busy rendering answered a ping too late.
 HEARTBEAT = 10.0
-# The Python client offers WebSocket's permessage-deflate (RFC 7692; browsers always
-# offer it, and aiohttp's server takes it) at this window (bits): a manifest deflates to
-# half (0.97 -> 0.49 KB on the netns scene), and less again after the first (the
-# window keeps the one before); a video frame costs the deflate's few microseconds a KB.
-COMPRESS = 15
 
 
 class ProtocolError(Exception):
