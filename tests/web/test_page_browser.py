@@ -212,13 +212,18 @@ def _assets_taken(result: dict) -> float:
     return float(np.mean([len(i["client"]) for i in result["intervals"]]))
 
 
-# The frame the drag starts at: early. The page falls behind the stream when the host is
-# busy (the browser, the server and its pricer on two cores): the gaps between the
-# frames it takes grow to 2-6 s (`stall_gaps`), and the HUD, which the wait reads,
-# showed frame 90 of 90 when the wait for frame 45 ended (then for 30) in 5 of 12 runs
-# of one session, old code too; the drag then came after the stream's end. The server
-# runs ahead of the page, so a drag made early still reaches it with frames to come.
-DRAG_AT = 10
+# The frame the drag starts at: a third of the way. The page falls behind the stream
+# when the host is busy (the browser, the server and its pricer on two cores): at 4 fps
+# the gaps between the frames it takes grew to 2-6 s (`stall_gaps`), the HUD, which the
+# wait reads, showed frame 90 of 90 when the wait for frame 45 ended (then for 30, and
+# 10) in 7 of 15 runs of one session, old code too, and the drag came after the stream's
+# end. At SPLIT_PACE it keeps up.
+DRAG_AT = 30
+# The split run's rate: its page draws each frame twice (the composite and the full
+# render it is checked against) and reads both back. At PACE, on a busy host, its main
+# thread fell behind for the whole stream (6-21 stalls of over two periods), and
+# WebDriver, which needs that thread, could neither read the HUD nor drag until the end.
+SPLIT_PACE = 2
 
 
 def _drag(driver) -> None:
@@ -248,7 +253,7 @@ def split_run(split_scene, tmp_path_factory) -> dict:
     from revi.compaction.codebook import default_cache, load_host
 
     folder = tmp_path_factory.mktemp("split_run")
-    query = f"pace={PACE}&theta=0.5&check=full"
+    query = f"pace={SPLIT_PACE}&theta=0.5&check=full"
     result = _session(split_scene, folder, query, *SPLIT_SERVE, during=_drag)
     shown = result["shown"]
     clip = load_host(split_scene, default_cache()).state.camera[:, :3, 3]
@@ -272,15 +277,20 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
     assert result["errors"] == [] and "assets_error" not in result, result["errors"]
     shown, frames = result["shown"], result["welcome"]["frames"]
     assert [s["frame"] for s in shown] == list(range(frames)) and result["bye"]["frames"] == frames
-    score = vmaf(split_run["composite"], split_run["full"], result["welcome"]["fps"])
     assert max(off) > 0.01, (result.get("pointer"), result["hud"])  # the drag moved it
     before = next(f for f, d in enumerate(off) if d > 0.01)  # the clip's camera until then
+    # Scored, as the saving is counted, over the frames before the drag (the dragged
+    # ones are the next test's): with the drag early, a third of the frames or more came
+    # from the page's camera, at 86-88 each.
+    fps = result["welcome"]["fps"]
+    score = vmaf(split_run["composite"][:before], split_run["full"][:before], fps)
     streamed = sum(s["bytes"] for s in shown[:before])
     saving = 1 - streamed / _full_cloud_bytes(split_scene, 20, before)
     splits = [i["client"] for i in result["intervals"]]
     print(
-        f"\npage split: VMAF {score.mean:.1f} (min {score.min:.1f}) against its full render,"
-        f" saving {saving:.1%} over frames 0-{before - 1}, client sets {splits}, client ms"
+        f"\npage split: VMAF {score.mean:.1f} (min {score.min:.1f}) against its full render"
+        f" over frames 0-{before - 1},"
+        f" saving {saving:.1%} over them, client sets {splits}, client ms"
         f" median {np.median(result['client_ms']):.1f} (full {result['full_ms']:.1f}),"
         f" stalls {result['stalls']} (with the check's draws); HUD {result['hud']!r};"
         f" in {split_run['dir']}"
