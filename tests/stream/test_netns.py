@@ -33,7 +33,14 @@ RUNS = {"bandwidth-cut": (13, 4), "loss-5%": (8, 2), "jitter-100ms": (8, 2)}
 # each 5% the budget grew let the client try it, and it flapped on and off the link
 # every other interval (3 excursions). That is the open "Bits" issue's (first prices of
 # a set), not the link's; at 2 fps no run here showed it.
-MOST_FPS = {"bandwidth-cut": 2}
+#
+# Loss and jitter stream at 3 fps at most: both are fixed in time, not in frames (a lost
+# packet waits for TCP's retransmission timeout, 200 ms at least on Linux; the jitter
+# holds packets 100 +- 50 ms), so a faster rate pays more frames for each. Calibrated to
+# 10 fps on a faster machine, loss made 15 of 48 frames late (13 packets lost) and
+# jitter 10 of 48, and the link follower read each stall as a narrower link and moved
+# the stage to the client; at 2-3 fps no run showed it.
+MOST_FPS = {"bandwidth-cut": 2, "loss-5%": 3, "jitter-100ms": 3}
 # The bandwidth fault's recovery: the first frame the narrower link holds moves the
 # rest of its interval to the client (a move), the server having dropped the frames
 # that would have queued behind it; at worst the interval's end measures the link and
