@@ -296,9 +296,9 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
         f" in {split_run['dir']}"
     )
     assert any(splits), splits  # the page drew a set of its own
-    # Measured here (5 runs): VMAF 94.7-96.4, min 85-94 (the full cloud's frames: two
-    # renderers and the codec), saving 53-66%.
-    assert score.mean >= 93.0 and saving > 0.30, (score.mean, saving)
+    # At SPLIT_PACE: VMAF 96.8-97.2 (min 95.2-95.3), saving 62-64%, in 5 runs on two
+    # machines (at 4 fps, behind the stream: 92.6-96.4).
+    assert score.mean >= 95.0 and saving > 0.30, (score.mean, saving)
 
 
 def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
@@ -322,9 +322,9 @@ def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
         f" the clip's), {result['camera_messages']} camera messages; VMAF {score.mean:.1f}"
         f" (min {score.min:.1f}) on them against the page's full render"
     )
-    # Measured: 94.1 and 90.5 (min 83.7) in two runs (the dragged view shows more floor,
-    # where the two renderers' shadows differ most); layers out of line score about 50.
-    assert score.mean >= 85.0, score.mean
+    # At SPLIT_PACE: 95.9-96.6 (min 92.9-94.1) in 5 runs on two machines (at 4 fps, the
+    # page behind the stream: 87.6-94.0); layers out of line score about 50.
+    assert score.mean >= 95.0, score.mean
 
 
 def test_the_page_takes_more_assets_for_a_higher_target(tmp_path):
