@@ -106,3 +106,23 @@ def test_the_stage_gives_each_asset_its_layout_and_shadow_proxy(stream_scene):
         assert got["proxy"]["joints"] == proxy.joints.tolist()
         assert np.allclose(got["proxy"]["corners"], proxy.corners[..., :3], atol=1e-6)
     assert any(stage["assets"][a.id]["proxy"] for a in scene.spec.assets)
+
+
+def test_the_stage_carries_the_environment_map_the_server_lights_with(stream_scene, tmp_path):
+    """With image-based lighting the page gets the server's own cube faces (so the sky,
+    or a user's map, is made once); without it, none."""
+    import base64
+
+    from revi.render.environment import cube_faces
+
+    assert stage_of(Scene.load(stream_scene))["environment"] is None
+    folder = tmp_path / "sky"
+    shutil.copytree(stream_scene, folder)
+    spec = json.loads((folder / "scene.json").read_text())
+    spec["environment"] = {**spec.get("environment", {}), "ibl": "sky"}
+    (folder / "scene.json").write_text(json.dumps(spec))
+    scene = Scene.load(folder)
+    got = json.loads(json.dumps(stage_of(scene)))["environment"]
+    faces = cube_faces(scene.spec.environment, scene.folder)
+    assert got["size"] == faces.shape[1]
+    assert base64.b64decode(got["faces"]) == faces.tobytes()

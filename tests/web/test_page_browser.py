@@ -121,17 +121,34 @@ def _psnr(a: np.ndarray, b: np.ndarray) -> float:
     return 99.0 if mse == 0 else 10 * np.log10(255**2 / mse)
 
 
+@pytest.fixture(scope="module")
+def sky_scene(tmp_path_factory) -> Path:
+    """The streaming test scene lit by the generated sky (image-based lighting, as an
+    imported scene is by default) in place of the ambient term."""
+    from tests.conftest import write_stream_scene
+
+    folder = write_stream_scene(tmp_path_factory.mktemp("sky") / "scene")
+    spec = json.loads((folder / "scene.json").read_text())
+    spec["environment"] = {**spec.get("environment", {}), "ibl": "sky"}
+    (folder / "scene.json").write_text(json.dumps(spec, indent=2))
+    return folder
+
+
 def test_the_page_streams_the_full_cloud_and_draws_each_frame_as_the_server_does(
-    stream_scene, stream_host, tmp_path
+    sky_scene, tmp_path
 ):
     """The full cloud over H.264 into the page, every asset loaded by three.js; and the
     page's three.js render of the whole scene, from each frame's state stream and the
     assets' animations, against the server's pygfx render of the same frame: two
     renderers, so not equal, but the same picture (the camera, the poses and the light
-    follow the frames: a frame's render is nearer its own frame than the next ones). One
-    session for both (a browser session is 10 s of the serial tests): its check draws
-    cost stalls, so "no stall" is the split's tests' to assert."""
+    follow the frames: a frame's render is nearer its own frame than the next ones),
+    lit by the same environment map. One session for both (a browser session is 10 s of
+    the serial tests): its check draws cost stalls, so "no stall" is the split's tests'
+    to assert."""
     from revi.codec.quality import vmaf
+    from revi.compaction.codebook import default_cache, load_host
+
+    stream_scene, stream_host = sky_scene, load_host(sky_scene, default_cache())
 
     result = _session(stream_scene, tmp_path, f"pace={PACE}&full=1&check=full")
     shown, hud = result.pop("picture"), result["hud"]
@@ -167,8 +184,11 @@ def test_the_page_streams_the_full_cloud_and_draws_each_frame_as_the_server_does
         f" VMAF {score.mean:.1f} (min {score.min:.1f}), page render"
         f" {result['full_ms']:.1f} ms; pictures in {tmp_path}"
     )
-    # Measured here: 36.7 dB median, 4 frames on 20.8; VMAF 96.9 (min 90.9).
-    assert min(own) >= 28.0 and score.mean >= 90.0, (own, score.mean)
+    # Measured: 34.6 dB median (min 33.4), 4 frames on 21.0; VMAF 85.3 (min 79.4), the
+    # same in 3 runs. Lit by the ambient term it was 36.7 dB and VMAF 96.9: the walls come
+    # out about 5 levels bluer in the page, whose irradiance is three.js's prefiltered
+    # (PMREM) map, where pygfx samples its cube's last mip level (an sRGB average a face).
+    assert min(own) >= 28.0 and score.mean >= 80.0, (own, score.mean)
     assert np.median(own) > np.median(later) + 6.0, (own, later)
 
 

@@ -14,6 +14,7 @@ the scene's root, a regular file, bounded).
 
 from __future__ import annotations
 
+import base64
 import json
 import posixpath
 import sys
@@ -23,6 +24,7 @@ from pathlib import Path
 import numpy as np
 from aiohttp import web
 
+from revi.render.environment import cube_faces
 from revi.scene.errors import FileRuleError
 from revi.scene.files import read_file, scene_root
 from revi.scene.proxy import BOX_TRIANGLES, shadow_extent, shadow_proxy
@@ -78,7 +80,10 @@ def stage_of(scene: Scene) -> dict:
     server's renderer does: each asset's control layout by glTF node index (the nodes
     its weights pose, 7 numbers each, then the meshes its morph weights drive), its
     shadow proxy (a box per joint, 8 corners in the joint's bind space: both sides cast a
-    character's shadow from it) and the sun's shadow extent."""
+    character's shadow from it), the sun's shadow extent, and the environment map's cube
+    faces as the server lights with them (`revi.render.environment.cube_faces`: one
+    implementation of the sky and of a user's map, where a port could drift), or
+    null without one."""
     assets = {}
     for entry in scene.spec.assets:
         asset = scene.assets[entry.id]
@@ -96,7 +101,17 @@ def stage_of(scene: Scene) -> dict:
         "shadow_extent": shadow_extent(scene),
         "box_triangles": BOX_TRIANGLES.tolist(),
         "assets": assets,
+        "environment": _environment(scene),
     }
+
+
+def _environment(scene: Scene) -> dict | None:
+    """The cube faces (+X, -X, +Y, -Y, +Z, -Z; rows from the top; RGBA sRGB bytes,
+    base64) and their size, or None without an environment map."""
+    faces = cube_faces(scene.spec.environment, scene.folder)
+    if faces is None:
+        return None
+    return {"size": int(faces.shape[1]), "faces": base64.b64encode(faces.tobytes()).decode()}
 
 
 class Page:

@@ -22,6 +22,22 @@ function srgb([r, g, b]) {
   return new THREE.Color().setRGB(r, g, b, THREE.SRGBColorSpace);
 }
 
+/** The server's environment map (stage.json's `environment`: six faces of RGBA sRGB
+ * bytes, +X, -X, +Y, -Y, +Z, -Z, rows from the top) as a cube texture. Both renderers
+ * look a cube up with x negated (three.js's flipEnvMap, pygfx's shader), so the faces go
+ * in as the server filled them; three.js prefilters it by roughness (PMREM) where pygfx
+ * samples its mip chain. */
+function environmentMap({ size, faces }) {
+  const bytes = Uint8Array.from(atob(faces), (c) => c.charCodeAt(0));
+  const face = 4 * size * size;
+  const images = [0, 1, 2, 3, 4, 5].map((i) => new THREE.DataTexture(bytes.subarray(i * face, (i + 1) * face), size, size));
+  const cube = new THREE.CubeTexture(images);
+  cube.colorSpace = THREE.SRGBColorSpace;
+  cube.generateMipmaps = false;
+  cube.needsUpdate = true;
+  return cube;
+}
+
 /** scale, a turn about +Y, then a translation (revi.scene.scene.placement_matrix). */
 function placementMatrix(p = {}) {
   const [x, y, z] = p.translation ?? [0, 0, 0];
@@ -203,8 +219,13 @@ export class Stage {
     const env = spec.environment ?? {};
     this.sky = srgb(env.sky_color ?? [0.62, 0.72, 0.85]);
     this.scene.background = this.sky;
-    if (env.ibl) throw new Error("image-based lighting (environment.ibl) is not drawn by the page yet");
-    this.scene.add(new THREE.AmbientLight(srgb(env.ambient_color ?? [1, 1, 1]), env.ambient_intensity ?? 0.6));
+    if (stage.environment) {
+      // The map's irradiance and reflections replace the ambient term, as on the server.
+      this.scene.environment = environmentMap(stage.environment);
+      this.scene.environmentIntensity = env.ibl_intensity ?? 1;
+    } else {
+      this.scene.add(new THREE.AmbientLight(srgb(env.ambient_color ?? [1, 1, 1]), env.ambient_intensity ?? 0.6));
+    }
     this.lights = (spec.lights ?? [{ id: "sun" }]).map((light) => this.light(light, stage.shadow_extent));
     const camera = spec.camera ?? {};
     this.camera = new THREE.PerspectiveCamera(camera.fov_degrees ?? 50, width / height, camera.near ?? 0.05, camera.far ?? 200);
