@@ -292,6 +292,7 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
     its own full render of the same frames (three.js drawing everything), and its kbps
     against the full cloud's over the frames before the drag."""
     from revi.codec.quality import vmaf
+    from revi.compaction.codebook import default_cache, load_host
 
     result, off = split_run["result"], split_run["off"]
     assert result["errors"] == [] and "assets_error" not in result, result["errors"]
@@ -307,8 +308,13 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
     streamed = sum(s["bytes"] for s in shown[:before])
     saving = 1 - streamed / _full_cloud_bytes(split_scene, 20, before)
     splits = [i["client"] for i in result["intervals"]]
+    # Reported, not asserted: the composite against the server's own (pygfx) full render
+    # of the same frames, where two renderers differ.
+    host = load_host(split_scene, default_cache())
+    server = vmaf(split_run["composite"][:before], _server_renders(host, range(before)), fps)
     print(
         f"\npage split: VMAF {score.mean:.1f} (min {score.min:.1f}) against its full render"
+        f" and {server.mean:.1f} (min {server.min:.1f}) against the server's"
         f" over frames 0-{before - 1},"
         f" saving {saving:.1%} over them, client sets {splits}, client ms"
         f" median {np.median(result['client_ms']):.1f} (full {result['full_ms']:.1f}),"
