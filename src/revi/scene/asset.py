@@ -156,30 +156,47 @@ class Asset:
 
     def node_matrices(self, w: np.ndarray) -> np.ndarray:
         """Asset-space matrices (F, nodes, 4, 4) of every node, posed by `w` (F, n)."""
-        doc = self.document
         w = np.atleast_2d(w)
         frames = w.shape[0]
         quats, trans, _ = self.layout.split(w)
-        t = np.array([n.translation for n in doc.nodes]).reshape(-1, 3)
-        q = np.array([n.rotation for n in doc.nodes]).reshape(-1, 4)
-        s = np.array([n.scale for n in doc.nodes]).reshape(-1, 3)
+        t, q, s, fixed = self._rest
         t, q = np.tile(t, (frames, 1, 1)), np.tile(q, (frames, 1, 1))
         ids = list(self.layout.node_ids)
         t[:, ids], q[:, ids] = trans, normalize_quaternions(quats)
         local = trs_matrices(t, q, np.broadcast_to(s, t.shape))
-        for i, node in enumerate(doc.nodes):
-            if node.matrix is not None:
-                local[:, i] = node.matrix
-        world = np.empty_like(local)
-        parent = self._parents
-        for i in doc.topological_order():
-            p = parent[i]
-            world[:, i] = local[:, i] if p < 0 else world[:, p] @ local[:, i]
+        for i, matrix in fixed:
+            local[:, i] = matrix
+        world = local.copy()  # the roots (and any node no root reaches) as they are
+        for nodes, parents in self._levels:  # a depth at a time: a humanoid's 65 joints
+            world[:, nodes] = world[:, parents] @ local[:, nodes]  # are 10-15 of them
         return world
 
     @cached_property
     def _parents(self) -> np.ndarray:
         return self.document.parents()
+
+    @cached_property
+    def _rest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, np.ndarray]]]:
+        """Every node's own translation, rotation and scale, and the nodes given by a
+        matrix (posed every frame for every asset: read off the document once)."""
+        nodes = self.document.nodes
+        t = np.array([n.translation for n in nodes]).reshape(-1, 3)
+        q = np.array([n.rotation for n in nodes]).reshape(-1, 4)
+        s = np.array([n.scale for n in nodes]).reshape(-1, 3)
+        return t, q, s, [(i, n.matrix) for i, n in enumerate(nodes) if n.matrix is not None]
+
+    @cached_property
+    def _levels(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The non-root nodes the roots reach, by depth: (nodes, their parents) a level,
+        each level's parents in the levels before it."""
+        parent, depth = self._parents, {}
+        for i in self.document.topological_order():
+            depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
+        levels = []
+        for d in range(1, max(depth.values(), default=0) + 1):
+            nodes = np.array([i for i, k in depth.items() if k == d], np.int64)
+            levels.append((nodes, parent[nodes]))
+        return levels
 
     def deform(self, w: np.ndarray) -> list[tuple[Primitive, np.ndarray, np.ndarray | None]]:
         """Posed (primitive, positions (V, 3), normals (V, 3) or None) in asset space.
