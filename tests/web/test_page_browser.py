@@ -184,11 +184,10 @@ def test_the_page_streams_the_full_cloud_and_draws_each_frame_as_the_server_does
         f" VMAF {score.mean:.1f} (min {score.min:.1f}), page render"
         f" {result['full_ms']:.1f} ms; pictures in {tmp_path}"
     )
-    # Measured: 34.6 dB median (min 33.4), 4 frames on 21.0; VMAF 85.3 (min 79.4), the
-    # same in 3 runs. Lit by the ambient term it was 36.7 dB and VMAF 96.9: the walls come
-    # out about 5 levels bluer in the page, whose irradiance is three.js's prefiltered
-    # (PMREM) map, where pygfx samples its cube's last mip level (an sRGB average a face).
-    assert min(own) >= 28.0 and score.mean >= 80.0, (own, score.mean)
+    # Measured: 37.3 dB median (min 35.3), 4 frames on 20.9; VMAF 96.9 (min 90.3). With
+    # three.js's own prefiltered map (PMREM) in place of pygfx's lookups: 34.6 dB and VMAF
+    # 85.3, the walls about 5 levels bluer; lit by the ambient term: 36.7 dB, VMAF 96.9.
+    assert min(own) >= 28.0 and score.mean >= 90.0, (own, score.mean)
     assert np.median(own) > np.median(later) + 6.0, (own, later)
 
 

@@ -1,8 +1,8 @@
 // The scene as three.js draws it in the page, set up to look as the server's renderer
 // (pygfx) draws it: the same placements, camera lens, lights (pygfx's physical units are
-// three.js's: a point light without decay), ambient term, sky, and shadows (the sun's
-// orthographic map over the characters' play area; each character casts from its shadow
-// proxy, a box per joint, as on the server). Its inputs are scene.json, the glTF files
+// three.js's: a point light without decay), ambient term or environment map, sky, and
+// shadows (the sun's orthographic map over the characters' play area; each character
+// casts from its shadow proxy, a box per joint, as on the server). Its inputs are scene.json, the glTF files
 // and stage.json (revi.stream.page.stage_of), all fetched with the session token.
 //
 // Each frame the page sets the view from the frame's state stream (`show`), poses every
@@ -23,19 +23,63 @@ function srgb([r, g, b]) {
 }
 
 /** The server's environment map (stage.json's `environment`: six faces of RGBA sRGB
- * bytes, +X, -X, +Y, -Y, +Z, -Z, rows from the top) as a cube texture. Both renderers
- * look a cube up with x negated (three.js's flipEnvMap, pygfx's shader), so the faces go
- * in as the server filled them; three.js prefilters it by roughness (PMREM) where pygfx
- * samples its mip chain. */
+ * bytes, +X, -X, +Y, -Y, +Z, -Z, rows from the top) as a cube texture whose mip chain
+ * averages the bytes as they are, as pygfx's does (decoded from sRGB after the lookup). */
 function environmentMap({ size, faces }) {
   const bytes = Uint8Array.from(atob(faces), (c) => c.charCodeAt(0));
   const face = 4 * size * size;
   const images = [0, 1, 2, 3, 4, 5].map((i) => new THREE.DataTexture(bytes.subarray(i * face, (i + 1) * face), size, size));
   const cube = new THREE.CubeTexture(images);
-  cube.colorSpace = THREE.SRGBColorSpace;
-  cube.generateMipmaps = false;
+  cube.colorSpace = THREE.NoColorSpace;
+  cube.generateMipmaps = true;
+  cube.minFilter = THREE.LinearMipmapLinearFilter;
+  cube.magFilter = THREE.LinearFilter;
   cube.needsUpdate = true;
   return cube;
+}
+
+// Image-based lighting as pygfx's shader does it (wgsl/light_pbr.wgsl), in place of
+// three.js's prefiltered map (PMREM), whose irradiance came out about 5 levels bluer on
+// the walls: the irradiance is the map's last mip level in the normal's direction (a
+// face's average), the radiance the mip level the roughness picks in the reflection's,
+// bent towards the normal by roughness squared; both look up with x negated and decode
+// sRGB after the lookup. `maxMip` is pygfx's: floor(log2(size)) + 1, one past the last.
+const IBL_UNIFORMS = `
+uniform samplerCube reviEnv;
+uniform float reviEnvMaxMip;
+uniform float reviEnvIntensity;
+float reviEnvMip( float level ) {
+  float sigma = PI * level * level / ( 1.0 + level );
+  return clamp( reviEnvMaxMip + log2( sigma ), 0.0, reviEnvMaxMip );
+}
+vec3 reviEnvSample( vec3 worldDir, float level ) {
+  vec3 c = textureLod( reviEnv, vec3( - worldDir.x, worldDir.yz ), level ).rgb;
+  return sRGBTransferEOTF( vec4( c, 1.0 ) ).rgb * reviEnvIntensity;
+}`;
+const IBL_LIGHT = `
+#if defined( RE_IndirectSpecular )
+{
+  vec3 reviNormal = inverseTransformDirection( geometryNormal, viewMatrix );
+  iblIrradiance += PI * reviEnvSample( reviNormal, reviEnvMip( 1.0 ) );
+  vec3 reviReflect = reflect( - geometryViewDir, geometryNormal );
+  reviReflect = normalize( mix( reviReflect, geometryNormal, material.roughness * material.roughness ) );
+  radiance += reviEnvSample( inverseTransformDirection( reviReflect, viewMatrix ), reviEnvMip( material.roughness ) );
+}
+#endif`;
+
+/** `material` (a glTF one: standard or physical) lit by `cube` as pygfx lights it. */
+function litByEnvironment(material, cube, size, intensity) {
+  if (!material.isMeshStandardMaterial) return;
+  material.onBeforeCompile = (shader) => {
+    shader.uniforms.reviEnv = { value: cube };
+    shader.uniforms.reviEnvMaxMip = { value: Math.floor(Math.log2(size)) + 1 };
+    shader.uniforms.reviEnvIntensity = { value: intensity };
+    shader.fragmentShader = shader.fragmentShader
+      .replace("#include <common>", `#include <common>${IBL_UNIFORMS}`)
+      .replace("#include <lights_fragment_maps>", `#include <lights_fragment_maps>${IBL_LIGHT}`);
+  };
+  material.customProgramCacheKey = () => "revi-ibl";
+  material.needsUpdate = true;
 }
 
 /** scale, a turn about +Y, then a translation (revi.scene.scene.placement_matrix). */
@@ -219,11 +263,9 @@ export class Stage {
     const env = spec.environment ?? {};
     this.sky = srgb(env.sky_color ?? [0.62, 0.72, 0.85]);
     this.scene.background = this.sky;
-    if (stage.environment) {
-      // The map's irradiance and reflections replace the ambient term, as on the server.
-      this.scene.environment = environmentMap(stage.environment);
-      this.scene.environmentIntensity = env.ibl_intensity ?? 1;
-    } else {
+    // The map's irradiance and reflections replace the ambient term, as on the server.
+    const cube = stage.environment ? environmentMap(stage.environment) : null;
+    if (!cube) {
       this.scene.add(new THREE.AmbientLight(srgb(env.ambient_color ?? [1, 1, 1]), env.ambient_intensity ?? 0.6));
     }
     this.lights = (spec.lights ?? [{ id: "sun" }]).map((light) => this.light(light, stage.shadow_extent));
@@ -233,6 +275,7 @@ export class Stage {
     this.assets = {};
     for (const entry of spec.assets) {
       const asset = new StagedAsset(entry, loaded.assets[entry.id].gltf, stage.assets[entry.id], stage.box_triangles, shadowOnly);
+      if (cube) for (const mesh of asset.meshes) litByEnvironment(mesh.material, cube, stage.environment.size, env.ibl_intensity ?? 1);
       this.assets[entry.id] = asset;
       this.scene.add(asset.group);
     }
