@@ -1,6 +1,6 @@
 """The server's bound on its send queue (`revi.stream.backlog`), on real loopback TCP: a
 frame the peer has taken is delivered; one a peer that stopped reading still holds is
-held once it is twice the usual delivery time or half a period past its due time."""
+held once it is twice the usual delivery time or half a period past its hand-over."""
 
 import asyncio
 import socket
@@ -29,7 +29,7 @@ async def _held(payload: int, read: bool) -> tuple:
         backlog = SendBacklog(transport)
         transport.write(b"x" * payload)
         now = asyncio.get_running_loop().time()
-        backlog.mark(now, now)
+        backlog.mark(now)
         await asyncio.sleep(0.1)
         if read:
             client.setblocking(False)
@@ -62,5 +62,5 @@ def test_a_frame_the_peer_took_is_delivered():
 
 def test_a_connection_that_is_not_tcp_is_never_held():
     backlog = SendBacklog(None)
-    backlog.mark(0.0, 0.0)
+    backlog.mark(0.0)
     assert not backlog.held(100.0, 1.0)

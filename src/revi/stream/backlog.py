@@ -13,8 +13,13 @@ link drains goes out at once (on the split the client moved to, if it moved).
 the last `RECENT`, from hand-over to the last byte acknowledged, polled every few ms), or
 half a frame period if that is longer: a link that delivers frames in 0.2 s (the 2x link
 before the cut) or 0.13 s (100 +- 50 ms of jitter) is full when one is still in it 0.4 or
-0.25 s after it was due. TCP's own retransmission timeout would not do: it grows with the
-queueing a link already had (about 1 s on that 2x link), and a cut went unseen for 2 s.
+0.25 s after it was handed over. TCP's own retransmission timeout would not do: it grows
+with the queueing a link already had (about 1 s on that 2x link), and a cut went unseen
+for 2 s. From hand-over, not from the frame's due time: a receiver delays its ACK (a
+frame a loopback peer read at once was acknowledged 24-31 ms after it was handed over,
+at most 50), and a frame handed over 50 ms into an 83 ms period (12 fps) was still
+unacknowledged when the next was due, counted as held, and the next one dropped: every
+frame dropped in the live pairs (1-2 a session, the plain full cloud's too) was one.
 The bytes come from the kernel: TCP_INFO's bytes acknowledged and the socket's unsent and
 unacknowledged bytes (SIOCOUTQ), plus what the event loop still buffers. Where the
 transport is not TCP (or the platform has no TCP_INFO), nothing is ever held.
@@ -46,8 +51,8 @@ class SendBacklog:
         tcp = self.sock is not None and self.sock.type == socket.SOCK_STREAM
         if not (tcp and self.sock.family in (socket.AF_INET, socket.AF_INET6)):
             self.sock = None
-        # The frames in the link: (due, handed over, every byte handed over by then).
-        self.sent: deque[tuple[float, float, int]] = deque()
+        # The frames in the link: (handed over, every byte handed over by then).
+        self.sent: deque[tuple[float, int]] = deque()
         self.took: deque[float] = deque(maxlen=RECENT)  # seconds each took to be delivered
 
     def _acked(self) -> int | None:
@@ -68,23 +73,23 @@ class SendBacklog:
         queued = fcntl.ioctl(self.sock.fileno(), termios.TIOCOUTQ, b"\0" * 4)
         return acked + struct.unpack("i", queued)[0] + self.transport.get_write_buffer_size()
 
-    def mark(self, due: float, now: float) -> None:
-        """The frame due at `due` was handed over at `now`."""
+    def mark(self, now: float) -> None:
+        """A frame was handed over at `now`."""
         acked = self._acked()
         if acked is not None:
             with contextlib.suppress(OSError):
-                self.sent.append((due, now, self._handed(acked)))
+                self.sent.append((now, self._handed(acked)))
 
     def poll(self, now: float) -> None:
         """The frames delivered by `now` leave the link, their delivery times noted."""
         acked = self._acked()
-        while acked is not None and self.sent and self.sent[0][2] <= acked:
-            _, handed, _ = self.sent.popleft()
+        while acked is not None and self.sent and self.sent[0][1] <= acked:
+            handed, _ = self.sent.popleft()
             self.took.append(now - handed)
 
     def held(self, now: float, period: float) -> bool:
-        """Whether the link still holds a frame due longer ago than twice the usual
-        delivery time, or half of `period` (the frame period) if that is longer."""
+        """Whether the link still holds a frame handed over longer ago than twice the
+        usual delivery time, or half of `period` (the frame period) if that is longer."""
         self.poll(now)
         if not self.sent:
             return False

@@ -201,7 +201,7 @@ class LiveStream:
             self.frames_cpu += time.process_time() - cpu
             for chunk in made.chunks(due, self.loop.time()):
                 await self.server.send_chunk(self.ws, chunk, sent)
-            self.backlog.mark(due, self.loop.time())
+            self.backlog.mark(self.loop.time())
 
     async def _prepare(self, index: int, upcoming: int) -> _Prepared | None:
         """Price interval `upcoming` from interval `index`'s first frames (once they have
