@@ -350,9 +350,10 @@ def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
     )
     # At SPLIT_PACE: 95.9-96.6 (min 92.9-94.1) in 7 runs on two machines where the page
     # took the stage and a character, 95.0 (min 92.4-92.5) where it took the stage alone
-    # (once in 8 runs at 0.5, and at 0.3): its three characters then come from the server's renderer (pygfx),
-    # scored against three.js's, and its frame at 160x90 is all floor and characters. At
-    # 4 fps, the page behind the stream: 87.6-94.0. Layers out of line score about 50.
+    # (once in 8 runs at 0.5, and at 0.3): its three characters then come from the
+    # server's renderer (pygfx), scored against three.js's, and the dragged view at
+    # 160x90 is all floor and characters. At 4 fps, the page behind the stream:
+    # 87.6-94.0. Layers out of line score about 50.
     assert score.mean >= 94.5, score.mean
 
 
