@@ -40,7 +40,8 @@ function showHud(welcome, client) {
   const total = streamed.reduce((s, [, b]) => s + b, 0);
   const rows = streamed.map(([kind, bytes]) => `<tr><td>${kind}</td><td class="n">${kbps(bytes, result.frames, fps).toFixed(1)} kbps</td></tr>`);
   const manifest = client?.manifest;
-  const against = manifest ? ` of ${manifest.full_cloud_kbps.toFixed(0)} full cloud` : "";
+  // The full cloud's kbps as the server prices it (a few probe frames), not a measured stream.
+  const against = manifest ? ` of ${manifest.full_cloud_kbps.toFixed(0)} full cloud (priced)` : "";
   const view = client?.view;
   const split = full
     ? "full cloud"
