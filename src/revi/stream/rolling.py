@@ -43,8 +43,12 @@ from revi.measure.split import (
 from revi.render.layer import RenderSession
 from revi.scene.host import SceneHost
 
-STEPS = 1  # chain slots refreshed an interval
+STEPS = 1  # chain slots refreshed an interval (one: it is timed beside the whole scene)
 TIMED_FRAMES = 2  # frames a slot's client set is timed on
+# The weight of a slot's last point in its refreshed one: one refresh is two frames'
+# renders on cores shared with the frames streamed, and it replaced the slot's point
+# outright: the room alone swung 0.40 -> 0.27 of the whole scene between two probes.
+POINT_MEMORY = 0.5
 KBPS_FRAMES = 3  # frames the server's layers are encoded on (2 priced them 1.4x as far off)
 
 
@@ -137,7 +141,12 @@ def live_prices(
     # in client-background the room, the largest step) and without its first k, k in
     # turn; the book's steps are scaled to agree with them and kept so.
     anchors = [1] + ([2 + (book.turn // STEPS) % (n - 2)] if n > 2 else [])
-    full, layers = _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors)
+    slot = book.turn % len(slots)  # the client set timed now, in turn
+    s = slots[slot]
+    view = host_view(host, s, [a for a in host.ids if a not in s], static_shadows=static_shadows)
+    full, layers, drawn = _whole_and_anchors(
+        host, session, frames, kbps_frames, sequence, anchors, view, timed_frames
+    )
     fps = host.scene.fps
     layer_kbps = kbps_at_crf(list(full.rgb[:KBPS_FRAMES]), fps, recipe)
     kbps_of = {0: layer_kbps, n: 0.0}  # the server's layer without the first k assets
@@ -145,17 +154,13 @@ def live_prices(
     saved, points = dict(book.saved), dict(book.points)
     boxes = {a: box_pixels(host, [a], kbps_frames) for a in sequence}
 
-    for step in range(STEPS):  # client sets timed, in turn
-        slot = (book.turn + step) % len(slots)
-        s = slots[slot]
-        view = host_view(
-            host, s, [a for a in host.ids if a not in s], static_shadows=static_shadows
-        )
-        drawn = [render_client(session, f, view, host) for f in timed_frames]
-        ms = 1000 * float(np.median([layer.seconds for layer in drawn]))
-        covered = float(np.mean([layer.mask.sum() for layer in drawn]))
-        boxed = box_pixels(host, s, timed_frames)
-        points[slot] = Point(ms / full.ms, _triangles(host, s), covered, boxed)
+    # Its time over the whole scene's, frame by frame (each pair drawn back to back, at
+    # the same moment of the cores' load), blended with the slot's last point.
+    ratio = float(np.median([layer.seconds / whole for layer, whole in drawn]))
+    covered = float(np.mean([layer.mask.sum() for layer, _ in drawn]))
+    last = points.get(slot)
+    c = ratio if last is None else POINT_MEMORY * last.c + (1 - POINT_MEMORY) * ratio
+    points[slot] = Point(c, _triangles(host, s), covered, box_pixels(host, s, timed_frames))
     stale = [_scaled(saved[a], layer_kbps, boxes[a], a in host.background()) for a in sequence]
     steps_kbps = _anchored(stale, kbps_of)
     kbps = dict(zip(sequence, steps_kbps, strict=True))
@@ -175,17 +180,20 @@ def live_prices(
     return LivePrices(c_ms, kbps, full_ms * model[0] / total, full_ms, full, new_book)
 
 
-def _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors):
-    """The whole scene on `frames`, and the server's layer without the first k assets
-    on `kbps_frames` for each anchor k: frame by frame, so that every render of a frame
-    shares its poses (the renderer keeps a frame's; set by set, each render posed every
-    asset again, a fifth of the probe)."""
-    whole, layers = [], {k: [] for k in anchors}
+def _whole_and_anchors(host, session, frames, kbps_frames, sequence, anchors, view, timed):
+    """The whole scene on `frames`, the server's layer without the first k assets on
+    `kbps_frames` for each anchor k, and `view`'s client set on `timed` frames (each
+    with the whole scene's seconds that frame): frame by frame, so that every render of
+    a frame shares its poses (the renderer keeps a frame's; set by set, each render
+    posed every asset again, a fifth of the probe)."""
+    whole, layers, drawn = [], {k: [] for k in anchors}, []
     for f in frames:
         whole.append(session.render(f, visible=host.ids, shadow_casters=host.ids))
+        if f in timed:
+            drawn.append((render_client(session, f, view, host), whole[-1].seconds))
         for k in anchors if f in kbps_frames else ():
             layers[k].append(server_set_layer(host, session, f, sequence[k:]).rgb)
-    return Rendered.of(whole), layers
+    return Rendered.of(whole), layers, drawn
 
 
 def _scaled(entry: tuple[float, float, float], layer_kbps: float, box: float, background: bool):
