@@ -321,9 +321,9 @@ def test_the_page_streams_a_split_and_composes_it_by_the_map(split_run, split_sc
         f" in {split_run['dir']}"
     )
     assert any(splits), splits  # the page drew a set of its own
-    # At SPLIT_PACE: VMAF 96.8-97.2 (min 95.2-95.3), saving 62-64%, in 8 runs on two
-    # machines; 95.7-96.2 (min 93.1-94.3), saving 52-57%, where the page took the stage
-    # alone (at 4 fps, behind the stream: 92.6-96.4).
+    # At SPLIT_PACE: VMAF 96.8-97.2 (min 95.2-95.3), saving 62-64%, where the page took
+    # the stage and a character; 95.7-96.2 (min 93.1-94.3), saving 52-57%, where it took
+    # the stage alone (at 4 fps, behind the stream: 92.6-96.4).
     assert score.mean >= 95.0 and saving > 0.30, (score.mean, saving)
 
 
@@ -348,13 +348,13 @@ def test_dragging_moves_the_camera_the_frames_are_made_from(split_run):
         f" the clip's), {result['camera_messages']} camera messages; VMAF {score.mean:.1f}"
         f" (min {score.min:.1f}) on them against the page's full render"
     )
-    # At SPLIT_PACE: 95.9-96.6 (min 92.9-94.1) in 8 runs on two machines where the page
-    # took the stage and a character, 94.9-95.0 (min 92.4-92.6) in 4 where it took the
-    # stage alone for the rest of the clip (more often since the live prices hold: 2 of
-    # the last 3): its three characters then come from the server's renderer (pygfx),
-    # scored against three.js's, and the dragged view at 160x90 is all floor and
-    # characters. At 4 fps, the page behind the stream: 87.6-94.0. Layers out of line
-    # score about 50.
+    # At SPLIT_PACE: 95.9-96.6 (min 92.9-94.1) where the page took the stage and a
+    # character (6 runs on two machines, 3 more at CRF 18), 94.9-95.0 (min 92.4-92.6)
+    # where it took the stage alone for the rest of the clip (3 runs, 1 more at CRF 18;
+    # more often since the live prices hold: 2 of the last 3): its three characters
+    # then come from the server's renderer (pygfx), scored against three.js's, and the
+    # dragged view at 160x90 is all floor and characters. At 4 fps, the page behind the
+    # stream: 87.6-94.0. Layers out of line score about 50.
     assert score.mean >= 94.0, score.mean
 
 
