@@ -172,10 +172,6 @@ class Asset:
         return world
 
     @cached_property
-    def _parents(self) -> np.ndarray:
-        return self.document.parents()
-
-    @cached_property
     def _rest(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[int, np.ndarray]]]:
         """Every node's own translation, rotation and scale, and the nodes given by a
         matrix (posed every frame for every asset: read off the document once)."""
@@ -189,7 +185,7 @@ class Asset:
     def _levels(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The non-root nodes the roots reach, by depth: (nodes, their parents) a level,
         each level's parents in the levels before it."""
-        parent, depth = self._parents, {}
+        parent, depth = self.document.parents(), {}
         for i in self.document.topological_order():
             depth[i] = 0 if parent[i] < 0 else depth[parent[i]] + 1
         levels = []

@@ -2,8 +2,9 @@
 // (pygfx) draws it: the same placements, camera lens, lights (pygfx's physical units are
 // three.js's: a point light without decay), ambient term or environment map, sky, and
 // shadows (the sun's orthographic map over the characters' play area; each character
-// casts from its shadow proxy, a box per joint, as on the server). Its inputs are scene.json, the glTF files
-// and stage.json (revi.stream.page.stage_of), all fetched with the session token.
+// casts from its shadow proxy, a box per joint, as on the server). Its inputs are
+// scene.json, the glTF files and stage.json (revi.stream.page.stage_of), all fetched
+// with the session token.
 //
 // Each frame the page sets the view from the frame's state stream (`show`), poses every
 // asset (`pose` from decoded control weights, `poseClip` from the asset's own animation
